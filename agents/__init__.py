@@ -1,0 +1,1 @@
+"""Imitation-learning drivers over one shared policy interface (see the agents issue)."""

@@ -1,0 +1,1 @@
+"""highD in, SUMO files out: the highD reader, the network builder and the scenario converter."""

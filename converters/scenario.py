@@ -1,0 +1,277 @@
+"""highD recording -> SUMO scenario folder (``sumo_nets/track_NN/``).
+
+A scenario folder holds::
+
+    track_NN.nod.xml, track_NN.edg.xml   plain XML that netconvert reads
+    track_NN.net.xml                     one one-way edge per direction (dir1, dir2)
+    track_NN.rou.xml                     vTypes Car/Truck, one vType and one vehicle per recorded vehicle
+    track_NN.sumocfg                     step length 1/frameRate, collisions warned, no teleports
+    trajectories.parquet                 per frame and vehicle: SUMO-frame pose, speed, accelerations, lane
+    scenario.json                        source, counts, lanes, frame rate, hdsumo version
+
+Geometry: SUMO x = highD x, SUMO y = -highD y. A vehicle's SUMO position is its front-bumper centre, the
+recorded box centre moved half a length along the heading, so that SUMO's own centre is highD's centre.
+Heading: the direction of travel (90 deg for direction 2, 270 deg for direction 1, navigational degrees)
+turned by the velocity's small lateral component.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+from xml.sax.saxutils import quoteattr
+
+import numpy as np
+import pandas as pd
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+import hdsumo
+from hdsumo.converters.highd import Recording, sumo_lane_index
+from hdsumo.converters.network import Carriageway, edge_id, write_network
+
+TRAJECTORY_FILE = "trajectories.parquet"
+SCENARIO_FILE = "scenario.json"
+
+MIN_HEADING_SPEED = 1.0
+"""Below this speed [m/s] the velocity's direction is noise; the heading falls back to the road's."""
+
+VTYPE_DEFAULTS = {
+    "Car": {"vClass": "passenger", "guiShape": "passenger", "color": "0.9,0.8,0.2"},
+    "Truck": {"vClass": "truck", "guiShape": "truck", "color": "0.6,0.6,0.7"},
+}
+
+
+@dataclass(frozen=True)
+class ConvertConfig:
+    """How a recording becomes a scenario.
+
+    Attributes:
+        margin: road beyond the recorded stretch at both ends [m], so vehicles enter and leave on asphalt.
+        min_lane_speed: lower bound of every lane's speed limit [m/s]; it is raised to 1.5 x the fastest
+            recorded speed so that SUMO never caps a replayed vehicle.
+    """
+
+    margin: float = 100.0  # [m]
+    min_lane_speed: float = 70.0  # [m/s]
+
+    def __post_init__(self) -> None:
+        if self.margin < 10:
+            raise ValueError(f"margin must be at least 10 m, got {self.margin}")
+        if self.min_lane_speed <= 0:
+            raise ValueError(f"min_lane_speed must be positive, got {self.min_lane_speed}")
+
+
+def carriageways(recording: Recording, margin: float) -> list[Carriageway]:
+    """The recording's two carriageways, extended by ``margin`` beyond the outermost recorded boxes."""
+    x = recording.tracks["x"].to_numpy()
+    length = recording.tracks["width"].to_numpy()
+    x_min, x_max = float(x.min()) - margin, float((x + length).max()) + margin
+    return [Carriageway(d, recording.meta.markings(d), x_min, x_max) for d in (1, 2)]
+
+
+def trajectories(recording: Recording, roads: list[Carriageway]) -> pd.DataFrame:
+    """Per frame and vehicle, the SUMO-frame state that the replay engine forces, sorted by (frame, id).
+
+    Columns (units): frame, id, time [s] (frame 1 at 0), x, y (front-bumper centre, SUMO frame) [m],
+    angle [navigational deg], speed [m/s], lat_speed [m/s, positive to the left of travel],
+    acc_lon, acc_lat [m/s^2 along travel / to the left], edge, lane (SUMO index, -1 off the lanes),
+    lane_pos (front bumper along the edge) [m], lane_id (highD), direction, length, width [m].
+    """
+    t = recording.tracks
+    tm = recording.tracks_meta.set_index("id")
+    vid = t["id"].to_numpy()
+    direction = tm.loc[vid, "drivingDirection"].to_numpy().astype(np.int8)
+    length = t["width"].to_numpy()
+    width = t["height"].to_numpy()
+    cx = t["x"].to_numpy() + length / 2
+    cy = -(t["y"].to_numpy() + width / 2)  # SUMO y is up
+    vx = t["xVelocity"].to_numpy()
+    vy = -t["yVelocity"].to_numpy()
+    forward = np.where(direction == 2, 1.0, -1.0)  # sign of x along travel
+    v_lon = vx * forward
+    v_lat = vy * forward  # left of travel is +y for direction 2, -y for direction 1
+    # Heading from the velocity, relative to the road, so that a stopped vehicle keeps the road's heading.
+    rel = np.where(np.abs(v_lon) >= MIN_HEADING_SPEED, np.arctan2(v_lat, np.maximum(v_lon, 1e-9)), 0.0)
+    road_heading = np.where(direction == 2, 0.0, np.pi)  # mathematical angle of travel
+    heading = road_heading + rel
+    front_x = cx + np.cos(heading) * length / 2
+    front_y = cy + np.sin(heading) * length / 2
+    angle = np.mod(90.0 - np.degrees(heading), 360.0)
+    n_up = len(recording.meta.upper_lane_markings)
+    n_low = len(recording.meta.lower_lane_markings)
+    lane = sumo_lane_index(t["laneId"].to_numpy(), direction, n_up, n_low).astype(np.int8)
+    road = {cw.direction: cw for cw in roads}
+    lane_pos = np.where(direction == 2, road[2].lane_position(front_x), road[1].lane_position(front_x))
+    frame = t["frame"].to_numpy()
+    out = pd.DataFrame(
+        {
+            "frame": frame.astype(np.int32),
+            "id": vid.astype(np.int32),
+            "time": (frame - 1) / recording.meta.frame_rate,
+            "x": front_x,
+            "y": front_y,
+            "angle": angle,
+            "speed": np.hypot(vx, vy),
+            "lat_speed": v_lat,
+            "acc_lon": t["xAcceleration"].to_numpy() * forward,
+            "acc_lat": -t["yAcceleration"].to_numpy() * forward,
+            "edge": pd.Categorical.from_codes(direction - 1, [edge_id(1), edge_id(2)]),
+            "lane": lane,
+            "lane_pos": lane_pos,
+            "lane_id": t["laneId"].to_numpy().astype(np.int8),
+            "direction": direction,
+            "length": length,
+            "width": width,
+        }
+    )
+    return out.sort_values(["frame", "id"], kind="stable").reset_index(drop=True)
+
+
+def _routes_xml(recording: Recording, traj: pd.DataFrame, max_speed: float) -> str:
+    first = traj.sort_values(["id", "frame"], kind="stable").groupby("id", sort=True).first()
+    tm = recording.tracks_meta.set_index("id")
+    lines = ['<routes xmlns:xsi="http://www.w3.org/2001/XMLSchema-instance">']
+    for cls, attrs in VTYPE_DEFAULTS.items():
+        extra = " ".join(f"{k}={quoteattr(v)}" for k, v in attrs.items())
+        lines.append(f'    <vType id="{cls}" {extra} maxSpeed="{max_speed:.1f}" minGap="0.5" speedFactor="1"/>')
+    for d in (1, 2):
+        lines.append(f'    <route id="route_{edge_id(d)}" edges="{edge_id(d)}"/>')
+    order = np.lexsort((first.index.to_numpy(), first["time"].to_numpy()))
+    for vid in first.index.to_numpy()[order]:
+        row = first.loc[vid]
+        cls = tm.at[vid, "class"]
+        extra = " ".join(f"{k}={quoteattr(v)}" for k, v in VTYPE_DEFAULTS[cls].items())
+        lines.append(
+            f'    <vType id="{cls}_{vid}" {extra} length="{row["length"]:.2f}" width="{row["width"]:.2f}"'
+            f' maxSpeed="{max_speed:.1f}" minGap="0.5" speedFactor="1"/>'
+        )
+        lines.append(
+            f'    <vehicle id="{vid}" type="{cls}_{vid}" route="route_{row["edge"]}" depart="{row["time"]:.2f}"'
+            f' departLane="{max(int(row["lane"]), 0)}" departPos="{max(row["lane_pos"], 0.0):.2f}"'
+            f' departSpeed="{row["speed"]:.2f}"/>'
+        )
+    lines.append("</routes>")
+    return "\n".join(lines) + "\n"
+
+
+def _sumocfg_xml(name: str, step_length: float, end: float) -> str:
+    return f"""<configuration>
+    <input>
+        <net-file value="{name}.net.xml"/>
+        <route-files value="{name}.rou.xml"/>
+    </input>
+    <time>
+        <begin value="0"/>
+        <end value="{end:.2f}"/>
+        <step-length value="{step_length:g}"/>
+    </time>
+    <processing>
+        <collision.action value="warn"/>
+        <collision.mingap-factor value="0"/>
+        <time-to-teleport value="-1"/>
+    </processing>
+    <report>
+        <no-step-log value="true"/>
+    </report>
+</configuration>
+"""
+
+
+def scenario_dir(out_root: Path, recording_id: int) -> Path:
+    return Path(out_root) / f"track_{recording_id:02d}"
+
+
+def convert_recording(
+    recording: Recording, out_root: Path | str = "sumo_nets", force: bool = False,
+    config: ConvertConfig | None = None,
+) -> tuple[Path, bool]:  # fmt: skip
+    """Write the scenario folder of a validated recording, atomically.
+
+    Args:
+        recording: from :func:`hdsumo.converters.highd.load_recording`.
+        out_root: parent folder; the scenario goes to ``out_root/track_NN``.
+        force: overwrite an existing scenario folder; otherwise an existing one is left as it is.
+
+    Returns:
+        The scenario folder, and whether it was written (False: it existed already).
+    """
+    config = config or ConvertConfig()
+    out_root = Path(out_root)
+    final = scenario_dir(out_root, recording.id)
+    if final.exists() and not force:
+        return final, False
+    out_root.mkdir(parents=True, exist_ok=True)
+    name = recording.name
+    # Build next to the destination (same filesystem) so that the final rename is atomic.
+    tmp = Path(tempfile.mkdtemp(prefix=f".{name}.", dir=out_root))
+    try:
+        roads = carriageways(recording, config.margin)
+        traj = trajectories(recording, roads)
+        max_speed = max(config.min_lane_speed, 1.5 * float(traj["speed"].max()))
+        write_network(tmp, name, roads, lane_speed=max_speed)
+        (tmp / f"{name}.rou.xml").write_text(_routes_xml(recording, traj, max_speed))
+        step = 1.0 / recording.meta.frame_rate
+        end = float(traj["time"].max()) + step
+        (tmp / f"{name}.sumocfg").write_text(_sumocfg_xml(name, step, end))
+        pq.write_table(pa.Table.from_pandas(traj, preserve_index=False), tmp / TRAJECTORY_FILE)
+        (tmp / SCENARIO_FILE).write_text(json.dumps(_scenario_json(recording, roads, traj, step), indent=2))
+        if final.exists():
+            trash = Path(tempfile.mkdtemp(prefix=f".{name}.old.", dir=out_root))
+            final.rename(trash / name)
+            tmp.rename(final)
+            shutil.rmtree(trash, ignore_errors=True)
+        else:
+            tmp.rename(final)
+    finally:
+        if tmp.exists():
+            shutil.rmtree(tmp, ignore_errors=True)
+    return final, True
+
+
+def _scenario_json(recording: Recording, roads: list[Carriageway], traj: pd.DataFrame, step: float) -> dict:
+    meta = recording.meta
+    notes = []
+    if meta.location_id == 6:
+        notes.append(
+            "location 6: the merging lane of the upper carriageway is modelled as a full-length lane "
+            "(its marking bands are kept; vehicles are placed by moveToXY, so its real extent only "
+            "matters to vehicles driven by SUMO itself)"
+        )
+    return {
+        "name": recording.name,
+        "recording_id": meta.id,
+        "source": {k: str(Path(v).resolve()) for k, v in recording.files.items()},
+        "location_id": meta.location_id,
+        "speed_limit": meta.speed_limit,
+        "frame_rate": meta.frame_rate,
+        "step_length": step,
+        "num_frames": int(traj["frame"].max()),
+        "duration": meta.duration,
+        "num_vehicles": int(len(recording.tracks_meta)),
+        "num_cars": int((recording.tracks_meta["class"] == "Car").sum()),
+        "num_trucks": int((recording.tracks_meta["class"] == "Truck").sum()),
+        "num_rows": int(len(traj)),
+        "lanes": {
+            edge_id(cw.direction): {
+                "direction": cw.direction,
+                "num_lanes": cw.num_lanes,
+                "markings_image_y": [round(float(v), 4) for v in cw.markings],
+                "lane_widths": [round(float(v), 4) for v in cw.lane_widths()],
+                "x_min": cw.x_min,
+                "x_max": cw.x_max,
+            }
+            for cw in roads
+        },
+        "files": {
+            "net": f"{recording.name}.net.xml",
+            "routes": f"{recording.name}.rou.xml",
+            "config": f"{recording.name}.sumocfg",
+            "trajectories": TRAJECTORY_FILE,
+        },
+        "approximations": notes,
+        "hdsumo_version": hdsumo.__version__,
+    }

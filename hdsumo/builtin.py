@@ -1,0 +1,54 @@
+"""The built-in recordings: synthetic highD-format recordings generated on first use into a cache folder.
+
+They stand in for the licensed highD data, so that every command works offline on a fresh machine. The cache
+lives in ``$HDSUMO_CACHE_DIR`` (default ``~/.cache/hdsumo``), one folder per generator version and duration;
+``$HDSUMO_BUILTIN_DURATION`` [s] shortens or lengthens them (default :data:`BUILTIN_DURATION`).
+"""
+
+from __future__ import annotations
+
+import fcntl
+import os
+from collections.abc import Iterable
+from pathlib import Path
+
+from hdsumo.converters.highd import recording_files
+
+BUILTIN_DURATION = 300.0
+"""Length of a built-in recording [s]: short enough to generate in seconds, long enough to train on."""
+
+SYNTH_FORMAT_VERSION = 1
+"""Bump when the generator's output changes, so that stale caches are not reused."""
+
+
+def cache_root() -> Path:
+    return Path(os.environ.get("HDSUMO_CACHE_DIR") or Path.home() / ".cache" / "hdsumo").expanduser()
+
+
+def builtin_duration() -> float:
+    raw = os.environ.get("HDSUMO_BUILTIN_DURATION")
+    if not raw:
+        return BUILTIN_DURATION
+    try:
+        value = float(raw)
+    except ValueError:
+        raise ValueError(f"HDSUMO_BUILTIN_DURATION must be a number of seconds, got {raw!r}") from None
+    if value <= 0:
+        raise ValueError(f"HDSUMO_BUILTIN_DURATION must be positive, got {raw!r}")
+    return value
+
+
+def builtin_data_dir(recording_ids: Iterable[int]) -> Path:
+    """The cache's data folder, with the given built-in recordings generated if they are not there yet."""
+    from hdsumo.synth import synthesize_recording
+
+    duration = builtin_duration()
+    data_dir = cache_root() / f"highd-synth-v{SYNTH_FORMAT_VERSION}-{duration:g}s" / "data"
+    data_dir.mkdir(parents=True, exist_ok=True)
+    # A lock, so that parallel workers asking for the same recording generate it once.
+    with (data_dir / ".lock").open("w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        for rid in recording_ids:
+            if not all(p.is_file() for p in recording_files(data_dir, rid).values()):
+                synthesize_recording(rid, data_dir, duration=duration)
+    return data_dir
