@@ -324,6 +324,13 @@ def _raise_unparsable(path: Path, columns: tuple[str, ...], str_columns: tuple[s
             path, convert_options=pacsv.ConvertOptions(column_types={c: pa.string() for c in columns})
         )
     except pa.ArrowInvalid as raw_err:  # ragged rows and the like
+        with path.open("r", encoding="utf-8-sig") as f:
+            for number, text in enumerate(f, start=1):
+                fields = text.rstrip("\r\n").split(",")
+                if text.strip() and len(fields) != len(columns):
+                    raise HighDFormatError(
+                        path, f"{len(fields)} fields, expected {len(columns)}", line=number
+                    ) from err
         raise HighDFormatError(path, f"not a readable CSV table: {raw_err}") from err
     for name in columns:
         if name in str_columns:
@@ -355,7 +362,10 @@ def _read_recording_meta(path: Path, file_id: int) -> RecordingMeta:
     row = table.iloc[0]
     if int(row["id"]) != file_id:
         raise HighDFormatError(
-            path, f"recording id {int(row['id'])} disagrees with the file names ({file_id:02d}_*.csv)", "id", 2
+            path,
+            f"recording id {int(row['id'])} disagrees with the file names ({file_id:02d}_*.csv)",
+            "id",
+            2,
         )
     if int(row["frameRate"]) <= 0:
         raise HighDFormatError(path, f"frameRate must be positive, got {row['frameRate']}", "frameRate", 2)
@@ -392,9 +402,7 @@ def _validate_tracks_meta(path: Path, tm: pd.DataFrame) -> None:
     cls = tm["class"].to_numpy()
     bad = ~np.isin(cls, VEHICLE_CLASSES)
     if bad.any():
-        raise HighDFormatError(
-            path, f"class {cls[bad][0]!r} is not Car or Truck", "class", _first_line(bad)
-        )
+        raise HighDFormatError(path, f"class {cls[bad][0]!r} is not Car or Truck", "class", _first_line(bad))
     direction = tm["drivingDirection"].to_numpy()
     bad = ~np.isin(direction, (1, 2))
     if bad.any():
@@ -436,7 +444,8 @@ def _validate_tracks(files: dict[str, Path], tracks: pd.DataFrame, tm: pd.DataFr
     if gap.any():
         i = int(np.flatnonzero(gap)[0])
         raise HighDFormatError(
-            path, f"vehicle {vid[i]} jumps from frame {frame[i - 1]} to {frame[i]} (frames must be consecutive)",
+            path, f"vehicle {vid[i]} jumps from frame {frame[i - 1]} to {frame[i]} "
+            "(frames must be consecutive)",
             "frame", _first_line(gap, order),
         )  # fmt: skip
     starts = np.concatenate([[0], np.flatnonzero(~same) + 1])
@@ -447,7 +456,9 @@ def _validate_tracks(files: dict[str, Path], tracks: pd.DataFrame, tm: pd.DataFr
     if unknown.any():
         i = int(np.flatnonzero(unknown)[0])
         line = (order[starts[i]] if order is not None else starts[i]) + 2
-        raise HighDFormatError(path, f"vehicle id {track_ids[i]} is not in {files['tracksMeta'].name}", "id", line)
+        raise HighDFormatError(
+            path, f"vehicle id {track_ids[i]} is not in {files['tracksMeta'].name}", "id", line
+        )
     without = ~np.isin(meta_ids, track_ids)
     if without.any():
         raise HighDFormatError(

@@ -52,7 +52,7 @@ class Carriageway:
         return len(self.markings) - 1
 
     def lane_widths(self) -> np.ndarray:
-        """Width of each lane by SUMO lane index (0 = rightmost in the direction of travel), shape (num_lanes,)."""
+        """Width of each lane by SUMO lane index (0 = rightmost in travel direction), shape (num_lanes,)."""
         widths = np.diff(self.markings)
         # Direction 1 drives towards -x: its right-hand side is the top of the image (smallest y).
         return widths if self.direction == 1 else widths[::-1]
@@ -82,9 +82,7 @@ class Carriageway:
         return x - self.x_min if self.direction == 2 else self.x_max - x
 
 
-def write_network(
-    out_dir: Path, name: str, carriageways: list[Carriageway], lane_speed: float
-) -> Path:
+def write_network(out_dir: Path, name: str, carriageways: list[Carriageway], lane_speed: float) -> Path:
     """Write plain node/edge XML for the carriageways and build ``<name>.net.xml`` with netconvert.
 
     Args:
@@ -117,16 +115,25 @@ def write_network(
     run_sumo_tool(
         "netconvert",
         [
-            "--node-files", str(nod),
-            "--edge-files", str(edg),
-            "--output-file", str(net),
-            "--offset.disable-normalization", "true",
-            "--no-turnarounds", "true",
-            "--no-internal-links", "true",
-            "--geometry.remove", "false",
+            "--node-files",
+            str(nod),
+            "--edge-files",
+            str(edg),
+            "--output-file",
+            str(net),
+            "--offset.disable-normalization",
+            "true",
+            "--no-turnarounds",
+            "true",
+            "--no-internal-links",
+            "true",
+            "--geometry.remove",
+            "false",
             # netconvert writes 2 decimals by default; lane centres must hold to the centimetre.
-            "--precision", "4",
-            "--no-warnings", "true",
+            "--precision",
+            "4",
+            "--no-warnings",
+            "true",
         ],
     )
     return net

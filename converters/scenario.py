@@ -20,7 +20,7 @@ from __future__ import annotations
 import json
 import shutil
 import tempfile
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
@@ -28,10 +28,10 @@ import numpy as np
 import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
-
-import hdsumo
 from hdsumo.converters.highd import Recording, sumo_lane_index
 from hdsumo.converters.network import Carriageway, edge_id, write_network
+
+import hdsumo
 
 TRAJECTORY_FILE = "trajectories.parquet"
 SCENARIO_FILE = "scenario.json"
@@ -79,7 +79,7 @@ def trajectories(recording: Recording, roads: list[Carriageway]) -> pd.DataFrame
     Columns (units): frame, id, time [s] (frame 1 at 0), x, y (front-bumper centre, SUMO frame) [m],
     angle [navigational deg], speed [m/s], lat_speed [m/s, positive to the left of travel],
     acc_lon, acc_lat [m/s^2 along travel / to the left], edge, lane (SUMO index, -1 off the lanes),
-    lane_pos (front bumper along the edge) [m], lane_id (highD), direction, length, width [m].
+    lane_pos (front bumper along the edge) [m], lane_id (highD), direction, class, length, width [m].
     """
     t = recording.tracks
     tm = recording.tracks_meta.set_index("id")
@@ -124,6 +124,7 @@ def trajectories(recording: Recording, roads: list[Carriageway]) -> pd.DataFrame
             "lane_pos": lane_pos,
             "lane_id": t["laneId"].to_numpy().astype(np.int8),
             "direction": direction,
+            "class": pd.Categorical(tm.loc[vid, "class"].to_numpy(), categories=list(VTYPE_DEFAULTS)),
             "length": length,
             "width": width,
         }
@@ -137,7 +138,9 @@ def _routes_xml(recording: Recording, traj: pd.DataFrame, max_speed: float) -> s
     lines = ['<routes xmlns:xsi="http://www.w3.org/2001/XMLSchema-instance">']
     for cls, attrs in VTYPE_DEFAULTS.items():
         extra = " ".join(f"{k}={quoteattr(v)}" for k, v in attrs.items())
-        lines.append(f'    <vType id="{cls}" {extra} maxSpeed="{max_speed:.1f}" minGap="0.5" speedFactor="1"/>')
+        lines.append(
+            f'    <vType id="{cls}" {extra} maxSpeed="{max_speed:.1f}" minGap="0.5" speedFactor="1"/>'
+        )
     for d in (1, 2):
         lines.append(f'    <route id="route_{edge_id(d)}" edges="{edge_id(d)}"/>')
     order = np.lexsort((first.index.to_numpy(), first["time"].to_numpy()))
@@ -150,7 +153,8 @@ def _routes_xml(recording: Recording, traj: pd.DataFrame, max_speed: float) -> s
             f' maxSpeed="{max_speed:.1f}" minGap="0.5" speedFactor="1"/>'
         )
         lines.append(
-            f'    <vehicle id="{vid}" type="{cls}_{vid}" route="route_{row["edge"]}" depart="{row["time"]:.2f}"'
+            f'    <vehicle id="{vid}" type="{cls}_{vid}" route="route_{row["edge"]}"'
+            f' depart="{row["time"]:.2f}"'
             f' departLane="{max(int(row["lane"]), 0)}" departPos="{max(row["lane_pos"], 0.0):.2f}"'
             f' departSpeed="{row["speed"]:.2f}"/>'
         )
@@ -275,3 +279,97 @@ def _scenario_json(recording: Recording, roads: list[Carriageway], traj: pd.Data
         "approximations": notes,
         "hdsumo_version": hdsumo.__version__,
     }
+
+
+# --------------------------------------------------------------------------- reading a scenario folder
+
+
+class ScenarioError(ValueError):
+    """A scenario folder is missing, incomplete or corrupt."""
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A converted scenario, as the replay engine and the environment read it.
+
+    Attributes:
+        folder: the scenario folder.
+        info: the parsed ``scenario.json``.
+        trajectories: see :func:`trajectories`; sorted by (frame, id).
+        frame_offsets: rows of frame f are ``trajectories[frame_offsets[f - 1]:frame_offsets[f]]``,
+            shape (num_frames + 1,).
+    """
+
+    folder: Path
+    info: dict
+    trajectories: pd.DataFrame = field(repr=False)
+    frame_offsets: np.ndarray = field(repr=False)
+
+    @property
+    def name(self) -> str:
+        return str(self.info["name"])
+
+    @property
+    def net_file(self) -> Path:
+        return self.folder / self.info["files"]["net"]
+
+    @property
+    def step_length(self) -> float:
+        return float(self.info["step_length"])
+
+    @property
+    def num_frames(self) -> int:
+        return len(self.frame_offsets) - 1
+
+    def frame_slice(self, frame: int) -> slice:
+        """Rows of ``trajectories`` at a frame (1-based); empty outside the recording."""
+        if not 1 <= frame <= self.num_frames:
+            return slice(0, 0)
+        return slice(int(self.frame_offsets[frame - 1]), int(self.frame_offsets[frame]))
+
+
+def resolve_scenario(name_or_path: str | Path, root: Path | str = "sumo_nets") -> Path:
+    """Scenario folder of ``track_07``/``07``/``7`` under ``root``, or an explicit folder path."""
+    from hdsumo.converters.highd import parse_recording_id
+
+    path = Path(name_or_path)
+    if path.is_dir():
+        return path
+    try:
+        return scenario_dir(Path(root), parse_recording_id(str(name_or_path)))
+    except ValueError:
+        raise ScenarioError(f"{name_or_path}: neither a scenario folder nor a recording id") from None
+
+
+def load_scenario(name_or_path: str | Path, root: Path | str = "sumo_nets") -> Scenario:
+    """Read a scenario folder written by :func:`convert_recording`.
+
+    Raises:
+        ScenarioError: the folder or one of its files is missing or unreadable.
+    """
+    folder = resolve_scenario(name_or_path, root)
+    if not folder.is_dir():
+        raise ScenarioError(f"{folder}: no such scenario folder (run `hdsumo convert {folder.name}` first)")
+    info_file = folder / SCENARIO_FILE
+    try:
+        info = json.loads(info_file.read_text())
+        files = info["files"]
+    except (OSError, ValueError, KeyError) as err:
+        raise ScenarioError(
+            f"{info_file}: missing or corrupt ({err}); re-run `hdsumo convert --force`"
+        ) from None
+    for key in ("net", "trajectories"):
+        if not (folder / files[key]).is_file():
+            raise ScenarioError(f"{folder / files[key]}: file missing; re-run `hdsumo convert --force`")
+    try:
+        traj = pq.read_table(folder / files["trajectories"]).to_pandas()
+    except (OSError, pa.ArrowException) as err:
+        raise ScenarioError(f"{folder / files['trajectories']}: unreadable ({err})") from None
+    expected = {"frame", "id", "x", "y", "angle", "speed", "edge", "lane", "lane_pos", "direction", "length"}
+    if not expected <= set(traj.columns):
+        missing = ", ".join(sorted(expected - set(traj.columns)))
+        raise ScenarioError(f"{folder / files['trajectories']}: missing column(s) {missing}")
+    frames = traj["frame"].to_numpy()
+    num_frames = int(frames.max())
+    offsets = np.searchsorted(frames, np.arange(1, num_frames + 2), side="left")
+    return Scenario(folder=folder, info=info, trajectories=traj, frame_offsets=offsets)

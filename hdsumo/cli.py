@@ -3,7 +3,6 @@ follow as they are built)."""
 
 from __future__ import annotations
 
-import sys
 import time
 from pathlib import Path
 from typing import Annotated
@@ -67,14 +66,16 @@ def synth(
     recordings: Annotated[
         str, typer.Option("--recordings", "-r", help="Recording ids, e.g. 7, track_07, 1-60 or 1-3,7.")
     ] = "1-60",
-    out_dir: Annotated[Path, typer.Option("--out", "-o", help="Folder that receives the NN_*.csv files.")] = Path(
-        "data/highd-synth"
-    ),
+    out_dir: Annotated[
+        Path, typer.Option("--out", "-o", help="Folder that receives the NN_*.csv files.")
+    ] = Path("data/highd-synth"),
     duration: Annotated[
         float | None,
         typer.Option(help="Length of each recording in seconds. Default: full length (17 min).", min=1.0),
     ] = None,
-    seed: Annotated[int | None, typer.Option(help="Random seed. Default: derived from each recording id.")] = None,
+    seed: Annotated[
+        int | None, typer.Option(help="Random seed. Default: derived from each recording id.")
+    ] = None,
 ) -> None:
     """Write synthetic recordings in the exact highD format, with SUMO driving the traffic.
 
@@ -94,7 +95,9 @@ def synth(
             progress.update(task, description=f"synth {rid:02d}")
             t0 = time.perf_counter()
             files = synthesize_recording(rid, out_dir, duration=duration, seed=seed)
-            progress.console.print(f"{files['tracks'].name} ... {time.perf_counter() - t0:.1f} s", highlight=False)
+            progress.console.print(
+                f"{files['tracks'].name} ... {time.perf_counter() - t0:.1f} s", highlight=False
+            )
             progress.advance(task)
     out.print(f"wrote {len(ids)} recording(s) to {out_dir}")
 
@@ -118,9 +121,9 @@ def convert(
         typer.Argument(help="Recording(s) to convert: track_07, 07, 7, a range 1-15 or a list 1,3,5-7."),
     ] = None,
     highd_dir: HighdDir = None,
-    out_dir: Annotated[Path, typer.Option("--out", "-o", help="Parent folder of the scenario folders.")] = Path(
-        "sumo_nets"
-    ),
+    out_dir: Annotated[
+        Path, typer.Option("--out", "-o", help="Parent folder of the scenario folders.")
+    ] = Path("sumo_nets"),
     all_recordings: Annotated[
         bool, typer.Option("--all", help="Convert every recording of the highD folder.")
     ] = False,

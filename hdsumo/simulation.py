@@ -45,7 +45,9 @@ def run_sumo_tool(name: str, args: list[str], cwd: Path | None = None) -> subpro
         [str(sumo_binary(name)), *args], cwd=cwd, env=env, capture_output=True, text=True, check=False
     )
     if proc.returncode != 0:
-        raise SumoError(f"{name} failed (exit {proc.returncode}):\n{proc.stderr.strip() or proc.stdout.strip()}")
+        raise SumoError(
+            f"{name} failed (exit {proc.returncode}):\n{proc.stderr.strip() or proc.stdout.strip()}"
+        )
     return proc
 
 

@@ -1,0 +1,3 @@
+from hdsumo.cli import app
+
+app(prog_name="hdsumo")

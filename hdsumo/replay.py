@@ -1,0 +1,236 @@
+"""Log replay: every recorded vehicle forced along its recorded trajectory inside SUMO.
+
+Each vehicle is added at its first frame (its own length and width, its recorded speed, speed mode 0 and
+lane-change mode 0, so SUMO's models never intervene), placed every step with ``moveToXY(keepRoute=2)`` at its
+recorded front bumper and heading, given its recorded speed with ``setSpeed`` (otherwise SUMO reports the
+moved distance over the step, which carries the 1 cm rounding of highD positions as ±0.3 m/s of noise), and
+removed after its last frame. SUMO steps at 1/frameRate, so frame f is shown at time (f - 1)/frameRate.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Collection
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from hdsumo.converters.network import edge_id
+from hdsumo.converters.scenario import Scenario
+from hdsumo.simulation import SumoSimulation
+
+VEHICLE_TYPES = {"Car": "passenger", "Truck": "truck"}
+
+
+@dataclass
+class VehicleStates:
+    """Vehicle states read back from SUMO after a step; arrays of shape (num_vehicles,), sorted by id.
+
+    Attributes:
+        ids: recorded vehicle ids.
+        x, y: front-bumper centre in SUMO's frame [m].
+        angle: heading [navigational deg].
+        speed: [m/s].
+        lane: SUMO lane index.
+    """
+
+    ids: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    angle: np.ndarray
+    speed: np.ndarray
+    lane: np.ndarray
+
+
+@dataclass
+class ReplayStats:
+    """What SUMO reported during a replay."""
+
+    frames: int = 0
+    collisions: list[tuple[float, str, str]] = field(default_factory=list)  # (time, collider, victim)
+    teleports: int = 0
+    wall_seconds: float = 0.0
+
+
+class Replay:
+    """Replays a scenario in SUMO, one frame per step.
+
+    Args:
+        scenario: from :func:`hdsumo.converters.scenario.load_scenario`.
+        directions: driving directions to replay (1, 2 or both); the other carriageway stays empty.
+        exclude: recorded ids not to replay (e.g. the vehicle an ego policy drives).
+        gui: run sumo-gui through TraCI instead of headless libsumo.
+        sumo_args: extra SUMO options (e.g. ``["--fcd-output", "fcd.xml"]``).
+    """
+
+    def __init__(
+        self,
+        scenario: Scenario,
+        directions: Collection[int] = (1, 2),
+        exclude: Collection[int] = (),
+        gui: bool = False,
+        sumo_args: Collection[str] = (),
+    ) -> None:
+        self.scenario = scenario
+        self.directions = tuple(sorted(set(directions)))
+        self.exclude = {int(v) for v in exclude}
+        self.sim = SumoSimulation(self._sumo_args(list(sumo_args)), gui=gui)
+        self.frame = 0
+        self.stats = ReplayStats()
+        self._present: set[int] = set()
+        traj = scenario.trajectories
+        # Columns as numpy once: the hot loop slices them per frame.
+        self._cols = {c: traj[c].to_numpy() for c in ("id", "x", "y", "angle", "speed", "lane", "lane_pos",
+                                                       "direction", "length", "width")}  # fmt: skip
+        self._edge = np.array([edge_id(1), edge_id(2)])[traj["direction"].to_numpy() - 1]
+        self._vtype = dict(zip(traj["id"].to_numpy().tolist(), traj["class"].astype(str), strict=True))
+
+    def _sumo_args(self, extra: list[str]) -> list[str]:
+        return [
+            "-n", str(self.scenario.net_file),
+            "--step-length", f"{self.scenario.step_length:g}",
+            "--collision.action", "warn",
+            "--collision.mingap-factor", "0",
+            "--collision.check-junctions", "true",
+            "--time-to-teleport", "-1",
+            "--no-step-log", "true",
+            "--no-warnings", "true",
+            *extra,
+        ]  # fmt: skip
+
+    # ------------------------------------------------------------------ lifecycle
+
+    def start(self, frame: int = 1) -> None:
+        """Start SUMO so that the next :meth:`step` shows ``frame``; vehicles present then appear in place."""
+        if self.sim.running:
+            self.close()
+        begin = (frame - 1) * self.scenario.step_length
+        self.sim.args = [*self.sim.args, "--begin", f"{begin:.6f}"]
+        self.sim.start()
+        self.sim.args = self.sim.args[:-2]
+        api = self.sim.api
+        for d in (1, 2):
+            api.route.add(f"route_{edge_id(d)}", [edge_id(d)])
+        for name, vclass in VEHICLE_TYPES.items():
+            api.vehicletype.copy("DEFAULT_VEHTYPE", name)
+            api.vehicletype.setVehicleClass(name, vclass)
+            api.vehicletype.setMaxSpeed(name, 100.0)
+        self.frame = frame - 1
+        self._present = set()
+        self.stats = ReplayStats()
+
+    def close(self) -> None:
+        self.sim.close()
+        self._present = set()
+
+    def __enter__(self) -> Replay:
+        if not self.sim.running:
+            self.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    # ------------------------------------------------------------------ stepping
+
+    def _rows(self, frame: int) -> np.ndarray:
+        sl = self.scenario.frame_slice(frame)
+        rows = np.arange(sl.start, sl.stop)
+        if len(self.directions) == 1:
+            rows = rows[self._cols["direction"][rows] == self.directions[0]]
+        if self.exclude:
+            rows = rows[~np.isin(self._cols["id"][rows], list(self.exclude))]
+        return rows
+
+    def step(self) -> None:
+        """Advance SUMO by one frame with every replayed vehicle at its recorded state."""
+        t0 = time.perf_counter()
+        api = self.sim.api
+        vehicle = api.vehicle
+        frame = self.frame + 1
+        rows = self._rows(frame)
+        c = self._cols
+        ids = c["id"][rows]
+        now = set(ids.tolist())
+        for vid in self._present - now:
+            vehicle.remove(str(vid))
+        for i, vid in zip(rows, ids.tolist(), strict=True):
+            sid = str(vid)
+            if vid not in self._present:
+                vehicle.add(
+                    sid, f"route_{self._edge[i]}", typeID=self._vtype[vid], depart="now",
+                    departLane=str(max(int(c["lane"][i]), 0)), departPos=f"{max(c['lane_pos'][i], 0.0):.3f}",
+                    departSpeed=f"{c['speed'][i]:.3f}",
+                )  # fmt: skip
+                vehicle.setLength(sid, float(c["length"][i]))
+                vehicle.setWidth(sid, float(c["width"][i]))
+                vehicle.setSpeedMode(sid, 0)
+                vehicle.setLaneChangeMode(sid, 0)
+            vehicle.moveToXY(sid, self._edge[i], int(c["lane"][i]), float(c["x"][i]), float(c["y"][i]),
+                             float(c["angle"][i]), keepRoute=2)  # fmt: skip
+            vehicle.setSpeed(sid, float(c["speed"][i]))
+        self._present = now
+        self.sim.step()
+        self.frame = frame
+        self.stats.frames += 1
+        for col in api.simulation.getCollisions():
+            self.stats.collisions.append((self.sim.time, col.collider, col.victim))
+        self.stats.teleports += api.simulation.getStartingTeleportNumber()
+        self.stats.wall_seconds += time.perf_counter() - t0
+
+    def run(self, end_frame: int | None = None) -> ReplayStats:
+        """Step until ``end_frame`` (default: the recording's last frame)."""
+        end = self.scenario.num_frames if end_frame is None else min(end_frame, self.scenario.num_frames)
+        while self.frame < end:
+            self.step()
+        return self.stats
+
+    @property
+    def present(self) -> np.ndarray:
+        """Recorded ids of the vehicles in SUMO now, sorted."""
+        return np.array(sorted(self._present), dtype=np.int64)
+
+    def read_states(self) -> VehicleStates:
+        """Vehicle states as SUMO holds them now, vectorised over the present vehicles."""
+        vehicle = self.sim.api.vehicle
+        ids = self.present
+        pos = np.array([vehicle.getPosition(str(v)) for v in ids], dtype=float).reshape(-1, 2)
+        return VehicleStates(
+            ids=ids,
+            x=pos[:, 0],
+            y=pos[:, 1],
+            angle=np.array([vehicle.getAngle(str(v)) for v in ids], dtype=float),
+            speed=np.array([vehicle.getSpeed(str(v)) for v in ids], dtype=float),
+            lane=np.array([vehicle.getLaneIndex(str(v)) for v in ids], dtype=np.int64),
+        )
+
+    def recorded_states(self, frame: int | None = None) -> VehicleStates:
+        """The recorded states of a frame (default: the one shown now), in the same layout."""
+        rows = self._rows(self.frame if frame is None else frame)
+        order = np.argsort(self._cols["id"][rows], kind="stable")
+        rows = rows[order]
+        c = self._cols
+        return VehicleStates(
+            ids=c["id"][rows].astype(np.int64), x=c["x"][rows], y=c["y"][rows], angle=c["angle"][rows],
+            speed=c["speed"][rows], lane=c["lane"][rows].astype(np.int64),
+        )  # fmt: skip
+
+
+def replay_scenario(
+    folder: Path | str, gui: bool = False, begin: float | None = None, end: float | None = None,
+    sumo_args: Collection[str] = (),
+) -> ReplayStats:  # fmt: skip
+    """Replay a scenario folder headless (or in sumo-gui) from ``begin`` to ``end`` seconds."""
+    from hdsumo.converters.scenario import load_scenario
+
+    scenario = load_scenario(folder)
+    fps = 1.0 / scenario.step_length
+    first = 1 if begin is None else max(1, int(round(begin * fps)) + 1)
+    last = None if end is None else int(round(end * fps)) + 1
+    replay = Replay(scenario, gui=gui, sumo_args=sumo_args)
+    replay.start(first)
+    try:
+        return replay.run(last)
+    finally:
+        replay.close()

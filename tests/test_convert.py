@@ -1,0 +1,187 @@
+"""`hdsumo convert`: network geometry, lane mapping, moveToXY placement, .sumocfg, and the CLI contract."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+import sumolib
+from conftest import first_recording_with
+from hdsumo.converters.highd import load_recording
+from hdsumo.converters.scenario import SCENARIO_FILE, TRAJECTORY_FILE, convert_recording
+
+from hdsumo.simulation import SumoSimulation, run_sumo_tool
+
+
+@pytest.fixture(scope="module")
+def scenarios(highd_dir: Path, tmp_path_factory: pytest.TempPathFactory) -> dict[int, Path]:
+    out = tmp_path_factory.mktemp("nets")
+    return {
+        rid: convert_recording(load_recording(highd_dir, rid), out)[0]
+        for rid in sorted({7, first_recording_with(2)})
+    }
+
+
+def _net(folder: Path) -> sumolib.net.Net:
+    return sumolib.net.readNet(str(folder / f"{folder.name}.net.xml"))
+
+
+@pytest.mark.parametrize("lanes", [3, 2])
+def test_lane_centres_on_marking_midpoints(scenarios, highd_dir: Path, lanes: int) -> None:
+    rid = 7 if lanes == 3 else first_recording_with(2)
+    rec = load_recording(highd_dir, rid)
+    net = _net(scenarios[rid])
+    for direction in (1, 2):
+        markings = rec.meta.markings(direction)
+        mids = -(markings[:-1] + markings[1:]) / 2  # SUMO y of each band's middle, top of the image first
+        widths = np.diff(markings)
+        edge = net.getEdge(f"dir{direction}")
+        assert edge.getLaneNumber() == lanes
+        for lane in edge.getLanes():
+            shape = np.array(lane.getShape())
+            # SUMO index 0 is the rightmost lane: the top band for direction 1, the bottom one for 2.
+            band = lane.getIndex() if direction == 1 else lanes - 1 - lane.getIndex()
+            assert np.abs(shape[:, 1] - mids[band]).max() < 0.01
+            assert abs(lane.getWidth() - widths[band]) < 0.01
+            heading = shape[-1, 0] - shape[0, 0]
+            assert (heading > 0) == (direction == 2)
+
+
+def test_trajectory_lanes_match_highd_lane_ids(scenarios) -> None:
+    for folder in scenarios.values():
+        traj = pd.read_parquet(folder / TRAJECTORY_FILE)
+        net = _net(folder)
+        on_lane = traj[traj["lane"] >= 0]
+        assert len(on_lane) > 0.99 * len(traj)
+        for (edge, lane), rows in on_lane.groupby(["edge", "lane"], observed=True):
+            sumo_lane = net.getEdge(edge).getLane(int(lane))
+            centre_y = sumo_lane.getShape()[0][1]
+            # the recorded box centre (front bumper minus half a length) lies on that lane
+            heading = np.radians(90 - rows["angle"].to_numpy())
+            cy = rows["y"].to_numpy() - np.sin(heading) * rows["length"].to_numpy() / 2
+            assert np.all(np.abs(cy - centre_y) <= sumo_lane.getWidth() / 2 + 1e-6), (edge, lane)
+        # one highD laneId per SUMO lane of each edge
+        pairs = on_lane.groupby(["edge", "lane"], observed=True)["lane_id"].nunique()
+        assert (pairs == 1).all()
+
+
+def test_move_to_xy_reads_back_within_a_centimetre(scenarios) -> None:
+    folder = scenarios[7]
+    traj = pd.read_parquet(folder / TRAJECTORY_FILE)
+    rows = traj[traj["lane"] >= 0].sample(n=60, random_state=0)
+    args = ["-n", str(folder / "track_07.net.xml"), "--step-length", "0.04", "--no-step-log", "true"]
+    with SumoSimulation(args) as sim:
+        api = sim.api
+        for d in (1, 2):
+            api.route.add(f"r{d}", [f"dir{d}"])
+        for i, r in enumerate(rows.itertuples()):
+            vid = f"v{i}"
+            api.vehicle.add(vid, f"r{r.direction}", typeID="DEFAULT_VEHTYPE", departSpeed="0")
+            api.vehicle.setLength(vid, r.length)
+            api.vehicle.setWidth(vid, r.width)
+            api.vehicle.moveToXY(vid, r.edge, int(r.lane), r.x, r.y, r.angle, keepRoute=2)
+        sim.step()
+        for i, r in enumerate(rows.itertuples()):
+            vid = f"v{i}"
+            x, y = api.vehicle.getPosition(vid)
+            assert np.hypot(x - r.x, y - r.y) < 0.01, (r, x, y)
+            assert api.vehicle.getRoadID(vid) == r.edge
+            assert api.vehicle.getLaneIndex(vid) == r.lane
+            assert abs((api.vehicle.getAngle(vid) - r.angle + 180) % 360 - 180) < 0.01
+
+
+def test_sumocfg_runs_headless(scenarios) -> None:
+    folder = scenarios[7]
+    cfg = (folder / "track_07.sumocfg").read_text()
+    for option in ('step-length value="0.04"', 'collision.action value="warn"',
+                   'collision.mingap-factor value="0"', 'time-to-teleport value="-1"'):  # fmt: skip
+        assert option in cfg
+    proc = run_sumo_tool(
+        "sumo", ["-c", str(folder / "track_07.sumocfg"), "--duration-log.statistics", "true"]
+    )
+    assert "Error" not in proc.stderr
+    info = json.loads((folder / SCENARIO_FILE).read_text())
+    inserted = [line for line in proc.stdout.splitlines() if "Inserted:" in line]
+    assert inserted and int(inserted[0].split("Inserted:")[1].split()[0]) == info["num_vehicles"]
+
+
+def test_routes_carry_each_vehicle(scenarios, highd_dir: Path) -> None:
+    folder = scenarios[7]
+    rec = load_recording(highd_dir, 7)
+    vehicles = {v.id: v for v in sumolib.xml.parse(str(folder / "track_07.rou.xml"), "vehicle")}
+    vtypes = {t.id: t for t in sumolib.xml.parse(str(folder / "track_07.rou.xml"), "vType")}
+    assert {"Car", "Truck"} <= set(vtypes)
+    assert len(vehicles) == len(rec.tracks_meta)
+    first = rec.tracks.groupby("id").first()
+    for row in rec.tracks_meta.itertuples():
+        veh = vehicles[str(row.id)]
+        vt = vtypes[veh.type]
+        assert float(vt.length) == pytest.approx(row.width, abs=0.01)
+        assert float(vt.width) == pytest.approx(row.height, abs=0.01)
+        assert float(veh.depart) == pytest.approx((row.initialFrame - 1) / 25, abs=1e-6)
+        speed = np.hypot(first.at[row.id, "xVelocity"], first.at[row.id, "yVelocity"])
+        assert float(veh.departSpeed) == pytest.approx(speed, abs=0.01)
+
+
+def test_scenario_json(scenarios) -> None:
+    info = json.loads((scenarios[7] / SCENARIO_FILE).read_text())
+    assert info["recording_id"] == 7 and info["frame_rate"] == 25 and info["step_length"] == 0.04
+    assert info["lanes"]["dir1"]["num_lanes"] == 3 and info["lanes"]["dir2"]["num_lanes"] == 3
+    assert info["hdsumo_version"]
+    assert Path(info["source"]["tracks"]).name == "07_tracks.csv"
+
+
+def _hdsumo(*args: str, cwd: Path, env: dict | None = None) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "hdsumo", *args], cwd=cwd, capture_output=True, text=True,
+        env={**os.environ, **(env or {})}, check=False,
+    )  # fmt: skip
+
+
+def test_cli_convert_is_idempotent_and_forceable(highd_dir: Path, tmp_path: Path) -> None:
+    first = _hdsumo("convert", "track_07", "--highd-dir", str(highd_dir), cwd=tmp_path)
+    assert first.returncode == 0, first.stderr
+    folder = tmp_path / "sumo_nets" / "track_07"
+    net = (folder / "track_07.net.xml").read_bytes()
+    stamp = (folder / TRAJECTORY_FILE).stat().st_mtime_ns
+    again = _hdsumo("convert", "7", "--highd-dir", str(highd_dir), cwd=tmp_path)
+    assert again.returncode == 0 and "exists, kept" in again.stderr
+    assert (folder / TRAJECTORY_FILE).stat().st_mtime_ns == stamp
+    forced = _hdsumo("convert", "07", "--highd-dir", str(highd_dir), "--force", cwd=tmp_path)
+    assert forced.returncode == 0, forced.stderr
+    assert (folder / "track_07.net.xml").read_bytes() == net
+    assert sorted(p.name for p in (tmp_path / "sumo_nets").iterdir()) == ["track_07"]
+
+
+def test_cli_bad_recording_writes_nothing(recording_copy, tmp_path: Path) -> None:
+    folder, files = recording_copy()
+    text = files["tracks"].read_text().splitlines()
+    text[7] = text[7].replace(",", ",oops,", 1)  # a ragged row with a non-number
+    files["tracks"].write_text("\n".join(text) + "\n")
+    out = tmp_path / "nets"
+    proc = _hdsumo("convert", "7", "--highd-dir", str(folder), "--out", str(out), cwd=tmp_path)
+    assert proc.returncode == 2
+    assert "07_tracks.csv" in proc.stderr and "Traceback" not in proc.stderr
+    assert not out.exists() or not any(out.iterdir())
+
+
+def test_cli_unknown_recording(highd_dir: Path, tmp_path: Path) -> None:
+    proc = _hdsumo(
+        "convert", "track_42", "--highd-dir", str(highd_dir), "--out", str(tmp_path / "o"), cwd=tmp_path
+    )
+    assert proc.returncode == 2 and "42_recordingMeta.csv" in proc.stderr and "file missing" in proc.stderr
+    proc = _hdsumo("convert", "seven", cwd=tmp_path)
+    assert proc.returncode == 2 and "not a recording id" in proc.stderr
+
+
+def test_cli_built_in_default(tmp_path: Path) -> None:
+    proc = _hdsumo("convert", "track_07", "--out", str(tmp_path / "nets"), cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert "built-in recording 07" in proc.stderr
+    assert (tmp_path / "nets" / "track_07" / TRAJECTORY_FILE).is_file()
