@@ -21,6 +21,9 @@ from hdsumo.converters.scenario import Scenario
 from hdsumo.simulation import SumoSimulation
 
 VEHICLE_TYPES = {"Car": "passenger", "Truck": "truck"}
+# libsumo.constants values, spelled out so that importing this module does not import libsumo.
+_VAR_SPEED, _VAR_POSITION, _VAR_ANGLE, _VAR_LANE_INDEX = 0x40, 0x42, 0x43, 0x52
+SUBSCRIBED = (_VAR_POSITION, _VAR_ANGLE, _VAR_SPEED, _VAR_LANE_INDEX)
 
 
 @dataclass
@@ -81,23 +84,42 @@ class Replay:
         self._present: set[int] = set()
         traj = scenario.trajectories
         # Columns as numpy once: the hot loop slices them per frame.
-        self._cols = {c: traj[c].to_numpy() for c in ("id", "x", "y", "angle", "speed", "lane", "lane_pos",
-                                                       "direction", "length", "width")}  # fmt: skip
+        self._cols = {
+            c: traj[c].to_numpy()
+            for c in ("id", "x", "y", "angle", "speed", "lane", "lane_pos", "direction", "length", "width")
+        }
         self._edge = np.array([edge_id(1), edge_id(2)])[traj["direction"].to_numpy() - 1]
+        self._size = {
+            vid: (ln, w)
+            for vid, ln, w in zip(
+                traj["id"].to_numpy().tolist(),
+                traj["length"].to_numpy(),
+                traj["width"].to_numpy(),
+                strict=True,
+            )
+        }
         self._vtype = dict(zip(traj["id"].to_numpy().tolist(), traj["class"].astype(str), strict=True))
 
     def _sumo_args(self, extra: list[str]) -> list[str]:
         return [
-            "-n", str(self.scenario.net_file),
-            "--step-length", f"{self.scenario.step_length:g}",
-            "--collision.action", "warn",
-            "--collision.mingap-factor", "0",
-            "--collision.check-junctions", "true",
-            "--time-to-teleport", "-1",
-            "--no-step-log", "true",
-            "--no-warnings", "true",
+            "-n",
+            str(self.scenario.net_file),
+            "--step-length",
+            f"{self.scenario.step_length:g}",
+            "--collision.action",
+            "warn",
+            "--collision.mingap-factor",
+            "0",
+            "--collision.check-junctions",
+            "true",
+            "--time-to-teleport",
+            "-1",
+            "--no-step-log",
+            "true",
+            "--no-warnings",
+            "true",
             *extra,
-        ]  # fmt: skip
+        ]
 
     # ------------------------------------------------------------------ lifecycle
 
@@ -119,6 +141,23 @@ class Replay:
         self.frame = frame - 1
         self._present = set()
         self.stats = ReplayStats()
+
+    def jump(
+        self, frame: int, directions: Collection[int] | None = None, exclude: Collection[int] = ()
+    ) -> None:
+        """Remove every replayed vehicle, without restarting SUMO, so that the next step shows ``frame``.
+
+        SUMO's clock keeps running forward; only the replayed frame jumps.
+        """
+        vehicle = self.sim.api.vehicle
+        for vid in self._present:
+            vehicle.unsubscribe(str(vid))
+            vehicle.remove(str(vid))
+        self._present = set()
+        if directions is not None:
+            self.directions = tuple(sorted(set(directions)))
+        self.exclude = {int(v) for v in exclude}
+        self.frame = frame - 1
 
     def close(self) -> None:
         self.sim.close()
@@ -154,21 +193,34 @@ class Replay:
         ids = c["id"][rows]
         now = set(ids.tolist())
         for vid in self._present - now:
+            vehicle.unsubscribe(str(vid))
             vehicle.remove(str(vid))
         for i, vid in zip(rows, ids.tolist(), strict=True):
             sid = str(vid)
             if vid not in self._present:
                 vehicle.add(
-                    sid, f"route_{self._edge[i]}", typeID=self._vtype[vid], depart="now",
-                    departLane=str(max(int(c["lane"][i]), 0)), departPos=f"{max(c['lane_pos'][i], 0.0):.3f}",
+                    sid,
+                    f"route_{self._edge[i]}",
+                    typeID=self._vtype[vid],
+                    depart="now",
+                    departLane=str(max(int(c["lane"][i]), 0)),
+                    departPos=f"{max(c['lane_pos'][i], 0.0):.3f}",
                     departSpeed=f"{c['speed'][i]:.3f}",
-                )  # fmt: skip
+                )
                 vehicle.setLength(sid, float(c["length"][i]))
                 vehicle.setWidth(sid, float(c["width"][i]))
                 vehicle.setSpeedMode(sid, 0)
                 vehicle.setLaneChangeMode(sid, 0)
-            vehicle.moveToXY(sid, self._edge[i], int(c["lane"][i]), float(c["x"][i]), float(c["y"][i]),
-                             float(c["angle"][i]), keepRoute=2)  # fmt: skip
+                vehicle.subscribe(sid, SUBSCRIBED)
+            vehicle.moveToXY(
+                sid,
+                self._edge[i],
+                int(c["lane"][i]),
+                float(c["x"][i]),
+                float(c["y"][i]),
+                float(c["angle"][i]),
+                keepRoute=2,
+            )
             vehicle.setSpeed(sid, float(c["speed"][i]))
         self._present = now
         self.sim.step()
@@ -193,17 +245,23 @@ class Replay:
 
     def read_states(self) -> VehicleStates:
         """Vehicle states as SUMO holds them now, vectorised over the present vehicles."""
-        vehicle = self.sim.api.vehicle
+        results = self.sim.api.vehicle.getAllSubscriptionResults()
         ids = self.present
-        pos = np.array([vehicle.getPosition(str(v)) for v in ids], dtype=float).reshape(-1, 2)
+        values = [results[str(v)] for v in ids]
+        pos = np.array([r[_VAR_POSITION] for r in values], dtype=float).reshape(-1, 2)
         return VehicleStates(
             ids=ids,
             x=pos[:, 0],
             y=pos[:, 1],
-            angle=np.array([vehicle.getAngle(str(v)) for v in ids], dtype=float),
-            speed=np.array([vehicle.getSpeed(str(v)) for v in ids], dtype=float),
-            lane=np.array([vehicle.getLaneIndex(str(v)) for v in ids], dtype=np.int64),
+            angle=np.array([r[_VAR_ANGLE] for r in values], dtype=float),
+            speed=np.array([r[_VAR_SPEED] for r in values], dtype=float),
+            lane=np.array([r[_VAR_LANE_INDEX] for r in values], dtype=np.int64),
         )
+
+    def sizes(self, ids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Lengths and widths [m] of recorded vehicles, shape (len(ids),) each."""
+        pairs = np.array([self._size[int(v)] for v in ids], dtype=float).reshape(-1, 2)
+        return pairs[:, 0], pairs[:, 1]
 
     def recorded_states(self, frame: int | None = None) -> VehicleStates:
         """The recorded states of a frame (default: the one shown now), in the same layout."""
@@ -212,15 +270,22 @@ class Replay:
         rows = rows[order]
         c = self._cols
         return VehicleStates(
-            ids=c["id"][rows].astype(np.int64), x=c["x"][rows], y=c["y"][rows], angle=c["angle"][rows],
-            speed=c["speed"][rows], lane=c["lane"][rows].astype(np.int64),
-        )  # fmt: skip
+            ids=c["id"][rows].astype(np.int64),
+            x=c["x"][rows],
+            y=c["y"][rows],
+            angle=c["angle"][rows],
+            speed=c["speed"][rows],
+            lane=c["lane"][rows].astype(np.int64),
+        )
 
 
 def replay_scenario(
-    folder: Path | str, gui: bool = False, begin: float | None = None, end: float | None = None,
+    folder: Path | str,
+    gui: bool = False,
+    begin: float | None = None,
+    end: float | None = None,
     sumo_args: Collection[str] = (),
-) -> ReplayStats:  # fmt: skip
+) -> ReplayStats:
     """Replay a scenario folder headless (or in sumo-gui) from ``begin`` to ``end`` seconds."""
     from hdsumo.converters.scenario import load_scenario
 

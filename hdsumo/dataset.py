@@ -1,0 +1,206 @@
+"""Expert state-action pairs from recordings, computed with the environment's own observation function.
+
+For every recorded vehicle and every decision step (every ``frames_per_action`` frames from its first
+frame, while a whole interval remains), the observation is :func:`hdsumo.observation.observe` of the
+recorded snapshot of its carriageway, and the action is the mean acceleration over the interval,
+``(v(f + k) - v(f)) / (k dt)`` along and across the road [m/s^2] — the accelerations that take the
+environment's point-mass ego from one recorded velocity to the next.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Iterable
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+import hdsumo
+from hdsumo.converters.scenario import Scenario, load_scenario
+from hdsumo.geometry import Road
+from hdsumo.observation import ObservationConfig, Snapshot, feature_names, observe
+
+
+@dataclass(frozen=True)
+class DatasetConfig:
+    frames_per_action: int = 5  # [frames], as the environment's
+    observation: ObservationConfig = field(default_factory=ObservationConfig)
+
+    def __post_init__(self) -> None:
+        if self.frames_per_action < 1:
+            raise ValueError(f"frames_per_action must be >= 1, got {self.frames_per_action}")
+
+
+@dataclass
+class ExpertDataset:
+    """State-action pairs; arrays share their first dimension M (one row per vehicle and decision step).
+
+    Attributes:
+        obs: (M, OBS_DIM) float32, raw units (see :mod:`hdsumo.observation`).
+        actions: (M, 2) float32, (a_lon, a_lat) [m/s^2].
+        episode_starts: (M,) bool, True at each vehicle's first decision step.
+        recording: (M,) int16 recording ids; vehicle: (M,) int32 ids; frame: (M,) int32.
+        obs_mean, obs_std: (OBS_DIM,) normalisation statistics (std floored at 1e-6).
+    """
+
+    obs: np.ndarray
+    actions: np.ndarray
+    episode_starts: np.ndarray
+    recording: np.ndarray
+    vehicle: np.ndarray
+    frame: np.ndarray
+    obs_mean: np.ndarray
+    obs_std: np.ndarray
+    config: DatasetConfig = field(default_factory=DatasetConfig)
+
+    def __len__(self) -> int:
+        return len(self.obs)
+
+    def save(self, path: Path | str) -> Path:
+        """Write ``path`` (.npz) and, beside it, ``<path>.json`` with config and feature names."""
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        arrays = {
+            k: getattr(self, k)
+            for k in (
+                "obs",
+                "actions",
+                "episode_starts",
+                "recording",
+                "vehicle",
+                "frame",
+                "obs_mean",
+                "obs_std",
+            )
+        }
+        tmp = path.with_name(path.name + ".tmp.npz")
+        np.savez_compressed(tmp, **arrays)
+        tmp.replace(path)
+        meta = {
+            "config": asdict(self.config),
+            "features": feature_names(),
+            "size": len(self),
+            "recordings": sorted({int(r) for r in np.unique(self.recording)}),
+            "hdsumo_version": hdsumo.__version__,
+        }
+        path.with_suffix(".json").write_text(json.dumps(meta, indent=2))
+        return path
+
+    @classmethod
+    def load(cls, path: Path | str) -> ExpertDataset:
+        path = Path(path)
+        with np.load(path) as z:
+            arrays = {k: z[k] for k in z.files}
+        meta = json.loads(path.with_suffix(".json").read_text())
+        cfg = meta["config"]
+        config = DatasetConfig(cfg["frames_per_action"], ObservationConfig(**cfg["observation"]))
+        return cls(**arrays, config=config)
+
+
+def road_of(scenario: Scenario, direction: int, s_range: tuple[float, float] = (0.0, 0.0)) -> Road:
+    lanes = scenario.info["lanes"][f"dir{direction}"]
+    return Road.from_markings(direction, np.array(lanes["markings_image_y"]), *s_range)
+
+
+def scenario_pairs(scenario: Scenario, config: DatasetConfig) -> dict[str, np.ndarray]:
+    """The raw pairs of one scenario (keys as :class:`ExpertDataset`'s per-row arrays)."""
+    k = config.frames_per_action
+    traj = scenario.trajectories
+    out: dict[str, list[np.ndarray]] = {
+        n: [] for n in ("obs", "actions", "episode_starts", "vehicle", "frame")
+    }
+    for direction in (1, 2):
+        sub = traj[traj["direction"].to_numpy() == direction]
+        if len(sub) == 0:
+            continue
+        road = road_of(scenario, direction)
+        ids = sub["id"].to_numpy()
+        frame = sub["frame"].to_numpy()
+        length, width = sub["length"].to_numpy(), sub["width"].to_numpy()
+        snap_all = Snapshot.from_sumo(
+            road,
+            ids,
+            sub["x"].to_numpy(),
+            sub["y"].to_numpy(),
+            sub["angle"].to_numpy(),
+            sub["speed"].to_numpy(),
+            length,
+            width,
+        )
+        # per-vehicle order (id, frame): the row k frames later is k places further on
+        by_vehicle = np.lexsort((frame, ids))
+        place = np.empty_like(by_vehicle)
+        place[by_vehicle] = np.arange(len(by_vehicle))
+        _, start, inverse, count = np.unique(
+            ids[by_vehicle], return_index=True, return_inverse=True, return_counts=True
+        )
+        f_sorted = frame[by_vehicle]
+        first = np.empty(len(sub), dtype=np.int64)
+        last = np.empty(len(sub), dtype=np.int64)
+        first[by_vehicle] = f_sorted[start][inverse]
+        last[by_vehicle] = f_sorted[start + count - 1][inverse]
+        decide = ((frame - first) % k == 0) & (frame + k <= last)
+        rows = np.flatnonzero(decide)
+        later = by_vehicle[place[rows] + k]
+        dt = k * scenario.step_length
+        actions = np.stack(
+            [
+                (snap_all.v_lon[later] - snap_all.v_lon[rows]) / dt,
+                (snap_all.v_lat[later] - snap_all.v_lat[rows]) / dt,
+            ],
+            axis=1,
+        )
+        # observations frame by frame (sub is sorted by frame): one vectorised call per frame
+        bounds = np.flatnonzero(np.diff(frame)) + 1
+        starts = np.concatenate([[0], bounds])
+        ends = np.concatenate([bounds, [len(sub)]])
+        obs = np.empty((len(rows), len(feature_names())), dtype=np.float64)
+        pos_of_row = np.full(len(sub), -1, dtype=np.int64)
+        pos_of_row[rows] = np.arange(len(rows))
+        for a, b in zip(starts, ends, strict=True):
+            egos = np.flatnonzero(decide[a:b])
+            if len(egos) == 0:
+                continue
+            snap = Snapshot(
+                *(getattr(snap_all, f)[a:b] for f in ("ids", "s", "d", "v_lon", "v_lat", "length", "width"))
+            )
+            obs[pos_of_row[a + egos]] = observe(snap, egos, road, config.observation)
+        out["obs"].append(obs)
+        out["actions"].append(actions)
+        out["episode_starts"].append(frame[rows] == first[rows])
+        out["vehicle"].append(ids[rows])
+        out["frame"].append(frame[rows])
+    return {n: np.concatenate(v) if v else np.zeros((0,)) for n, v in out.items()}
+
+
+def build_dataset(
+    scenarios: Iterable[str | Path | Scenario],
+    config: DatasetConfig | None = None,
+    root: str | Path = "sumo_nets",
+) -> ExpertDataset:
+    """Expert pairs of every vehicle of the given scenarios, ordered by recording, vehicle and frame."""
+    config = config or DatasetConfig()
+    parts = []
+    for item in scenarios:
+        sc = item if isinstance(item, Scenario) else load_scenario(item, root)
+        pairs = scenario_pairs(sc, config)
+        order = np.lexsort((pairs["frame"], pairs["vehicle"]))
+        pairs = {n: v[order] for n, v in pairs.items()}
+        pairs["recording"] = np.full(len(order), int(sc.info["recording_id"]), dtype=np.int16)
+        parts.append(pairs)
+    if not parts:
+        raise ValueError("build_dataset needs at least one scenario")
+    cat = {n: np.concatenate([p[n] for p in parts]) for n in parts[0]}
+    obs = cat["obs"].astype(np.float32)
+    return ExpertDataset(
+        obs=obs,
+        actions=cat["actions"].astype(np.float32),
+        episode_starts=cat["episode_starts"].astype(bool),
+        recording=cat["recording"],
+        vehicle=cat["vehicle"].astype(np.int32),
+        frame=cat["frame"].astype(np.int32),
+        obs_mean=obs.mean(axis=0),
+        obs_std=np.maximum(obs.std(axis=0), 1e-6),
+        config=config,
+    )

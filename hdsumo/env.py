@@ -1,0 +1,419 @@
+"""The ego environment ``hdsumo/HighD-v0``: one recorded vehicle handed to a policy, the rest replayed.
+
+The ego starts at its recorded first state; every other vehicle of its carriageway follows its log and does
+not react to the ego (the seed paper's setting). The other carriageway is not simulated.
+
+Ego motion is our own point-mass integration in the road frame, placed in SUMO with
+``moveToXY(keepRoute=2)`` so that leaving the road is explicit and motion is exact and deterministic:
+per frame of ``dt`` = 1/frameRate, with accelerations (a_lon, a_lat) held over the frame::
+
+    s += v_lon dt + a_lon dt^2 / 2      v_lon = max(v_lon + a_lon dt, 0)   (no reversing)
+    d += v_lat dt + a_lat dt^2 / 2      v_lat += a_lat dt
+    psi = atan2(v_lat, v_lon)           (heading follows the velocity)
+
+Actions: ``Box(-1, 1, (2,))`` scaled to (a_lon, a_lat) by ``max_acc_lon``/``max_acc_lat``; or, with
+``action_type="discrete"``, an index into the grid ``discrete_acc_lon x discrete_acc_lat`` (lon-major).
+The default ranges, +-4 m/s^2 along and +-1.5 m/s^2 across the road, cover the 0.1 % and 99.9 % quantiles
+of highD's longitudinal (about -3.5 / +2.5 m/s^2) and lateral (about +-1 m/s^2) accelerations.
+
+Episodes terminate on a collision (our oriented-box test against every replayed vehicle; SUMO's own
+collisions are recorded in ``info`` as a cross-check) or when the ego's centre leaves the carriageway; they
+are truncated when the ego passes the end of the recorded stretch or its recorded time runs out.
+
+Reward (default, imitation learners replace it): ``progress_weight`` x metres driven along the road, minus
+``collision_penalty`` and ``off_road_penalty``; each term is reported in ``info["reward_terms"]``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from hdsumo.converters.scenario import Scenario, load_scenario
+from hdsumo.geometry import Road, obb_overlap
+from hdsumo.observation import OBS_DIM, ObservationConfig, Snapshot, observe
+from hdsumo.replay import Replay
+
+EGO_ID = "ego"
+
+
+@dataclass(frozen=True)
+class EnvConfig:
+    """Configuration of :class:`HighDEnv` (units in comments)."""
+
+    scenarios: tuple[str, ...] = ("track_07",)  # scenario names under scenario_root, or folders
+    scenario_root: str = "sumo_nets"
+    action_type: str = "continuous"  # "continuous" | "discrete"
+    frames_per_action: int = 5  # [frames] an action is held this long (0.2 s at 25 Hz)
+    max_acc_lon: float = 4.0  # [m/s^2] continuous action +-1 along the road
+    max_acc_lat: float = 1.5  # [m/s^2] continuous action +-1 across the road (positive left)
+    discrete_acc_lon: tuple[float, ...] = (-4.0, -2.0, -1.0, 0.0, 1.0, 2.0)  # [m/s^2]
+    discrete_acc_lat: tuple[float, ...] = (-1.0, 0.0, 1.0)  # [m/s^2]
+    ego_classes: tuple[str, ...] = ("Car",)  # classes an ego is sampled from
+    min_ego_coverage: float = 0.8  # an eligible ego is recorded over this fraction of the stretch
+    observation: ObservationConfig = field(default_factory=ObservationConfig)
+    progress_weight: float = 0.01  # reward per metre along the road
+    collision_penalty: float = 1.0
+    off_road_penalty: float = 1.0
+
+    def __post_init__(self) -> None:
+        if isinstance(self.scenarios, str):
+            object.__setattr__(self, "scenarios", (self.scenarios,))
+        object.__setattr__(self, "scenarios", tuple(str(s) for s in self.scenarios))
+        if not self.scenarios:
+            raise ValueError("scenarios must name at least one scenario")
+        if self.action_type not in ("continuous", "discrete"):
+            raise ValueError(f"action_type must be 'continuous' or 'discrete', got {self.action_type!r}")
+        if self.frames_per_action < 1:
+            raise ValueError(f"frames_per_action must be >= 1, got {self.frames_per_action}")
+        if self.max_acc_lon <= 0 or self.max_acc_lat <= 0:
+            raise ValueError("max_acc_lon and max_acc_lat must be positive")
+        if not 0 < self.min_ego_coverage <= 1:
+            raise ValueError(f"min_ego_coverage must be in (0, 1], got {self.min_ego_coverage}")
+        if isinstance(self.observation, dict):
+            object.__setattr__(self, "observation", ObservationConfig(**self.observation))
+
+
+@dataclass
+class _Loaded:
+    """A scenario with what episodes need of it, computed once."""
+
+    scenario: Scenario
+    roads: dict[int, Road]
+    first_row: dict[int, int]  # vehicle id -> row of its first frame
+    last_frame: dict[int, int]
+    eligible: np.ndarray  # ids an ego may be sampled from
+
+
+@dataclass
+class _Ego:
+    id: int
+    road: Road
+    s: float
+    d: float
+    v_lon: float
+    v_lat: float
+    length: float
+    width: float
+    last_frame: int
+    lane: int = 0
+    lane_changes: int = 0
+    distance: float = 0.0
+
+
+def _load(config: EnvConfig, name: str) -> _Loaded:
+    sc = load_scenario(name, config.scenario_root)
+    traj = sc.trajectories
+    info = sc.info["lanes"]
+    roads = {}
+    for d in (1, 2):
+        lanes = info[f"dir{d}"]
+        rows = traj[traj["direction"] == d]
+        road0 = Road.from_markings(d, np.array(lanes["markings_image_y"]), 0.0, 0.0)
+        s, _, _ = road0.to_road(rows["x"], rows["y"], rows["angle"], rows["length"])
+        lo, hi = (float(s.min()), float(s.max())) if len(rows) else (0.0, 0.0)
+        roads[d] = replace(road0, s_begin=lo, s_end=hi)
+    by_id = traj.groupby("id", sort=True)
+    first_row = by_id["frame"].idxmin().to_dict()
+    last_frame = by_id["frame"].max().to_dict()
+    first, last = traj.loc[list(first_row.values())], traj.loc[by_id["frame"].idxmax().to_numpy()]
+    eligible = []
+    for (_, a), (_, b) in zip(first.iterrows(), last.iterrows(), strict=True):
+        road = roads[int(a["direction"])]
+        s0 = road.to_road(a["x"], a["y"], a["angle"], a["length"])[0]
+        s1 = road.to_road(b["x"], b["y"], b["angle"], b["length"])[0]
+        if str(a["class"]) in config.ego_classes and (s1 - s0) >= config.min_ego_coverage * (
+            road.s_end - road.s_begin
+        ):
+            eligible.append(int(a["id"]))
+    return _Loaded(
+        sc,
+        roads,
+        {int(k): int(v) for k, v in first_row.items()},
+        {int(k): int(v) for k, v in last_frame.items()},
+        np.array(sorted(eligible)),
+    )
+
+
+class HighDEnv(gym.Env):
+    """One ego vehicle driven by the agent in replayed highD traffic. See the module docstring.
+
+    Args:
+        config: an :class:`EnvConfig`; keyword arguments override its fields
+            (``gym.make("hdsumo/HighD-v0", scenarios=["track_07"], action_type="discrete")``).
+    """
+
+    metadata = {"render_modes": []}
+
+    def __init__(self, config: EnvConfig | None = None, **overrides: Any) -> None:
+        super().__init__()
+        config = config or EnvConfig()
+        self.config = replace(config, **overrides) if overrides else config
+        c = self.config
+        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(OBS_DIM,), dtype=np.float32)
+        if c.action_type == "continuous":
+            self.action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
+        else:
+            self.action_space = spaces.Discrete(len(c.discrete_acc_lon) * len(c.discrete_acc_lat))
+        self._loaded: dict[str, _Loaded] = {}
+        self._replay: Replay | None = None
+        self._current: str | None = None
+        self._ego: _Ego | None = None
+        self._hold_on_log = False
+        self._done = True
+        self._dt = 0.04
+
+    # ------------------------------------------------------------------ actions
+
+    def accelerations(self, action: Any) -> tuple[float, float]:
+        """(a_lon, a_lat) [m/s^2] of an action; raises ValueError for a malformed one."""
+        c = self.config
+        if c.action_type == "discrete":
+            a = np.asarray(action)
+            if (
+                a.size != 1
+                or not np.issubdtype(a.dtype, np.integer)
+                or not self.action_space.contains(int(a))
+            ):
+                raise ValueError(f"action must be an integer in [0, {self.action_space.n}), got {action!r}")
+            i, j = divmod(int(a), len(c.discrete_acc_lat))
+            return c.discrete_acc_lon[i], c.discrete_acc_lat[j]
+        a = np.asarray(action, dtype=np.float64)
+        if a.shape != (2,):
+            raise ValueError(f"action must have shape (2,), got {a.shape}")
+        if not np.all(np.isfinite(a)):
+            raise ValueError(f"action must be finite, got {a.tolist()}")
+        a = np.clip(a, -1.0, 1.0)
+        return float(a[0] * c.max_acc_lon), float(a[1] * c.max_acc_lat)
+
+    # ------------------------------------------------------------------ episodes
+
+    def _scenario(self, name: str) -> _Loaded:
+        if name not in self._loaded:
+            self._loaded[name] = _load(self.config, name)
+        return self._loaded[name]
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        """Start an episode. ``options``: ``recording`` (a scenario of the config), ``ego_id`` (a recorded
+        vehicle id), ``hold_on_log`` (place the ego on its log, ignoring actions)."""
+        super().reset(seed=seed)
+        options = options or {}
+        c = self.config
+        name = options.get("recording")
+        if name is None:
+            name = c.scenarios[int(self.np_random.integers(len(c.scenarios)))]
+        name = str(name)
+        loaded = self._scenario(name)
+        if "ego_id" in options and options["ego_id"] is not None:
+            ego_id = int(options["ego_id"])
+            if ego_id not in loaded.first_row:
+                raise ValueError(f"{name}: no recorded vehicle with id {ego_id}")
+        else:
+            if len(loaded.eligible) == 0:
+                raise ValueError(f"{name}: no vehicle eligible as ego (classes {c.ego_classes})")
+            ego_id = int(self.np_random.choice(loaded.eligible))
+        self._hold_on_log = bool(options.get("hold_on_log", False))
+        traj = loaded.scenario.trajectories
+        row = traj.loc[loaded.first_row[ego_id]]
+        direction, frame0 = int(row["direction"]), int(row["frame"])
+        self._start_replay(name, loaded, frame0, direction, ego_id)
+        road = loaded.roads[direction]
+        s, d, psi = road.to_road(row["x"], row["y"], row["angle"], row["length"])
+        speed = float(row["speed"])
+        self._ego = _Ego(
+            id=ego_id,
+            road=road,
+            s=float(s),
+            d=float(d),
+            v_lon=speed * float(np.cos(psi)),
+            v_lat=speed * float(np.sin(psi)),
+            length=float(row["length"]),
+            width=float(row["width"]),
+            last_frame=loaded.last_frame[ego_id],
+            lane=int(road.lane_of(d)),
+        )
+        self._dt = loaded.scenario.step_length
+        self._add_ego_to_sumo()
+        self._advance_frame()
+        self._done = False
+        obs = self._observe()
+        return obs, self._info(collision_with=0, off_road=False, sumo_collision=False, a=(0.0, 0.0), terms={})
+
+    def _start_replay(self, name: str, loaded: _Loaded, frame: int, direction: int, ego_id: int) -> None:
+        if self._replay is None or self._current != name or not self._replay.sim.running:
+            if self._replay is not None:
+                self._replay.close()
+            self._replay = Replay(loaded.scenario, directions=(direction,), exclude=(ego_id,))
+            self._replay.start(frame)
+            self._current = name
+        else:
+            api = self._replay.sim.api
+            if EGO_ID in api.vehicle.getIDList():
+                api.vehicle.remove(EGO_ID)
+            self._replay.jump(frame, directions=(direction,), exclude=(ego_id,))
+
+    def _add_ego_to_sumo(self) -> None:
+        api = self._replay.sim.api
+        e = self._ego
+        api.vehicle.add(
+            EGO_ID,
+            f"route_dir{e.road.direction}",
+            typeID="Car",
+            depart="now",
+            departSpeed=f"{max(e.v_lon, 0.0):.3f}",
+        )
+        api.vehicle.setLength(EGO_ID, e.length)
+        api.vehicle.setWidth(EGO_ID, e.width)
+        api.vehicle.setSpeedMode(EGO_ID, 0)
+        api.vehicle.setLaneChangeMode(EGO_ID, 0)
+        api.vehicle.setColor(EGO_ID, (220, 30, 30, 255))
+
+    def _place_ego(self) -> None:
+        e = self._ego
+        psi = float(np.arctan2(e.v_lat, max(e.v_lon, 1e-6)))
+        x, y, angle = e.road.to_sumo(e.s, e.d, psi, e.length)
+        lane = max(int(e.road.lane_of(e.d)), 0)
+        vehicle = self._replay.sim.api.vehicle
+        vehicle.moveToXY(
+            EGO_ID, f"dir{e.road.direction}", lane, float(x), float(y), float(angle), keepRoute=2
+        )
+        vehicle.setSpeed(EGO_ID, float(np.hypot(e.v_lon, e.v_lat)))
+
+    def _advance_frame(self) -> None:
+        self._place_ego()
+        self._replay.step()
+
+    def _hold_ego_on_log(self) -> None:
+        """Move the ego to its recorded state of the frame about to be shown."""
+        e = self._ego
+        traj = self._replay.scenario.trajectories
+        frame = self._replay.frame + 1
+        sl = self._replay.scenario.frame_slice(frame)
+        rows = traj.iloc[sl]
+        row = rows[rows["id"].to_numpy() == e.id]
+        if len(row) == 0:
+            return
+        r = row.iloc[0]
+        s, d, psi = e.road.to_road(r["x"], r["y"], r["angle"], r["length"])
+        e.s, e.d = float(s), float(d)
+        e.v_lon, e.v_lat = float(r["speed"] * np.cos(psi)), float(r["speed"] * np.sin(psi))
+
+    def _snapshot(self) -> tuple[Snapshot, int]:
+        """Vehicles of the ego's carriageway as SUMO holds them now, the ego last."""
+        e = self._ego
+        states = self._replay.read_states()
+        sizes = self._replay.sizes(states.ids)
+        snap = Snapshot.from_sumo(e.road, states.ids, states.x, states.y, states.angle, states.speed, *sizes)
+        ego_snap = Snapshot(
+            np.array([e.id]),
+            np.array([e.s]),
+            np.array([e.d]),
+            np.array([e.v_lon]),
+            np.array([e.v_lat]),
+            np.array([e.length]),
+            np.array([e.width]),
+        )
+        joined = snap.concat(ego_snap)
+        return joined, len(joined) - 1
+
+    def _observe(self) -> np.ndarray:
+        snap, ego = self._snapshot()
+        return observe(snap, np.array([ego]), self._ego.road, self.config.observation)[0].astype(np.float32)
+
+    def _collision(self) -> int:
+        """Id of a replayed vehicle overlapping the ego now (oriented boxes), else 0."""
+        snap, ego = self._snapshot()
+        e = self._ego
+        psi_all = np.arctan2(snap.v_lat, np.maximum(snap.v_lon, 1e-6))
+        others = slice(0, ego)
+        hit = obb_overlap(
+            (e.s, e.d, psi_all[ego], e.length, e.width),
+            (snap.s[others], snap.d[others], psi_all[others], snap.length[others], snap.width[others]),
+        )
+        return int(snap.ids[others][hit][0]) if hit.any() else 0
+
+    def step(self, action: Any):
+        if self._ego is None or self._done:
+            raise RuntimeError("the episode has ended (or never started): call reset() first")
+        a_lon, a_lat = self.accelerations(action)
+        e, c, dt = self._ego, self.config, self._dt
+        s_before = e.s
+        collision_with, off_road, sumo_collision, truncated = 0, False, False, False
+        for _ in range(c.frames_per_action):
+            if self._hold_on_log:
+                self._hold_ego_on_log()
+            else:
+                e.s += e.v_lon * dt + 0.5 * a_lon * dt * dt
+                e.d += e.v_lat * dt + 0.5 * a_lat * dt * dt
+                e.v_lon = max(e.v_lon + a_lon * dt, 0.0)
+                e.v_lat += a_lat * dt
+            self._advance_frame()
+            sumo_collision |= any(
+                EGO_ID in (col.collider, col.victim)
+                for col in self._replay.sim.api.simulation.getCollisions()
+            )
+            lane = int(e.road.lane_of(e.d))
+            if lane >= 0 and lane != e.lane:
+                e.lane_changes += 1
+                e.lane = lane
+            off_road = not 0.0 <= e.d <= e.road.width
+            collision_with = self._collision()
+            if collision_with or off_road:
+                break
+            if e.s >= e.road.s_end or self._replay.frame + c.frames_per_action > e.last_frame:
+                truncated = True
+                break
+        e.distance += e.s - s_before
+        terminated = bool(collision_with or off_road)
+        terms = {
+            "progress": c.progress_weight * (e.s - s_before),
+            "collision": -c.collision_penalty if collision_with else 0.0,
+            "off_road": -c.off_road_penalty if off_road else 0.0,
+        }
+        self._done = terminated or truncated
+        obs = self._observe()
+        info = self._info(collision_with, off_road, sumo_collision, (a_lon, a_lat), terms)
+        return obs, float(sum(terms.values())), terminated, truncated, info
+
+    def _info(self, collision_with: int, off_road: bool, sumo_collision: bool, a, terms) -> dict[str, Any]:
+        e = self._ego
+        rec = self._replay.scenario.trajectories.iloc[self._replay.scenario.frame_slice(self._replay.frame)]
+        rec = rec[rec["id"].to_numpy() == e.id]
+        return {
+            "recording": self._current,
+            "ego_id": e.id,
+            "frame": self._replay.frame,
+            "collision": bool(collision_with),
+            "collision_with": collision_with,
+            "sumo_collision": sumo_collision,
+            "off_road": off_road,
+            "speed": float(np.hypot(e.v_lon, e.v_lat)),
+            "acc_lon": a[0],
+            "acc_lat": a[1],
+            "lane": e.lane,
+            "lane_changes": e.lane_changes,
+            "distance": e.distance,
+            "s": e.s,
+            "d": e.d,
+            "recorded_xy": (float(rec["x"].iloc[0]), float(rec["y"].iloc[0])) if len(rec) else None,
+            "reward_terms": terms,
+        }
+
+    def close(self) -> None:
+        if self._replay is not None:
+            self._replay.close()
+            self._replay = None
+        self._current = None
+
+
+def register_envs() -> None:
+    """Register ``hdsumo/HighD-v0`` with Gymnasium (also run through the ``gymnasium.envs`` entry point)."""
+    if "hdsumo/HighD-v0" not in gym.registry:
+        gym.register(id="hdsumo/HighD-v0", entry_point="hdsumo.env:HighDEnv")
+
+
+register_envs()

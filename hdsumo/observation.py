@@ -1,0 +1,166 @@
+"""The observation: one pure, vectorised function of a snapshot of vehicle states.
+
+The environment builds the snapshot from SUMO each step; the expert dataset builds it from the recording.
+Both call :func:`observe`, so a vehicle held on its log sees the same numbers in both.
+
+Observation layout (``OBS_DIM`` = 6 + 8 x 5 = 46 floats, raw units; policies normalise with saved statistics):
+
+==========  =================================================================================
+index       feature
+==========  =================================================================================
+0           ego longitudinal speed v_lon [m/s]
+1           ego lateral speed v_lat [m/s], positive to the left
+2           ego lateral offset from its lane centre [m], positive to the left
+3           distance from the ego's left side to the carriageway's left edge [m]
+4           distance from the ego's right side to the carriageway's right edge [m]
+5           ego lane index (0 = rightmost)
+6 + 5k ...  neighbour k in :data:`NEIGHBOURS` order: presence (0/1), longitudinal gap [m], lateral
+            distance d_other - d_ego [m], relative v_lon [m/s], relative v_lat [m/s]
+==========  =================================================================================
+
+Neighbours follow highD's definitions in the direction of travel: preceding and following in the ego's own
+lane; in the lanes to its left and right the nearest vehicle ahead, the one alongside (longitudinal
+overlap), and the nearest behind. The gap is bumper to bumper (ahead: the other's rear minus the ego's front;
+behind: the ego's rear minus the other's front); for an alongside vehicle it is the signed centre offset.
+An absent neighbour (none within ``sensing_range``) reads presence 0, gap = ``sensing_range`` and zeros,
+so that it never looks like a touching one.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from hdsumo.geometry import Road
+
+NEIGHBOURS = (
+    "preceding",
+    "following",
+    "leftPreceding",
+    "leftAlongside",
+    "leftFollowing",
+    "rightPreceding",
+    "rightAlongside",
+    "rightFollowing",
+)
+EGO_FEATURES = ("v_lon", "v_lat", "lane_offset", "left_edge_distance", "right_edge_distance", "lane_index")
+NEIGHBOUR_FEATURES = ("present", "gap", "lateral_distance", "rel_v_lon", "rel_v_lat")
+OBS_DIM = len(EGO_FEATURES) + len(NEIGHBOURS) * len(NEIGHBOUR_FEATURES)
+
+
+def feature_names() -> list[str]:
+    """Names of the observation's entries, in order."""
+    return list(EGO_FEATURES) + [f"{n}.{f}" for n in NEIGHBOURS for f in NEIGHBOUR_FEATURES]
+
+
+@dataclass(frozen=True)
+class ObservationConfig:
+    sensing_range: float = 100.0  # [m] farther vehicles are absent
+
+    def __post_init__(self) -> None:
+        if not self.sensing_range > 0:
+            raise ValueError(f"sensing_range must be positive, got {self.sensing_range}")
+
+
+@dataclass(frozen=True)
+class Snapshot:
+    """States of the vehicles on one carriageway at one instant; arrays of shape (N,).
+
+    Attributes:
+        ids: vehicle ids.
+        s, d: centre in the road frame [m].
+        v_lon, v_lat: velocity along and across the road [m/s].
+        length, width: [m].
+    """
+
+    ids: np.ndarray
+    s: np.ndarray
+    d: np.ndarray
+    v_lon: np.ndarray
+    v_lat: np.ndarray
+    length: np.ndarray
+    width: np.ndarray
+
+    @classmethod
+    def from_sumo(cls, road: Road, ids, x, y, angle, speed, length, width) -> Snapshot:
+        """From SUMO-frame states: front bumper (x, y), angle [deg], speed [m/s], sizes [m]."""
+        s, d, psi = road.to_road(x, y, angle, length)
+        speed = np.asarray(speed, dtype=float)
+        return cls(
+            np.asarray(ids),
+            s,
+            d,
+            speed * np.cos(psi),
+            speed * np.sin(psi),
+            np.asarray(length, dtype=float),
+            np.asarray(width, dtype=float),
+        )
+
+    def __len__(self) -> int:
+        return len(self.ids)
+
+    def concat(self, other: Snapshot) -> Snapshot:
+        """The vehicles of both snapshots, ``self``'s first."""
+        return Snapshot(*(np.concatenate([getattr(self, f), getattr(other, f)]) for f in _FIELDS))
+
+
+_FIELDS = ("ids", "s", "d", "v_lon", "v_lat", "length", "width")
+
+
+def observe(snap: Snapshot, ego: np.ndarray, road: Road, config: ObservationConfig) -> np.ndarray:
+    """Observations of the egos ``snap[ego]`` among all vehicles of the snapshot.
+
+    Args:
+        snap: the carriageway's vehicles, egos included.
+        ego: indices into the snapshot, shape (E,).
+        road: the carriageway.
+        config: sensing range.
+
+    Returns:
+        Array of shape (E, OBS_DIM), float64.
+    """
+    ego = np.atleast_1d(np.asarray(ego, dtype=np.int64))
+    rng = config.sensing_range
+    lane = road.lane_of(snap.d)
+    nearest = np.clip(np.searchsorted(road.lane_edges, snap.d, side="right") - 1, 0, road.num_lanes - 1)
+    lane = np.where(lane < 0, nearest, lane)  # off the lanes: measured from the nearest lane
+    e_s, e_len = snap.s[ego, None], snap.length[ego, None]
+    ds = snap.s[None, :] - e_s  # (E, N)
+    half = (e_len + snap.length[None, :]) / 2
+    rel_lane = lane[None, :] - lane[ego, None]
+    other = np.arange(len(snap))[None, :] != ego[:, None]
+    near = other & (np.abs(ds) <= rng + half)
+    alongside = np.abs(ds) < half
+    ahead, behind = (ds > 0) & ~alongside, (ds < 0) & ~alongside
+    gap_ahead, gap_behind = ds - half, -ds - half
+    same, left, right = rel_lane == 0, rel_lane == 1, rel_lane == -1
+    slots = (  # (candidates, key to minimise, gap)
+        (near & same & (ds > 0), ds, gap_ahead),
+        (near & same & (ds <= 0), -ds, gap_behind),
+        (near & left & ahead, ds, gap_ahead),
+        (near & left & alongside, np.abs(ds), ds),
+        (near & left & behind, -ds, gap_behind),
+        (near & right & ahead, ds, gap_ahead),
+        (near & right & alongside, np.abs(ds), ds),
+        (near & right & behind, -ds, gap_behind),
+    )
+    rows = np.arange(len(ego))
+    out = np.empty((len(ego), OBS_DIM), dtype=np.float64)
+    centre = road.lane_centre(lane[ego])
+    out[:, 0] = snap.v_lon[ego]
+    out[:, 1] = snap.v_lat[ego]
+    out[:, 2] = snap.d[ego] - centre
+    out[:, 3] = road.width - (snap.d[ego] + snap.width[ego] / 2)
+    out[:, 4] = snap.d[ego] - snap.width[ego] / 2
+    out[:, 5] = lane[ego]
+    for k, (mask, key, gap) in enumerate(slots):
+        j = np.argmin(np.where(mask, key, np.inf), axis=1)
+        present = mask[rows, j]
+        base = len(EGO_FEATURES) + k * len(NEIGHBOUR_FEATURES)
+        out[:, base] = present
+        out[:, base + 1] = np.where(present, np.clip(gap[rows, j], -rng, rng), rng)
+        out[:, base + 2] = np.where(present, snap.d[j] - snap.d[ego], 0.0)
+        out[:, base + 3] = np.where(present, snap.v_lon[j] - snap.v_lon[ego], 0.0)
+        out[:, base + 4] = np.where(present, snap.v_lat[j] - snap.v_lat[ego], 0.0)
+    return out
