@@ -1,5 +1,5 @@
-"""The ``hdsumo`` command line: ``synth`` and ``convert`` (``replay``, ``train``, ``evaluate``, ``report``
-follow as they are built)."""
+"""The ``hdsumo`` command line: ``synth``, ``convert`` and ``replay`` (``train``, ``evaluate`` and
+``report`` follow as they are built)."""
 
 from __future__ import annotations
 
@@ -21,7 +21,7 @@ app = typer.Typer(
     pretty_exceptions_enable=False,
 )
 err = Console(stderr=True, soft_wrap=True)
-out = Console()
+out = Console(soft_wrap=True)
 
 HighdDir = Annotated[
     Path | None,
@@ -161,3 +161,44 @@ def convert(
                 highlight=False,
             )
             progress.advance(task)
+
+
+@app.command()
+def replay(
+    scenario: Annotated[str, typer.Argument(help="Scenario: track_07, 07, 7, or a scenario folder.")],
+    root: Annotated[Path, typer.Option("--root", help="Folder holding the scenario folders.")] = Path(
+        "sumo_nets"
+    ),
+    gui: Annotated[
+        bool, typer.Option("--gui", help="Open sumo-gui (through TraCI) instead of headless.")
+    ] = False,
+    fcd_output: Annotated[
+        Path | None,
+        typer.Option("--fcd-output", help="Write SUMO's floating-car data (positions) to this file."),
+    ] = None,
+    begin: Annotated[float | None, typer.Option(help="Start at this recording time [s].", min=0.0)] = None,
+    end: Annotated[float | None, typer.Option(help="Stop at this recording time [s].", min=0.0)] = None,
+) -> None:
+    """Replay a converted scenario in SUMO: every recorded vehicle forced along its log with moveToXY.
+
+    Headless by default (libsumo); prints frames, wall time and the real-time factor.
+    """
+    from hdsumo.converters.scenario import ScenarioError, load_scenario
+    from hdsumo.replay import replay_scenario
+    from hdsumo.simulation import SumoError
+
+    if begin is not None and end is not None and end <= begin:
+        raise _fail(f"--end ({end}) must be after --begin ({begin})")
+    try:
+        sc = load_scenario(scenario, root)
+        args = ["--fcd-output", str(fcd_output)] if fcd_output else []
+        stats = replay_scenario(sc, gui=gui, begin=begin, end=end, sumo_args=args)
+    except (ScenarioError, SumoError) as e:
+        raise _fail(str(e)) from None
+    simulated = stats.frames * sc.step_length
+    factor = simulated / stats.wall_seconds if stats.wall_seconds > 0 else float("inf")
+    out.print(
+        f"{sc.name}: {stats.frames} frames ({simulated:.1f} s) in {stats.wall_seconds:.2f} s wall, "
+        f"{factor:.0f}x real time; {len(stats.collisions)} SUMO collisions, {stats.teleports} teleports",
+        highlight=False,
+    )

@@ -12,7 +12,6 @@ from __future__ import annotations
 import time
 from collections.abc import Collection
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 
@@ -63,7 +62,8 @@ class Replay:
         scenario: from :func:`hdsumo.converters.scenario.load_scenario`.
         directions: driving directions to replay (1, 2 or both); the other carriageway stays empty.
         exclude: recorded ids not to replay (e.g. the vehicle an ego policy drives).
-        gui: run sumo-gui through TraCI instead of headless libsumo.
+        gui: run sumo-gui through TraCI instead of headless.
+        backend: ``"libsumo"`` (default headless) or ``"traci"``.
         sumo_args: extra SUMO options (e.g. ``["--fcd-output", "fcd.xml"]``).
     """
 
@@ -74,11 +74,12 @@ class Replay:
         exclude: Collection[int] = (),
         gui: bool = False,
         sumo_args: Collection[str] = (),
+        backend: str | None = None,
     ) -> None:
         self.scenario = scenario
         self.directions = tuple(sorted(set(directions)))
         self.exclude = {int(v) for v in exclude}
-        self.sim = SumoSimulation(self._sumo_args(list(sumo_args)), gui=gui)
+        self.sim = SumoSimulation(self._sumo_args(list(sumo_args)), gui=gui, backend=backend)
         self.frame = 0
         self.stats = ReplayStats()
         self._present: set[int] = set()
@@ -280,20 +281,18 @@ class Replay:
 
 
 def replay_scenario(
-    folder: Path | str,
+    scenario: Scenario,
     gui: bool = False,
     begin: float | None = None,
     end: float | None = None,
     sumo_args: Collection[str] = (),
+    backend: str | None = None,
 ) -> ReplayStats:
-    """Replay a scenario folder headless (or in sumo-gui) from ``begin`` to ``end`` seconds."""
-    from hdsumo.converters.scenario import load_scenario
-
-    scenario = load_scenario(folder)
+    """Replay a scenario from ``begin`` to ``end`` seconds of the recording (default: all of it)."""
     fps = 1.0 / scenario.step_length
     first = 1 if begin is None else max(1, int(round(begin * fps)) + 1)
     last = None if end is None else int(round(end * fps)) + 1
-    replay = Replay(scenario, gui=gui, sumo_args=sumo_args)
+    replay = Replay(scenario, gui=gui, sumo_args=sumo_args, backend=backend)
     replay.start(first)
     try:
         return replay.run(last)

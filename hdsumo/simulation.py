@@ -56,36 +56,45 @@ class SumoSimulation:
 
     Args:
         args: SUMO command-line options without the binary, e.g. ``["-c", "track_07.sumocfg"]``.
-        gui: open sumo-gui through TraCI instead of running headless in process with libsumo.
+        gui: open sumo-gui (through TraCI) instead of running headless.
+        backend: ``"libsumo"`` (in process, fast; the default headless) or ``"traci"`` (a SUMO process
+            over a socket; the only choice with ``gui``).
 
     Attributes:
         api: the ``libsumo`` or ``traci`` module; use its domains (``api.vehicle`` ...) for commands.
     """
 
-    def __init__(self, args: list[str], gui: bool = False) -> None:
+    def __init__(self, args: list[str], gui: bool = False, backend: str | None = None) -> None:
+        backend = backend or ("traci" if gui else "libsumo")
+        if backend not in ("libsumo", "traci"):
+            raise ValueError(f"backend must be 'libsumo' or 'traci', got {backend!r}")
+        if gui and backend != "traci":
+            raise ValueError("sumo-gui runs through traci; use backend='traci' with gui=True")
         self.args = list(args)
         self.gui = gui
+        self.backend = backend
         self.api: Any = None
 
     def start(self) -> SumoSimulation:
         global _active
-        if _active is not None and not self.gui:
+        libsumo = self.backend == "libsumo"
+        if _active is not None and libsumo:
             raise SumoError(
                 "a libsumo simulation is already running in this process; close it first "
                 "(libsumo holds one simulation per process; use one worker process per simulation)"
             )
         api: ModuleType
-        if self.gui:
-            import traci as api
-        else:
+        if libsumo:
             import libsumo as api
+        else:
+            import traci as api
         binary = sumo_binary("sumo-gui" if self.gui else "sumo")
         try:
             api.start([str(binary), *self.args])
         except Exception as err:  # libsumo raises its own TraCIException / FatalTraCIError
             raise SumoError(f"SUMO did not start with {' '.join(self.args)}: {err}") from err
         self.api = api
-        if not self.gui:
+        if libsumo:
             _active = self
         return self
 
