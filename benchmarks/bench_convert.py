@@ -16,9 +16,9 @@ import time
 from pathlib import Path
 
 import pyarrow.csv as pacsv
+
 from hdsumo.converters.highd import load_recording, recording_files
 from hdsumo.converters.scenario import convert_recording
-
 from hdsumo.synth import DEFAULT_DURATION, recording_plan, synthesize_recording
 
 

@@ -28,10 +28,10 @@ import numpy as np
 import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
-from hdsumo.converters.highd import Recording, sumo_lane_index
-from hdsumo.converters.network import Carriageway, edge_id, write_network
 
 import hdsumo
+from hdsumo.converters.highd import Recording, sumo_lane_index
+from hdsumo.converters.network import Carriageway, edge_id, write_network
 
 TRAJECTORY_FILE = "trajectories.parquet"
 SCENARIO_FILE = "scenario.json"

@@ -37,6 +37,7 @@ from hdsumo.converters.scenario import Scenario, load_scenario
 from hdsumo.geometry import Road, obb_overlap
 from hdsumo.observation import OBS_DIM, ObservationConfig, Snapshot, observe
 from hdsumo.replay import Replay
+from hdsumo.simulation import SumoError
 
 EGO_ID = "ego"
 
@@ -244,7 +245,12 @@ class HighDEnv(gym.Env):
         return obs, self._info(collision_with=0, off_road=False, sumo_collision=False, a=(0.0, 0.0), terms={})
 
     def _start_replay(self, name: str, loaded: _Loaded, frame: int, direction: int, ego_id: int) -> None:
-        if self._replay is None or self._current != name or not self._replay.sim.running:
+        if (
+            self._replay is None
+            or self._current != name
+            or not self._replay.sim.running
+            or not _alive(self._replay)
+        ):
             if self._replay is not None:
                 self._replay.close()
             self._replay = Replay(loaded.scenario, directions=(direction,), exclude=(ego_id,))
@@ -272,10 +278,16 @@ class HighDEnv(gym.Env):
         api.vehicle.setLaneChangeMode(EGO_ID, 0)
         api.vehicle.setColor(EGO_ID, (220, 30, 30, 255))
 
-    def _place_ego(self) -> None:
+    def _ego_pose(self) -> tuple[float, float, float]:
+        """The ego's SUMO front bumper (x, y) [m] and angle [deg]; its heading follows its velocity."""
         e = self._ego
         psi = float(np.arctan2(e.v_lat, max(e.v_lon, 1e-6)))
         x, y, angle = e.road.to_sumo(e.s, e.d, psi, e.length)
+        return float(x), float(y), float(angle)
+
+    def _place_ego(self) -> None:
+        e = self._ego
+        x, y, angle = self._ego_pose()
         lane = max(int(e.road.lane_of(e.d)), 0)
         vehicle = self._replay.sim.api.vehicle
         vehicle.moveToXY(
@@ -340,6 +352,20 @@ class HighDEnv(gym.Env):
         if self._ego is None or self._done:
             raise RuntimeError("the episode has ended (or never started): call reset() first")
         a_lon, a_lat = self.accelerations(action)
+        try:
+            return self._step(a_lon, a_lat)
+        except Exception as err:
+            if isinstance(err, (ValueError, RuntimeError)) and not _is_sumo_error(err):
+                raise
+            # SUMO died or refused a command: drop it, so that the next reset starts a fresh one.
+            self._done = True
+            if self._replay is not None:
+                self._replay.close()
+            raise SumoError(
+                f"SUMO stopped during the episode ({err}); call reset() to start a new one"
+            ) from err
+
+    def _step(self, a_lon: float, a_lat: float):
         e, c, dt = self._ego, self.config, self._dt
         s_before = e.s
         collision_with, off_road, sumo_collision, truncated = 0, False, False, False
@@ -399,6 +425,7 @@ class HighDEnv(gym.Env):
             "distance": e.distance,
             "s": e.s,
             "d": e.d,
+            "xy": self._ego_pose()[:2],
             "recorded_xy": (float(rec["x"].iloc[0]), float(rec["y"].iloc[0])) if len(rec) else None,
             "reward_terms": terms,
         }
@@ -408,6 +435,20 @@ class HighDEnv(gym.Env):
             self._replay.close()
             self._replay = None
         self._current = None
+
+
+def _is_sumo_error(err: Exception) -> bool:
+    return type(err).__module__.startswith(("libsumo", "traci")) or isinstance(err, SumoError)
+
+
+def _alive(replay: Replay) -> bool:
+    """Whether the replay's SUMO still answers (libsumo may have been closed behind our back)."""
+    try:
+        replay.sim.api.simulation.getTime()
+    except Exception:  # noqa: BLE001 - any failure means it is gone
+        replay.close()
+        return False
+    return True
 
 
 def register_envs() -> None:

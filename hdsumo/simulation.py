@@ -113,6 +113,8 @@ class SumoSimulation:
             return
         try:
             self.api.close()
+        except Exception:  # noqa: BLE001 - SUMO already gone (it died or was closed elsewhere): nothing to close
+            pass
         finally:
             self.api = None
             if _active is self:

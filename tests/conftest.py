@@ -6,8 +6,8 @@ import shutil
 from pathlib import Path
 
 import pytest
-from hdsumo.converters.highd import recording_files
 
+from hdsumo.converters.highd import load_recording, recording_files
 from hdsumo.synth import recording_plan, synthesize_recording
 
 SHORT_DURATION = 40.0  # [s]: a few hundred vehicles' worth of frames; enough for geometry and format checks
@@ -53,3 +53,13 @@ def recording_copy(highd_dir: Path, tmp_path: Path):
         return tmp_path, files
 
     return copy
+
+
+@pytest.fixture(scope="session")
+def nets(highd_dir: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """Scenario root with track_07 converted from the short recording."""
+    from hdsumo.converters.scenario import convert_recording
+
+    root = tmp_path_factory.mktemp("sumo_nets")
+    convert_recording(load_recording(highd_dir, 7), root)
+    return root

@@ -12,10 +12,10 @@ import numpy as np
 import pandas as pd
 import pytest
 import sumolib
+
 from conftest import first_recording_with
 from hdsumo.converters.highd import load_recording
 from hdsumo.converters.scenario import SCENARIO_FILE, TRAJECTORY_FILE, convert_recording
-
 from hdsumo.simulation import SumoSimulation, run_sumo_tool
 
 

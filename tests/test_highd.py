@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+
 from hdsumo.converters.highd import (
     TRACKS_COLUMNS,
     TRACKS_META_COLUMNS,

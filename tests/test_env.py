@@ -1,0 +1,189 @@
+"""The ego environment: API checks, determinism, episode ends, bad input and recovery."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env as gym_check_env
+from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+from hdsumo.converters.scenario import ScenarioError
+from hdsumo.env import HighDEnv
+from hdsumo.observation import NEIGHBOURS, OBS_DIM
+from hdsumo.simulation import SumoError
+
+
+@pytest.fixture
+def make_env(nets):
+    envs = []
+
+    def make(**overrides) -> HighDEnv:
+        env = HighDEnv(scenarios=("track_07",), scenario_root=str(nets), **overrides)
+        envs.append(env)
+        return env
+
+    yield make
+    for env in envs:
+        env.close()
+
+
+@pytest.mark.parametrize("action_type", ["continuous", "discrete"])
+def test_checkers_pass(make_env, action_type: str) -> None:
+    env = make_env(action_type=action_type)
+    gym_check_env(env, skip_render_check=True)
+    sb3_check_env(env, warn=False)
+
+
+def test_registered_with_gymnasium(nets) -> None:
+    env = gym.make("hdsumo/HighD-v0", scenarios=("track_07",), scenario_root=str(nets))
+    try:
+        obs, info = env.reset(seed=1)
+        assert obs.shape == (OBS_DIM,) and obs.dtype == np.float32
+        assert info["frame"] >= 1 and info["recording"] == "track_07"
+    finally:
+        env.close()
+
+
+def _episode(env: HighDEnv, seed: int, steps: int = 25) -> np.ndarray:
+    obs, _ = env.reset(seed=seed)
+    rng = np.random.default_rng(seed)
+    out = [obs]
+    for _ in range(steps):
+        obs, _, term, trunc, _ = env.step(rng.uniform(-0.3, 0.3, 2).astype(np.float32))
+        out.append(obs)
+        if term or trunc:
+            break
+    return np.array(out)
+
+
+def test_same_seed_same_episode(make_env) -> None:
+    env = make_env()
+    a, b = _episode(env, 3), _episode(env, 3)
+    np.testing.assert_array_equal(a, b)
+    other = make_env()
+    np.testing.assert_array_equal(a, _episode(other, 3))
+    assert not np.array_equal(a[0], _episode(env, 4)[0])
+
+
+def test_reset_jumps_without_restarting_sumo(make_env) -> None:
+    env = make_env()
+    _, info = env.reset(seed=0)
+    sim = env._replay.sim
+    for seed in range(1, 6):
+        _, info = env.reset(seed=seed)
+        first = env._loaded["track_07"].first_row[info["ego_id"]]
+        assert info["frame"] == int(env._replay.scenario.trajectories.at[first, "frame"])
+        assert env._replay.sim is sim
+
+
+def test_absent_neighbours_are_far_not_touching(make_env) -> None:
+    env = make_env()
+    obs, _ = env.reset(seed=0)
+    for k in range(len(NEIGHBOURS)):
+        present, gap = obs[6 + 5 * k], obs[7 + 5 * k]
+        if present == 0:
+            assert gap == env.config.observation.sensing_range
+
+
+def test_hard_braking_ends_in_a_rear_end_collision(make_env, nets) -> None:
+    env = make_env()
+    traj = env._scenario("track_07").scenario.trajectories
+    # an ego with a follower close behind for its first seconds
+    for ego in env._loaded["track_07"].eligible:
+        obs, info = env.reset(options={"ego_id": int(ego)})
+        if obs[6 + 5 * 1] == 1 and obs[7 + 5 * 1] < 30:
+            break
+    else:
+        pytest.skip("no eligible ego with a close follower in this short recording")
+    assert len(traj)
+    for _ in range(200):
+        obs, reward, term, trunc, info = env.step(np.array([-1.0, 0.0], dtype=np.float32))
+        if term or trunc:
+            break
+    assert term and not trunc and info["collision"] and info["collision_with"] != 0
+    assert info["reward_terms"]["collision"] < 0
+    with pytest.raises(RuntimeError, match="reset"):
+        env.step(np.zeros(2, dtype=np.float32))
+
+
+def test_steering_off_the_road_terminates(make_env) -> None:
+    env = make_env()
+    env.reset(seed=0)
+    for _ in range(200):
+        _, _, term, trunc, info = env.step(np.array([0.0, 1.0], dtype=np.float32))
+        if term or trunc:
+            break
+    assert term and (info["off_road"] or info["collision"])
+
+
+def test_log_held_ego_is_truncated_not_terminated(make_env) -> None:
+    env = make_env()
+    env.reset(seed=0, options={"hold_on_log": True})
+    for _ in range(10_000):
+        _, _, term, trunc, info = env.step(np.zeros(2, dtype=np.float32))
+        if term or trunc:
+            break
+    assert trunc and not term and not info["collision"] and info["lane_changes"] >= 0
+
+
+def test_bad_input(make_env) -> None:
+    env = make_env()
+    with pytest.raises(ScenarioError):
+        env.reset(options={"recording": "track_55"})
+    with pytest.raises(ValueError, match="no recorded vehicle"):
+        env.reset(options={"ego_id": 999_999})
+    env.reset(seed=0)
+    for bad in (np.zeros(3), np.array([np.nan, 0.0]), [[0.1, 0.2]]):
+        with pytest.raises(ValueError, match="action"):
+            env.step(bad)
+    discrete = make_env(action_type="discrete")
+    discrete.reset(seed=0)
+    with pytest.raises(ValueError, match="integer"):
+        discrete.step(0.5)
+
+
+def test_recovers_after_sumo_dies(make_env) -> None:
+    env = make_env()
+    env.reset(seed=0)
+    import libsumo
+
+    libsumo.close()  # SUMO goes away behind the environment's back
+    with pytest.raises(SumoError, match="call reset"):
+        env.step(np.zeros(2, dtype=np.float32))
+    obs, _ = env.reset(seed=1)
+    assert obs.shape == (OBS_DIM,)
+
+
+def _rss_mb() -> float:
+    with open("/proc/self/statm") as f:
+        return int(f.read().split()[1]) * 4096 / 2**20
+
+
+def test_many_resets_do_not_grow_memory(make_env) -> None:
+    env = make_env()
+    for seed in range(50):
+        env.reset(seed=seed)
+    before = _rss_mb()
+    for seed in range(1000):
+        env.reset(seed=seed)
+        env.step(np.zeros(2, dtype=np.float32))
+    assert _rss_mb() - before < 5.0
+
+
+def test_subprocess_vector_env(nets) -> None:
+    from stable_baselines3.common.vec_env import SubprocVecEnv
+
+    def make():
+        return HighDEnv(scenarios=("track_07",), scenario_root=str(nets))
+
+    vec = SubprocVecEnv([make, make], start_method="forkserver")
+    try:
+        vec.seed(5)
+        obs = vec.reset()
+        assert obs.shape == (2, OBS_DIM)
+        for _ in range(5):
+            obs, rewards, dones, infos = vec.step(np.zeros((2, 2), dtype=np.float32))
+        assert obs.shape == (2, OBS_DIM) and len(infos) == 2
+    finally:
+        vec.close()

@@ -1,0 +1,116 @@
+"""The replay engine: centimetre fidelity, one libsumo per process, restarts, jumps, and `hdsumo replay`."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hdsumo.converters.scenario import ScenarioError, load_scenario
+from hdsumo.replay import Replay
+from hdsumo.simulation import SumoError, SumoSimulation
+
+
+def test_replay_matches_the_recording_every_frame(nets: Path, tmp_path: Path) -> None:
+    scenario = load_scenario("track_07", nets)
+    log = tmp_path / "sumo.log"
+    replay = Replay(scenario, sumo_args=["--log", str(log)])
+    replay.start(1)
+    worst_pos = worst_speed = 0.0
+    checked = 0
+    try:
+        while replay.frame < scenario.num_frames:
+            replay.step()
+            got, want = replay.read_states(), replay.recorded_states()
+            np.testing.assert_array_equal(got.ids, want.ids)
+            if len(got.ids):
+                worst_pos = max(worst_pos, float(np.hypot(got.x - want.x, got.y - want.y).max()))
+                worst_speed = max(worst_speed, float(np.abs(got.speed - want.speed).max()))
+                np.testing.assert_array_equal(got.lane[want.lane >= 0], want.lane[want.lane >= 0])
+                checked += len(got.ids)
+        stats = replay.stats
+    finally:
+        replay.close()
+    assert checked == len(scenario.trajectories)
+    assert worst_pos < 0.01 and worst_speed < 0.05
+    assert stats.collisions == [] and stats.teleports == 0
+    text = log.read_text()
+    assert "Error" not in text and "Warning" not in text, text[:2000]
+
+
+def test_one_libsumo_per_process_and_restart(nets: Path) -> None:
+    scenario = load_scenario("track_07", nets)
+    first = Replay(scenario)
+    first.start(1)
+    try:
+        with pytest.raises(SumoError, match="already running"):
+            SumoSimulation(["-n", str(scenario.net_file)]).start()
+    finally:
+        first.close()
+    for _ in range(2):  # restart in the same process
+        with Replay(scenario) as again:
+            again.step()
+            assert again.frame == 1
+
+
+def test_start_in_the_middle_inserts_vehicles_in_place(nets: Path) -> None:
+    scenario = load_scenario("track_07", nets)
+    middle = scenario.num_frames // 2
+    with Replay(scenario) as replay:
+        replay.start(middle)
+        replay.step()
+        got, want = replay.read_states(), replay.recorded_states()
+        assert replay.frame == middle and len(got.ids) > 5
+        np.testing.assert_allclose(np.c_[got.x, got.y], np.c_[want.x, want.y], atol=0.01)
+        replay.jump(10, directions=(2,), exclude=[int(want.ids[0])])
+        replay.step()
+        got = replay.read_states()
+        assert replay.frame == 10 and int(want.ids[0]) not in got.ids.tolist()
+        np.testing.assert_array_equal(got.ids, replay.recorded_states().ids)
+
+
+def test_missing_or_corrupt_scenario(nets: Path, tmp_path: Path) -> None:
+    with pytest.raises(ScenarioError, match="hdsumo convert"):
+        load_scenario("track_33", nets)
+    broken = tmp_path / "track_07"
+    broken.mkdir()
+    (broken / "scenario.json").write_text("{not json")
+    with pytest.raises(ScenarioError, match="corrupt"):
+        load_scenario(broken)
+
+
+def test_cli_replay(nets: Path, tmp_path: Path) -> None:
+    fcd = tmp_path / "fcd.xml"
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "hdsumo",
+            "replay",
+            "track_07",
+            "--root",
+            str(nets),
+            "--begin",
+            "2",
+            "--end",
+            "6",
+            "--fcd-output",
+            str(fcd),
+        ],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert "real time" in proc.stdout and "101 frames" in proc.stdout
+    assert "<vehicle" in fcd.read_text()
+    proc = subprocess.run(
+        [sys.executable, "-m", "hdsumo", "replay", "track_44", "--root", str(nets)],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert proc.returncode == 2 and "no such scenario" in proc.stderr
