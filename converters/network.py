@@ -136,4 +136,10 @@ def write_network(out_dir: Path, name: str, carriageways: list[Carriageway], lan
             "true",
         ],
     )
+    # netconvert's header comment holds a timestamp and the temporary input paths; without it the same
+    # recording always gives the same bytes (scenario.json keeps the provenance).
+    text = net.read_text()
+    start, end = text.find("<!--"), text.find("-->")
+    if 0 <= start < end:
+        net.write_text(text[:start] + text[end + 3 :].lstrip("\n"))
     return net

@@ -28,6 +28,8 @@ def make_env(nets):
         env.close()
 
 
+# Tolerated: the observation holds raw gaps and speeds, unbounded by design (policies normalise).
+@pytest.mark.filterwarnings("ignore:.*Box observation space (minimum|maximum) value is")
 @pytest.mark.parametrize("action_type", ["continuous", "discrete"])
 def test_checkers_pass(make_env, action_type: str) -> None:
     env = make_env(action_type=action_type)
@@ -61,9 +63,9 @@ def test_same_seed_same_episode(make_env) -> None:
     env = make_env()
     a, b = _episode(env, 3), _episode(env, 3)
     np.testing.assert_array_equal(a, b)
-    other = make_env()
-    np.testing.assert_array_equal(a, _episode(other, 3))
     assert not np.array_equal(a[0], _episode(env, 4)[0])
+    env.close()  # one libsumo per process: a fresh environment after this one
+    np.testing.assert_array_equal(a, _episode(make_env(), 3))
 
 
 def test_reset_jumps_without_restarting_sumo(make_env) -> None:
@@ -86,23 +88,21 @@ def test_absent_neighbours_are_far_not_touching(make_env) -> None:
             assert gap == env.config.observation.sensing_range
 
 
-def test_hard_braking_ends_in_a_rear_end_collision(make_env, nets) -> None:
+def test_full_throttle_ends_in_a_collision(make_env) -> None:
     env = make_env()
-    traj = env._scenario("track_07").scenario.trajectories
-    # an ego with a follower close behind for its first seconds
-    for ego in env._loaded["track_07"].eligible:
+    # an ego that starts with a vehicle ahead in its lane (recorded vehicles do not react to the ego)
+    for ego in env._scenario("track_07").eligible:
         obs, info = env.reset(options={"ego_id": int(ego)})
-        if obs[6 + 5 * 1] == 1 and obs[7 + 5 * 1] < 30:
+        if obs[6] == 1 and obs[7] < 60:
             break
     else:
-        pytest.skip("no eligible ego with a close follower in this short recording")
-    assert len(traj)
+        pytest.fail("no eligible ego with a vehicle ahead in the built-in recording")
     for _ in range(200):
-        obs, reward, term, trunc, info = env.step(np.array([-1.0, 0.0], dtype=np.float32))
+        obs, reward, term, trunc, info = env.step(np.array([1.0, 0.0], dtype=np.float32))
         if term or trunc:
             break
     assert term and not trunc and info["collision"] and info["collision_with"] != 0
-    assert info["reward_terms"]["collision"] < 0
+    assert info["reward_terms"]["collision"] < 0 and reward < 0
     with pytest.raises(RuntimeError, match="reset"):
         env.step(np.zeros(2, dtype=np.float32))
 
@@ -137,6 +137,7 @@ def test_bad_input(make_env) -> None:
     for bad in (np.zeros(3), np.array([np.nan, 0.0]), [[0.1, 0.2]]):
         with pytest.raises(ValueError, match="action"):
             env.step(bad)
+    env.close()
     discrete = make_env(action_type="discrete")
     discrete.reset(seed=0)
     with pytest.raises(ValueError, match="integer"):
