@@ -373,3 +373,22 @@ def load_scenario(name_or_path: str | Path, root: Path | str = "sumo_nets") -> S
     num_frames = int(frames.max())
     offsets = np.searchsorted(frames, np.arange(1, num_frames + 2), side="left")
     return Scenario(folder=folder, info=info, trajectories=traj, frame_offsets=offsets)
+
+
+def ensure_scenarios(
+    recording_ids: list[int], highd_dir: Path | str | None = None, root: Path | str = "sumo_nets"
+) -> list[Scenario]:
+    """Load the scenarios of the given recordings, converting those not converted yet under ``root``.
+
+    ``highd_dir`` as for :func:`hdsumo.converters.highd.load_recording` (None: ``$HDSUMO_HIGHD_DIR``, else
+    the built-in recordings).
+    """
+    from hdsumo.converters.highd import load_recording
+
+    out = []
+    for rid in recording_ids:
+        folder = scenario_dir(Path(root), rid)
+        if not (folder / SCENARIO_FILE).is_file():
+            convert_recording(load_recording(highd_dir, rid), root, force=folder.exists())
+        out.append(load_scenario(folder))
+    return out
