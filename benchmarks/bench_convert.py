@@ -17,28 +17,23 @@ from pathlib import Path
 
 import pyarrow.csv as pacsv
 
+from benchdata import BENCH_DIR, full_size_data
 from hdsumo.converters.highd import load_recording, recording_files
 from hdsumo.converters.scenario import convert_recording
-from hdsumo.synth import DEFAULT_DURATION, recording_plan, synthesize_recording
-
-
-def _pick(dense: bool) -> int:
-    return next(rid for rid in range(1, 61) if recording_plan(rid).dense == dense)
+from hdsumo.synth import DEFAULT_DURATION
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--data", type=Path, default=Path(".cache/bench-highd"))
+    parser.add_argument("--data", type=Path, default=BENCH_DIR)
     parser.add_argument("--duration", type=float, default=DEFAULT_DURATION)
     args = parser.parse_args()
-    data = args.data / f"{args.duration:g}s"
     print(f"{'recording':>10} {'vehicles':>9} {'rows':>9} {'MB':>6} {'pyarrow s':>10} {'load s':>7} "
           f"{'ratio':>6} {'convert s':>10}")  # fmt: skip
     for label, dense in (("typical", False), ("dense", True)):
-        rid = _pick(dense)
+        rid, data = full_size_data(dense, args.duration, args.data)
         files = recording_files(data, rid)
-        if not files["tracks"].is_file():
-            synthesize_recording(rid, data, duration=args.duration)
+        pacsv.read_csv(files["tracks"])  # warm the page cache, so both timings read from memory
         t0 = time.perf_counter()
         pacsv.read_csv(files["tracks"])
         bare = time.perf_counter() - t0

@@ -1,0 +1,151 @@
+"""Replay and environment throughput on full-size recordings.
+
+    python benchmarks/bench_replay.py [--traci-seconds S] [--env-steps N]
+
+Prints:
+- replay of a full-size typical recording with libsumo: wall seconds and real-time factor; the same first
+  ``--traci-seconds`` of it with libsumo and with traci, side by side (target: libsumo >= 200x real time,
+  >= 20x faster than traci);
+- bare SUMO stepping of the same vehicles from the routes file, no moveToXY (the floor; target: replay
+  within 2x of it);
+- environment steps per second with a random policy on a dense recording, one process and SubprocVecEnv over
+  2 workers (targets: >= 1,000 steps/s, >= 1.6x that with 2 workers), and reset time;
+- peak memory of one environment process on the full-size recording (target <= 500 MB).
+"""
+
+from __future__ import annotations
+
+import argparse
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+from benchdata import full_size_scenario
+from hdsumo.converters.scenario import Scenario
+from hdsumo.replay import Replay
+from hdsumo.simulation import SumoSimulation
+
+
+def replay_seconds(scenario: Scenario, frames: int | None, backend: str) -> tuple[float, int]:
+    replay = Replay(scenario, backend=backend)
+    replay.start(1)
+    t0 = time.perf_counter()
+    try:
+        stats = replay.run(frames)
+    finally:
+        replay.close()
+    return time.perf_counter() - t0, stats.frames
+
+
+def bare_sumo_seconds(scenario: Scenario) -> tuple[float, int]:
+    cfg = scenario.folder / scenario.info["files"]["config"]
+    with SumoSimulation(["-c", str(cfg), "--no-warnings", "true"]) as sim:
+        t0 = time.perf_counter()
+        steps = 0
+        while steps < scenario.num_frames:
+            sim.step()
+            steps += 1
+        return time.perf_counter() - t0, steps
+
+
+def _make_env(root: str, name: str):
+    def make():
+        from hdsumo.env import HighDEnv
+
+        return HighDEnv(scenarios=(name,), scenario_root=root)
+
+    return make
+
+
+def env_steps_per_second(scenario: Scenario, steps: int, workers: int) -> tuple[float, float]:
+    """(steps/s, mean reset ms) with uniform random actions."""
+    root, name = str(scenario.folder.parent), scenario.folder.name
+    rng = np.random.default_rng(0)
+    if workers == 1:
+        env = _make_env(root, name)()
+        env.reset(seed=0)
+        t_reset, resets, done_steps = 0.0, 0, 0
+        t0 = time.perf_counter()
+        while done_steps < steps:
+            _, _, term, trunc, _ = env.step(rng.uniform(-0.2, 0.2, 2).astype(np.float32))
+            done_steps += 1
+            if term or trunc:
+                r0 = time.perf_counter()
+                env.reset()
+                t_reset += time.perf_counter() - r0
+                resets += 1
+        elapsed = time.perf_counter() - t0
+        env.close()
+        return done_steps / elapsed, 1000 * t_reset / max(resets, 1)
+    from stable_baselines3.common.vec_env import SubprocVecEnv
+
+    vec = SubprocVecEnv([_make_env(root, name)] * workers, start_method="forkserver")
+    vec.seed(0)
+    vec.reset()
+    t0 = time.perf_counter()
+    for _ in range(steps // workers):
+        vec.step(rng.uniform(-0.2, 0.2, (workers, 2)).astype(np.float32))
+    elapsed = time.perf_counter() - t0
+    vec.close()
+    return (steps // workers) * workers / elapsed, float("nan")
+
+
+def peak_memory_mb(scenario: Scenario, steps: int) -> float:
+    code = f"""
+import resource, numpy as np
+from hdsumo.env import HighDEnv
+env = HighDEnv(scenarios=({scenario.folder.name!r},), scenario_root={str(scenario.folder.parent)!r})
+env.reset(seed=0)
+for i in range({steps}):
+    _, _, t, tr, _ = env.step(np.zeros(2, dtype=np.float32))
+    if t or tr:
+        env.reset()
+env.close()
+print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)
+"""
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    return float(out.stdout.strip().splitlines()[-1])
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument(
+        "--traci-seconds", type=float, default=60.0, help="recording seconds for the traci race"
+    )
+    parser.add_argument("--env-steps", type=int, default=5000)
+    args = parser.parse_args()
+    typical = full_size_scenario(dense=False)
+    dense = full_size_scenario(dense=True)
+    fps = 1.0 / typical.step_length
+    print(f"python {sys.version.split()[0]}; scenarios {typical.folder}, {dense.folder}")
+    for label, sc in (("typical", typical), ("dense", dense)):
+        wall, frames = replay_seconds(sc, None, "libsumo")
+        floor, _ = bare_sumo_seconds(sc)
+        print(
+            f"replay {label:8s} {sc.info['num_vehicles']:5d} vehicles {frames:6d} frames: "
+            f"libsumo {wall:6.2f} s "
+            f"= {frames / fps / wall:6.0f}x real time; bare SUMO floor {floor:6.2f} s; replay/floor "
+            f"{wall / floor:4.2f}"
+        )
+    n = int(args.traci_seconds * fps)
+    lib, frames = replay_seconds(typical, n, "libsumo")
+    tra, _ = replay_seconds(typical, n, "traci")
+    print(
+        f"first {args.traci_seconds:g} s of typical: libsumo {lib:.2f} s ({frames / fps / lib:.0f}x), "
+        f"traci {tra:.2f} s "
+        f"({frames / fps / tra:.0f}x); libsumo is {tra / lib:.1f}x faster"
+    )
+    one, reset_ms = env_steps_per_second(dense, args.env_steps, 1)
+    two, _ = env_steps_per_second(dense, args.env_steps, 2)
+    print(
+        f"env on dense, random policy, frames_per_action=5: 1 process {one:.0f} steps/s "
+        f"(reset {reset_ms:.1f} ms); "
+        f"2 workers {two:.0f} steps/s = {two / one:.2f}x"
+    )
+    print(f"peak memory of one env process on the typical recording: {peak_memory_mb(typical, 2000):.0f} MB")
+
+
+if __name__ == "__main__":
+    main()
