@@ -88,6 +88,8 @@ class _Loaded:
     first_row: dict[int, int]  # vehicle id -> row of its first frame
     last_frame: dict[int, int]
     eligible: np.ndarray  # ids an ego may be sampled from
+    road_state: np.ndarray  # (rows, 3): s, d, psi of every trajectory row in its carriageway's road frame
+    rows_of: dict[int, np.ndarray]  # vehicle id -> its trajectory rows, by frame
 
 
 @dataclass
@@ -101,6 +103,8 @@ class _Ego:
     length: float
     width: float
     last_frame: int
+    rows: np.ndarray  # its recorded trajectory rows, one per frame from its first
+    first_frame: int
     lane: int = 0
     lane_changes: int = 0
     distance: float = 0.0
@@ -118,6 +122,11 @@ def _load(config: EnvConfig, name: str) -> _Loaded:
         s, _, _ = road0.to_road(rows["x"], rows["y"], rows["angle"], rows["length"])
         lo, hi = (float(s.min()), float(s.max())) if len(rows) else (0.0, 0.0)
         roads[d] = replace(road0, s_begin=lo, s_end=hi)
+    road_state = np.zeros((len(traj), 3))
+    for d, road in roads.items():
+        on = traj["direction"].to_numpy() == d
+        rows = traj[on]
+        road_state[on] = np.stack(road.to_road(rows["x"], rows["y"], rows["angle"], rows["length"]), axis=1)
     by_id = traj.groupby("id", sort=True)
     first_row = by_id["frame"].idxmin().to_dict()
     last_frame = by_id["frame"].max().to_dict()
@@ -137,6 +146,8 @@ def _load(config: EnvConfig, name: str) -> _Loaded:
         {int(k): int(v) for k, v in first_row.items()},
         {int(k): int(v) for k, v in last_frame.items()},
         np.array(sorted(eligible)),
+        road_state,
+        {int(k): v for k, v in by_id.indices.items()},
     )
 
 
@@ -198,6 +209,10 @@ class HighDEnv(gym.Env):
             self._loaded[name] = _load(self.config, name)
         return self._loaded[name]
 
+    def eligible_egos(self, recording: str) -> np.ndarray:
+        """Ids of the vehicles of a scenario an episode may hand to the agent (sorted; no SUMO started)."""
+        return self._scenario(str(recording)).eligible.copy()
+
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         """Start an episode. ``options``: ``recording`` (a scenario of the config), ``ego_id`` (a recorded
         vehicle id), ``hold_on_log`` (place the ego on its log, ignoring actions)."""
@@ -235,6 +250,8 @@ class HighDEnv(gym.Env):
             length=float(row["length"]),
             width=float(row["width"]),
             last_frame=loaded.last_frame[ego_id],
+            rows=loaded.rows_of[ego_id],
+            first_frame=frame0,
             lane=int(road.lane_of(d)),
         )
         self._dt = loaded.scenario.step_length
@@ -288,7 +305,7 @@ class HighDEnv(gym.Env):
     def _place_ego(self) -> None:
         e = self._ego
         x, y, angle = self._ego_pose()
-        lane = max(int(e.road.lane_of(e.d)), 0)
+        lane = max(e.road.lane_index(e.d), 0)
         vehicle = self._replay.sim.api.vehicle
         vehicle.moveToXY(
             EGO_ID, f"dir{e.road.direction}", lane, float(x), float(y), float(angle), keepRoute=2
@@ -302,17 +319,19 @@ class HighDEnv(gym.Env):
     def _hold_ego_on_log(self) -> None:
         """Move the ego to its recorded state of the frame about to be shown."""
         e = self._ego
-        traj = self._replay.scenario.trajectories
-        frame = self._replay.frame + 1
-        sl = self._replay.scenario.frame_slice(frame)
-        rows = traj.iloc[sl]
-        row = rows[rows["id"].to_numpy() == e.id]
-        if len(row) == 0:
+        row = self._recorded_row(self._replay.frame + 1)
+        if row is None:
             return
-        r = row.iloc[0]
-        s, d, psi = e.road.to_road(r["x"], r["y"], r["angle"], r["length"])
+        s, d, psi = self._loaded[self._current].road_state[row]
+        speed = self._replay.columns["speed"][row]
         e.s, e.d = float(s), float(d)
-        e.v_lon, e.v_lat = float(r["speed"] * np.cos(psi)), float(r["speed"] * np.sin(psi))
+        e.v_lon, e.v_lat = float(speed * np.cos(psi)), float(speed * np.sin(psi))
+
+    def _recorded_row(self, frame: int) -> int | None:
+        """Trajectory row of the recorded ego vehicle at ``frame``, if it was recorded then."""
+        e = self._ego
+        k = frame - e.first_frame
+        return int(e.rows[k]) if 0 <= k < len(e.rows) else None
 
     def _snapshot(self) -> tuple[Snapshot, int]:
         """Vehicles of the ego's carriageway as SUMO holds them now, the ego last."""
@@ -337,16 +356,27 @@ class HighDEnv(gym.Env):
         return observe(snap, np.array([ego]), self._ego.road, self.config.observation)[0].astype(np.float32)
 
     def _collision(self) -> int:
-        """Id of a replayed vehicle overlapping the ego now (oriented boxes), else 0."""
-        snap, ego = self._snapshot()
+        """Id of a replayed vehicle overlapping the ego now (oriented boxes), else 0.
+
+        The replayed vehicles are where their logs put them (the replay forces them there to the
+        centimetre), so their boxes come from the precomputed road-frame log of the frame shown.
+        """
         e = self._ego
-        psi_all = np.arctan2(snap.v_lat, np.maximum(snap.v_lon, 1e-6))
-        others = slice(0, ego)
+        rows = self._replay.last_rows
+        state = self._loaded[self._current].road_state[rows]
+        cols = self._replay.columns
+        length, width = cols["length"][rows], cols["width"][rows]
+        # Cheap bound first: only boxes whose circumscribed circles meet need the exact test.
+        reach = (np.hypot(length, width) + np.hypot(e.length, e.width)) / 2
+        near = np.hypot(state[:, 0] - e.s, state[:, 1] - e.d) < reach
+        if not near.any():
+            return 0
+        psi = float(np.arctan2(e.v_lat, max(e.v_lon, 1e-6)))
         hit = obb_overlap(
-            (e.s, e.d, psi_all[ego], e.length, e.width),
-            (snap.s[others], snap.d[others], psi_all[others], snap.length[others], snap.width[others]),
+            (e.s, e.d, psi, e.length, e.width),
+            (state[near, 0], state[near, 1], state[near, 2], length[near], width[near]),
         )
-        return int(snap.ids[others][hit][0]) if hit.any() else 0
+        return int(cols["id"][rows][near][hit][0]) if hit.any() else 0
 
     def step(self, action: Any):
         if self._ego is None or self._done:
@@ -382,7 +412,7 @@ class HighDEnv(gym.Env):
                 EGO_ID in (col.collider, col.victim)
                 for col in self._replay.sim.api.simulation.getCollisions()
             )
-            lane = int(e.road.lane_of(e.d))
+            lane = e.road.lane_index(e.d)
             if lane >= 0 and lane != e.lane:
                 e.lane_changes += 1
                 e.lane = lane
@@ -407,8 +437,8 @@ class HighDEnv(gym.Env):
 
     def _info(self, collision_with: int, off_road: bool, sumo_collision: bool, a, terms) -> dict[str, Any]:
         e = self._ego
-        rec = self._replay.scenario.trajectories.iloc[self._replay.scenario.frame_slice(self._replay.frame)]
-        rec = rec[rec["id"].to_numpy() == e.id]
+        row = self._recorded_row(self._replay.frame)
+        cols = self._replay.columns
         return {
             "recording": self._current,
             "ego_id": e.id,
@@ -426,7 +456,7 @@ class HighDEnv(gym.Env):
             "s": e.s,
             "d": e.d,
             "xy": self._ego_pose()[:2],
-            "recorded_xy": (float(rec["x"].iloc[0]), float(rec["y"].iloc[0])) if len(rec) else None,
+            "recorded_xy": None if row is None else (float(cols["x"][row]), float(cols["y"][row])),
             "reward_terms": terms,
         }
 

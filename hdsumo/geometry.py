@@ -7,7 +7,9 @@ Positions are vehicle centres. SUMO's frame: front-bumper centre (x, y) and navi
 
 from __future__ import annotations
 
+from bisect import bisect_right
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -56,6 +58,16 @@ class Road:
         d = np.asarray(d, dtype=float)
         lane = np.searchsorted(self.lane_edges, d, side="right") - 1
         return np.where((d < 0) | (d > self.width), -1, np.minimum(lane, self.num_lanes - 1))
+
+    def lane_index(self, d: float) -> int:
+        """:meth:`lane_of` of one position, without numpy's per-call overhead (called every frame)."""
+        if not 0.0 <= d <= self.width:
+            return -1
+        return min(bisect_right(self._edges, d) - 1, self.num_lanes - 1)
+
+    @cached_property
+    def _edges(self) -> list[float]:
+        return self.lane_edges.tolist()
 
     def lane_centre(self, lane: np.ndarray) -> np.ndarray:
         lane = np.clip(np.asarray(lane), 0, self.num_lanes - 1)

@@ -84,22 +84,20 @@ class Replay:
         self.stats = ReplayStats()
         self._present: set[int] = set()
         traj = scenario.trajectories
-        # Columns as numpy once: the hot loop slices them per frame.
-        self._cols = {
+        #: trajectory columns as numpy arrays, by name; the hot loop slices them per frame
+        self.columns: dict[str, np.ndarray] = {
             c: traj[c].to_numpy()
             for c in ("id", "x", "y", "angle", "speed", "lane", "lane_pos", "direction", "length", "width")
         }
-        self._edge = np.array([edge_id(1), edge_id(2)])[traj["direction"].to_numpy() - 1]
-        self._size = {
-            vid: (ln, w)
-            for vid, ln, w in zip(
-                traj["id"].to_numpy().tolist(),
-                traj["length"].to_numpy(),
-                traj["width"].to_numpy(),
-                strict=True,
-            )
-        }
-        self._vtype = dict(zip(traj["id"].to_numpy().tolist(), traj["class"].astype(str), strict=True))
+        self._edge = np.array([edge_id(1), edge_id(2)], dtype=object)[self.columns["direction"] - 1]
+        self._sid = traj["id"].astype(str).to_numpy(dtype=object)
+        first = traj.drop_duplicates("id")
+        ids = first["id"].to_numpy().tolist()
+        self._size = dict(
+            zip(ids, zip(first["length"].tolist(), first["width"].tolist(), strict=True), strict=True)
+        )
+        self._vtype = dict(zip(ids, first["class"].astype(str).tolist(), strict=True))
+        self.last_rows = np.zeros(0, dtype=np.int64)
 
     def _sumo_args(self, extra: list[str]) -> list[str]:
         return [
@@ -175,12 +173,13 @@ class Replay:
     # ------------------------------------------------------------------ stepping
 
     def _rows(self, frame: int) -> np.ndarray:
+        """Rows of the trajectories replayed at ``frame`` (its directions, without the excluded ids)."""
         sl = self.scenario.frame_slice(frame)
         rows = np.arange(sl.start, sl.stop)
         if len(self.directions) == 1:
-            rows = rows[self._cols["direction"][rows] == self.directions[0]]
-        if self.exclude:
-            rows = rows[~np.isin(self._cols["id"][rows], list(self.exclude))]
+            rows = rows[self.columns["direction"][sl] == self.directions[0]]
+        for vid in self.exclude:
+            rows = rows[self.columns["id"][rows] != vid]
         return rows
 
     def step(self) -> None:
@@ -190,40 +189,24 @@ class Replay:
         vehicle = api.vehicle
         frame = self.frame + 1
         rows = self._rows(frame)
-        c = self._cols
-        ids = c["id"][rows]
-        now = set(ids.tolist())
+        c = self.columns
+        ids = c["id"][rows].tolist()
+        now = set(ids)
         for vid in self._present - now:
             vehicle.unsubscribe(str(vid))
             vehicle.remove(str(vid))
-        for i, vid in zip(rows, ids.tolist(), strict=True):
-            sid = str(vid)
+        move, set_speed = vehicle.moveToXY, vehicle.setSpeed
+        # Python lists, not numpy scalars, in the per-vehicle loop: it runs 25 times per simulated second.
+        columns = (self._sid[rows].tolist(), self._edge[rows].tolist(), c["lane"][rows].tolist(),
+                   c["x"][rows].tolist(), c["y"][rows].tolist(), c["angle"][rows].tolist(),
+                   c["speed"][rows].tolist())  # fmt: skip
+        for k, (vid, sid, edge, lane, x, y, angle, speed) in enumerate(zip(ids, *columns, strict=True)):
             if vid not in self._present:
-                vehicle.add(
-                    sid,
-                    f"route_{self._edge[i]}",
-                    typeID=self._vtype[vid],
-                    depart="now",
-                    departLane=str(max(int(c["lane"][i]), 0)),
-                    departPos=f"{max(c['lane_pos'][i], 0.0):.3f}",
-                    departSpeed=f"{c['speed'][i]:.3f}",
-                )
-                vehicle.setLength(sid, float(c["length"][i]))
-                vehicle.setWidth(sid, float(c["width"][i]))
-                vehicle.setSpeedMode(sid, 0)
-                vehicle.setLaneChangeMode(sid, 0)
-                vehicle.subscribe(sid, SUBSCRIBED)
-            vehicle.moveToXY(
-                sid,
-                self._edge[i],
-                int(c["lane"][i]),
-                float(c["x"][i]),
-                float(c["y"][i]),
-                float(c["angle"][i]),
-                keepRoute=2,
-            )
-            vehicle.setSpeed(sid, float(c["speed"][i]))
+                self._add(vid, sid, edge, lane, speed, int(rows[k]))
+            move(sid, edge, lane, x, y, angle, 2)
+            set_speed(sid, speed)
         self._present = now
+        self.last_rows = rows
         self.sim.step()
         self.frame = frame
         self.stats.frames += 1
@@ -231,6 +214,19 @@ class Replay:
             self.stats.collisions.append((self.sim.time, col.collider, col.victim))
         self.stats.teleports += api.simulation.getStartingTeleportNumber()
         self.stats.wall_seconds += time.perf_counter() - t0
+
+    def _add(self, vid: int, sid: str, edge: str, lane: int, speed: float, row: int) -> None:
+        vehicle = self.sim.api.vehicle
+        length, width = self._size[vid]
+        vehicle.add(
+            sid, f"route_{edge}", typeID=self._vtype[vid], depart="now", departLane=str(max(lane, 0)),
+            departPos=f"{max(float(self.columns['lane_pos'][row]), 0.0):.3f}", departSpeed=f"{speed:.3f}",
+        )  # fmt: skip
+        vehicle.setLength(sid, length)
+        vehicle.setWidth(sid, width)
+        vehicle.setSpeedMode(sid, 0)
+        vehicle.setLaneChangeMode(sid, 0)
+        vehicle.subscribe(sid, SUBSCRIBED)
 
     def run(self, end_frame: int | None = None) -> ReplayStats:
         """Step until ``end_frame`` (default: the recording's last frame)."""
@@ -261,15 +257,15 @@ class Replay:
 
     def sizes(self, ids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Lengths and widths [m] of recorded vehicles, shape (len(ids),) each."""
-        pairs = np.array([self._size[int(v)] for v in ids], dtype=float).reshape(-1, 2)
+        pairs = np.array([self._size[v] for v in ids.tolist()], dtype=float).reshape(-1, 2)
         return pairs[:, 0], pairs[:, 1]
 
     def recorded_states(self, frame: int | None = None) -> VehicleStates:
         """The recorded states of a frame (default: the one shown now), in the same layout."""
         rows = self._rows(self.frame if frame is None else frame)
-        order = np.argsort(self._cols["id"][rows], kind="stable")
+        order = np.argsort(self.columns["id"][rows], kind="stable")
         rows = rows[order]
-        c = self._cols
+        c = self.columns
         return VehicleStates(
             ids=c["id"][rows].astype(np.int64),
             x=c["x"][rows],
