@@ -122,9 +122,8 @@ def observe(snap: Snapshot, ego: np.ndarray, road: Road, config: ObservationConf
     """
     ego = np.atleast_1d(np.asarray(ego, dtype=np.int64))
     rng = config.sensing_range
-    lane = road.lane_of(snap.d)
-    nearest = np.clip(np.searchsorted(road.lane_edges, snap.d, side="right") - 1, 0, road.num_lanes - 1)
-    lane = np.where(lane < 0, nearest, lane)  # off the lanes: measured from the nearest lane
+    # lane of each vehicle; one off the carriageway counts in the nearest lane
+    lane = np.clip(np.searchsorted(road.lane_edges, snap.d, side="right") - 1, 0, road.num_lanes - 1)
     e_s, e_len = snap.s[ego, None], snap.length[ego, None]
     ds = snap.s[None, :] - e_s  # (E, N)
     half = (e_len + snap.length[None, :]) / 2
@@ -135,17 +134,25 @@ def observe(snap: Snapshot, ego: np.ndarray, road: Road, config: ObservationConf
     ahead, behind = (ds > 0) & ~alongside, (ds < 0) & ~alongside
     gap_ahead, gap_behind = ds - half, -ds - half
     same, left, right = rel_lane == 0, rel_lane == 1, rel_lane == -1
-    slots = (  # (candidates, key to minimise, gap)
-        (near & same & (ds > 0), ds, gap_ahead),
-        (near & same & (ds <= 0), -ds, gap_behind),
-        (near & left & ahead, ds, gap_ahead),
-        (near & left & alongside, np.abs(ds), ds),
-        (near & left & behind, -ds, gap_behind),
-        (near & right & ahead, ds, gap_ahead),
-        (near & right & alongside, np.abs(ds), ds),
-        (near & right & behind, -ds, gap_behind),
-    )
-    rows = np.arange(len(ego))
+    # The eight slots at once, shape (8, E, N): candidates, the key each slot minimises, and the gap.
+    in_lane = np.stack([same, same, left, left, left, right, right, right])
+    side = np.stack([ds > 0, ds <= 0, ahead, alongside, behind, ahead, alongside, behind])
+    masks = near[None] & in_lane & side
+    keys = np.stack([ds, -ds, ds, np.abs(ds), -ds, ds, np.abs(ds), -ds])
+    gaps = np.stack([gap_ahead, gap_behind, gap_ahead, ds, gap_behind, gap_ahead, ds, gap_behind])
+    j = np.argmin(np.where(masks, keys, np.inf), axis=2)  # (8, E)
+    present = np.take_along_axis(masks, j[..., None], axis=2)[..., 0]
+    gap = np.take_along_axis(gaps, j[..., None], axis=2)[..., 0]
+    features = np.stack(
+        [
+            present,
+            np.where(present, np.clip(gap, -rng, rng), rng),
+            np.where(present, snap.d[j] - snap.d[ego][None], 0.0),
+            np.where(present, snap.v_lon[j] - snap.v_lon[ego][None], 0.0),
+            np.where(present, snap.v_lat[j] - snap.v_lat[ego][None], 0.0),
+        ],
+        axis=-1,
+    )  # (8, E, 5)
     out = np.empty((len(ego), OBS_DIM), dtype=np.float64)
     centre = road.lane_centre(lane[ego])
     out[:, 0] = snap.v_lon[ego]
@@ -154,13 +161,5 @@ def observe(snap: Snapshot, ego: np.ndarray, road: Road, config: ObservationConf
     out[:, 3] = road.width - (snap.d[ego] + snap.width[ego] / 2)
     out[:, 4] = snap.d[ego] - snap.width[ego] / 2
     out[:, 5] = lane[ego]
-    for k, (mask, key, gap) in enumerate(slots):
-        j = np.argmin(np.where(mask, key, np.inf), axis=1)
-        present = mask[rows, j]
-        base = len(EGO_FEATURES) + k * len(NEIGHBOUR_FEATURES)
-        out[:, base] = present
-        out[:, base + 1] = np.where(present, np.clip(gap[rows, j], -rng, rng), rng)
-        out[:, base + 2] = np.where(present, snap.d[j] - snap.d[ego], 0.0)
-        out[:, base + 3] = np.where(present, snap.v_lon[j] - snap.v_lon[ego], 0.0)
-        out[:, base + 4] = np.where(present, snap.v_lat[j] - snap.v_lat[ego], 0.0)
+    out[:, len(EGO_FEATURES) :] = features.transpose(1, 0, 2).reshape(len(ego), -1)
     return out
