@@ -235,17 +235,19 @@ def test_headways_match_the_preceding_vehicle(recordings: dict[int, Recording]) 
         assert np.abs(dhw - gap).max() <= 0.02
         assert dhw.min() > 0, "vehicles of one lane must not overlap"
         speed = np.abs(ego["xVelocity"].to_numpy())
-        assert np.allclose(ego["thw"], dhw / speed, rtol=2e-3, atol=0.011 + ROUNDING / speed.min())
+        moving = speed > 0.5
+        thw = ego["thw"].to_numpy()[moving]
+        assert np.allclose(thw, dhw[moving] / speed[moving], rtol=2e-3, atol=0.011 + ROUNDING / 0.5)
         assert np.array_equal(ego["precedingXVelocity"].to_numpy(), pre["xVelocity"].to_numpy())
         # ttc along the direction of travel: positive when closing, negative when the gap opens.
         closing = np.where(d == 2, 1, -1) * (ego["xVelocity"].to_numpy() - pre["xVelocity"].to_numpy())
         ttc = ego["ttc"].to_numpy()
         clear = np.abs(closing) > 0.05
         assert np.array_equal(np.sign(ttc[clear]), np.sign(closing[clear]))
-        expected = dhw[clear] / closing[clear]
-        # Rounded velocities leave up to 0.01 m/s of error in the closing speed.
-        tolerance = 0.011 + np.abs(expected) * (0.011 / np.abs(closing[clear]) + 1e-3)
-        assert np.all(np.abs(ttc[clear] - expected) <= tolerance)
+        # Rounded velocities leave up to 0.01 m/s of error in the closing speed, rounded dhw 0.005 m.
+        c, g = np.abs(closing[clear]), dhw[clear]
+        assert np.all(np.abs(ttc[clear]) >= (g - 0.006) / (c + 0.011) - 0.006)
+        assert np.all(np.abs(ttc[clear]) <= (g + 0.006) / (c - 0.011) + 0.006)
         assert (ttc < 0).any() and (ttc > 0).any()
 
 
