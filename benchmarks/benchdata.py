@@ -12,8 +12,12 @@ BENCH_DIR = Path(".cache/bench-highd")
 
 
 def pick_recording(dense: bool) -> int:
-    """The first built-in recording id that is dense (or free-flowing)."""
-    return next(rid for rid in range(1, 61) if recording_plan(rid).dense == dense)
+    """The first built-in recording id at a 3+3-lane location that is dense (or free-flowing)."""
+    return next(
+        rid
+        for rid in range(1, 61)
+        if recording_plan(rid).dense == dense and recording_plan(rid).location.lanes == (3, 3)
+    )
 
 
 def full_size_data(
