@@ -8,6 +8,6 @@ bash scripts/setup.sh
 .venv/bin/python - <<'PY'
 from hdsumo.simulation import run_sumo_tool
 proc = run_sumo_tool("sumo", ["-c", "sumo_nets/track_07/track_07.sumocfg", "--duration-log.statistics", "true"])
-print("\n".join(line for line in proc.stdout.splitlines() if line.strip().startswith(("Vehicles", "Inserted", "Running", "Collisions", "Teleports", "Duration"))))
+print("\n".join(line for line in proc.stdout.splitlines() if line.strip().startswith(("Inserted", "Running", "Waiting", "Collisions", "Teleports"))))
 PY
 echo "scenario: sumo_nets/track_07 (open it with: .venv/bin/sumo-gui -c sumo_nets/track_07/track_07.sumocfg)"
