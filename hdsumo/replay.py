@@ -127,9 +127,7 @@ class Replay:
         if self.sim.running:
             self.close()
         begin = (frame - 1) * self.scenario.step_length
-        self.sim.args = [*self.sim.args, "--begin", f"{begin:.6f}"]
-        self.sim.start()
-        self.sim.args = self.sim.args[:-2]
+        self.sim.start(["--begin", f"{begin:.6f}"])
         api = self.sim.api
         for d in (1, 2):
             api.route.add(f"route_{edge_id(d)}", [edge_id(d)])

@@ -75,7 +75,8 @@ class SumoSimulation:
         self.backend = backend
         self.api: Any = None
 
-    def start(self) -> SumoSimulation:
+    def start(self, extra_args: list[str] | None = None) -> SumoSimulation:
+        """Start SUMO with :attr:`args` plus ``extra_args`` (options for this start only)."""
         global _active
         libsumo = self.backend == "libsumo"
         if _active is not None and libsumo:
@@ -90,7 +91,7 @@ class SumoSimulation:
             import traci as api
         binary = sumo_binary("sumo-gui" if self.gui else "sumo")
         try:
-            api.start([str(binary), *self.args])
+            api.start([str(binary), *self.args, *(extra_args or [])])
         except Exception as err:  # libsumo raises its own TraCIException / FatalTraCIError
             raise SumoError(f"SUMO did not start with {' '.join(self.args)}: {err}") from err
         self.api = api
