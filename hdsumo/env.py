@@ -57,6 +57,12 @@ class EnvConfig:
     ego_classes: tuple[str, ...] = ("Car",)  # classes an ego is sampled from
     min_ego_coverage: float = 0.8  # an eligible ego is recorded over this fraction of the stretch
     observation: ObservationConfig = field(default_factory=ObservationConfig)
+    traffic: str = "replay"  # "replay": everyone follows its log; "reactive": followers in the ego's way are
+    # handed over to SUMO's IDM (see hdsumo.replay.IDM_TYPES)
+    handover_ttc: float = 3.0  # [s] hand over a follower closing in on the ego faster than this
+    handover_gap: float = 5.0  # [m] ... or nearer than this behind it
+    cut_in_window: float = 3.0  # [s] a collision this soon after the ego entered a lane may be its cut-in
+    cut_in_gap: float = 10.0  # [m] ... if it left less than this to the follower there
     progress_weight: float = 0.01  # reward per metre along the road
     collision_penalty: float = 1.0
     off_road_penalty: float = 1.0
@@ -73,6 +79,10 @@ class EnvConfig:
             raise ValueError(f"frames_per_action must be >= 1, got {self.frames_per_action}")
         if self.max_acc_lon <= 0 or self.max_acc_lat <= 0:
             raise ValueError("max_acc_lon and max_acc_lat must be positive")
+        if self.traffic not in ("replay", "reactive"):
+            raise ValueError(f"traffic must be 'replay' or 'reactive', got {self.traffic!r}")
+        if self.handover_ttc <= 0 or self.handover_gap < 0:
+            raise ValueError("handover_ttc must be positive and handover_gap non-negative")
         if not 0 < self.min_ego_coverage <= 1:
             raise ValueError(f"min_ego_coverage must be in (0, 1], got {self.min_ego_coverage}")
         if isinstance(self.observation, dict):
@@ -90,6 +100,7 @@ class _Loaded:
     eligible: np.ndarray  # ids an ego may be sampled from
     road_state: np.ndarray  # (rows, 3): s, d, psi of every trajectory row in its carriageway's road frame
     rows_of: dict[int, np.ndarray]  # vehicle id -> its trajectory rows, by frame
+    max_speed: dict[int, float]  # vehicle id -> its fastest recorded speed [m/s]
 
 
 @dataclass
@@ -108,6 +119,28 @@ class _Ego:
     lane: int = 0
     lane_changes: int = 0
     distance: float = 0.0
+    cut_in_frame: int = -(10**9)  # frame of its last lane entry
+    cut_in_gap: float = float("inf")  # [m] gap it left to the follower in that lane then
+
+
+@dataclass(frozen=True)
+class _Others:
+    """Vehicles around the ego in its road frame; arrays of shape (N,) (s, d, length, width [m],
+    psi [rad], v_lon, v_lat [m/s])."""
+
+    ids: np.ndarray
+    s: np.ndarray
+    d: np.ndarray
+    psi: np.ndarray
+    v_lon: np.ndarray
+    v_lat: np.ndarray
+    length: np.ndarray
+    width: np.ndarray
+
+    def concat(self, other: _Others) -> _Others:
+        return _Others(
+            *(np.concatenate([getattr(self, f), getattr(other, f)]) for f in self.__dataclass_fields__)
+        )
 
 
 def _load(config: EnvConfig, name: str) -> _Loaded:
@@ -148,6 +181,7 @@ def _load(config: EnvConfig, name: str) -> _Loaded:
         np.array(sorted(eligible)),
         road_state,
         {int(k): v for k, v in by_id.indices.items()},
+        {int(k): float(v) for k, v in by_id["speed"].max().items()},
     )
 
 
@@ -257,6 +291,8 @@ class HighDEnv(gym.Env):
         self._dt = loaded.scenario.step_length
         self._add_ego_to_sumo()
         self._advance_frame()
+        self._handed_over: set[int] = set()
+        self._shown = self._others()
         self._done = False
         obs = self._observe()
         return obs, self._info(collision_with=0, off_road=False, sumo_collision=False, a=(0.0, 0.0), terms={})
@@ -355,28 +391,92 @@ class HighDEnv(gym.Env):
         snap, ego = self._snapshot()
         return observe(snap, np.array([ego]), self._ego.road, self.config.observation)[0].astype(np.float32)
 
-    def _collision(self) -> int:
-        """Id of a replayed vehicle overlapping the ego now (oriented boxes), else 0.
+    def _others(self) -> _Others:
+        """The other vehicles of the ego's carriageway as shown now.
 
-        The replayed vehicles are where their logs put them (the replay forces them there to the
-        centimetre), so their boxes come from the precomputed road-frame log of the frame shown.
+        Replayed vehicles are where their logs put them (the replay forces them there to the centimetre), so
+        their states come from the precomputed road-frame log; handed-over ones are read back from SUMO.
         """
-        e = self._ego
         rows = self._replay.last_rows
-        state = self._loaded[self._current].road_state[rows]
+        loaded = self._loaded[self._current]
         cols = self._replay.columns
-        length, width = cols["length"][rows], cols["width"][rows]
+        state = loaded.road_state[rows]
+        speed = cols["speed"][rows]
+        others = _Others(
+            ids=cols["id"][rows],
+            s=state[:, 0],
+            d=state[:, 1],
+            psi=state[:, 2],
+            v_lon=speed * np.cos(state[:, 2]),
+            v_lat=speed * np.sin(state[:, 2]),
+            length=cols["length"][rows],
+            width=cols["width"][rows],
+        )
+        if not self._replay.released:
+            return others
+        st = self._replay.read_states(released_only=True)
+        length, width = self._replay.sizes(st.ids)
+        s, d, psi = self._ego.road.to_road(st.x, st.y, st.angle, length)
+        return others.concat(
+            _Others(st.ids, s, d, psi, st.speed * np.cos(psi), st.speed * np.sin(psi), length, width)
+        )
+
+    def _handover(self, others: _Others) -> None:
+        """Reactive traffic: hand followers in the ego's way over to SUMO's car-following model."""
+        e, c = self._ego, self.config
+        lanes = [
+            lane
+            for lane in {e.road.lane_index(e.d - e.width / 2), e.road.lane_index(e.d + e.width / 2)}
+            if lane >= 0
+        ]
+        gap = (e.s - e.length / 2) - (others.s + others.length / 2)
+        closing = others.v_lon - e.v_lon
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ttc = np.where(closing > 0, gap / closing, np.inf)
+        in_way = np.isin(e.road.lane_of(others.d), lanes) & (others.s < e.s)
+        replayed = ~np.isin(others.ids, list(self._replay.released))
+        for vid in others.ids[in_way & replayed & ((gap < c.handover_gap) | (ttc < c.handover_ttc))].tolist():
+            self._replay.release(int(vid), self._loaded[self._current].max_speed[int(vid)])
+            self._handed_over.add(int(vid))
+
+    def _note_lane_entry(self, others: _Others, lane: int) -> None:
+        """Remember when the ego entered ``lane`` and the gap it left to the nearest follower there."""
+        e = self._ego
+        behind = (e.road.lane_of(others.d) == lane) & (others.s < e.s)
+        gaps = (e.s - e.length / 2) - (others.s[behind] + others.length[behind] / 2)
+        e.cut_in_frame = self._replay.frame
+        e.cut_in_gap = float(gaps.min()) if len(gaps) else float("inf")
+
+    def _collision(self, others: _Others) -> tuple[int, bool | None]:
+        """(id of a vehicle overlapping the ego now, or 0; whether the ego is at fault, None without one).
+
+        At fault: it ran into a vehicle ahead; it hit one beside it while moving towards it faster than that
+        one moved towards it; or it entered the lane less than ``cut_in_window`` ago leaving less than
+        ``cut_in_gap`` to the follower there. Otherwise the other vehicle drove into the ego.
+        """
+        e, c = self._ego, self.config
         # Cheap bound first: only boxes whose circumscribed circles meet need the exact test.
-        reach = (np.hypot(length, width) + np.hypot(e.length, e.width)) / 2
-        near = np.hypot(state[:, 0] - e.s, state[:, 1] - e.d) < reach
-        if not near.any():
-            return 0
+        reach = (np.hypot(others.length, others.width) + np.hypot(e.length, e.width)) / 2
+        near = np.flatnonzero(np.hypot(others.s - e.s, others.d - e.d) < reach)
+        if len(near) == 0:
+            return 0, None
         psi = float(np.arctan2(e.v_lat, max(e.v_lon, 1e-6)))
         hit = obb_overlap(
             (e.s, e.d, psi, e.length, e.width),
-            (state[near, 0], state[near, 1], state[near, 2], length[near], width[near]),
+            (others.s[near], others.d[near], others.psi[near], others.length[near], others.width[near]),
         )
-        return int(cols["id"][rows][near][hit][0]) if hit.any() else 0
+        if not hit.any():
+            return 0, None
+        k = int(near[hit][0])
+        ds, dd = others.s[k] - e.s, others.d[k] - e.d
+        beside = abs(ds) < (e.length + others.length[k]) / 2
+        towards_other, towards_ego = np.sign(dd) * e.v_lat, -np.sign(dd) * others.v_lat[k]
+        side_swipe = beside and towards_other > max(towards_ego, 0.0)
+        cut_in = (
+            self._replay.frame - e.cut_in_frame
+        ) * self._dt <= c.cut_in_window and e.cut_in_gap < c.cut_in_gap
+        at_fault = bool((ds > 0 and not beside) or side_swipe or cut_in)
+        return int(others.ids[k]), at_fault
 
     def step(self, action: Any):
         if self._ego is None or self._done:
@@ -398,8 +498,10 @@ class HighDEnv(gym.Env):
     def _step(self, a_lon: float, a_lat: float):
         e, c, dt = self._ego, self.config, self._dt
         s_before = e.s
-        collision_with, off_road, sumo_collision, truncated = 0, False, False, False
+        collision_with, at_fault, off_road, sumo_collision, truncated = 0, None, False, False, False
         for _ in range(c.frames_per_action):
+            if c.traffic == "reactive":
+                self._handover(self._shown)
             if self._hold_on_log:
                 self._hold_ego_on_log()
             else:
@@ -412,12 +514,14 @@ class HighDEnv(gym.Env):
                 EGO_ID in (col.collider, col.victim)
                 for col in self._replay.sim.api.simulation.getCollisions()
             )
+            self._shown = self._others()
             lane = e.road.lane_index(e.d)
             if lane >= 0 and lane != e.lane:
                 e.lane_changes += 1
                 e.lane = lane
+                self._note_lane_entry(self._shown, lane)
             off_road = not 0.0 <= e.d <= e.road.width
-            collision_with = self._collision()
+            collision_with, at_fault = self._collision(self._shown)
             if collision_with or off_road:
                 break
             if e.s >= e.road.s_end or self._replay.frame + c.frames_per_action > e.last_frame:
@@ -433,6 +537,7 @@ class HighDEnv(gym.Env):
         self._done = terminated or truncated
         obs = self._observe()
         info = self._info(collision_with, off_road, sumo_collision, (a_lon, a_lat), terms)
+        info["collision_at_fault"] = at_fault
         return obs, float(sum(terms.values())), terminated, truncated, info
 
     def _info(self, collision_with: int, off_road: bool, sumo_collision: bool, a, terms) -> dict[str, Any]:
@@ -458,6 +563,8 @@ class HighDEnv(gym.Env):
             "xy": self._ego_pose()[:2],
             "recorded_xy": None if row is None else (float(cols["x"][row]), float(cols["y"][row])),
             "reward_terms": terms,
+            "collision_at_fault": None,
+            "handed_over": sorted(self._handed_over),
         }
 
     def close(self) -> None:

@@ -9,9 +9,11 @@ removed after its last frame. SUMO steps at 1/frameRate, so frame f is shown at 
 
 from __future__ import annotations
 
+import tempfile
 import time
 from collections.abc import Collection
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
@@ -20,6 +22,14 @@ from hdsumo.converters.scenario import Scenario
 from hdsumo.simulation import SumoSimulation
 
 VEHICLE_TYPES = {"Car": "passenger", "Truck": "truck"}
+
+# Car-following of vehicles handed over to SUMO (reactive traffic): IDM, with a desired time headway
+# near highD's median (about 1.5 s in free flow, less in dense traffic) and typical comfortable
+# accelerations; replayed vehicles ignore it (speed mode 0, forced every step).
+IDM_TYPES = {
+    "Car": dict(accel=1.5, decel=3.0, emergencyDecel=9.0, tau=1.2, minGap=2.0, delta=4),
+    "Truck": dict(accel=0.8, decel=2.5, emergencyDecel=7.0, tau=1.6, minGap=2.5, delta=4),
+}
 # libsumo.constants values, spelled out so that importing this module does not import libsumo.
 _VAR_SPEED, _VAR_POSITION, _VAR_ANGLE, _VAR_LANE_INDEX = 0x40, 0x42, 0x43, 0x52
 SUBSCRIBED = (_VAR_POSITION, _VAR_ANGLE, _VAR_SPEED, _VAR_LANE_INDEX)
@@ -83,6 +93,7 @@ class Replay:
         self.frame = 0
         self.stats = ReplayStats()
         self._present: set[int] = set()
+        self.released: set[int] = set()  # handed over to SUMO's own models, still on the road
         traj = scenario.trajectories
         #: trajectory columns as numpy arrays, by name; the hot loop slices them per frame
         self.columns: dict[str, np.ndarray] = {
@@ -103,6 +114,8 @@ class Replay:
         return [
             "-n",
             str(self.scenario.net_file),
+            "--additional-files",
+            str(self._types_file()),
             "--step-length",
             f"{self.scenario.step_length:g}",
             "--collision.action",
@@ -115,10 +128,22 @@ class Replay:
             "-1",
             "--no-step-log",
             "true",
-            "--no-warnings",
-            "true",
             *extra,
         ]
+
+    def _types_file(self) -> Path:
+        """The vTypes ``Car`` and ``Truck`` (IDM, for handed-over vehicles), in a file of their own."""
+        lines = ["<additional>"]
+        for name, vclass in VEHICLE_TYPES.items():
+            params = " ".join(f'{k}="{v}"' for k, v in IDM_TYPES[name].items())
+            lines.append(
+                f'    <vType id="{name}" vClass="{vclass}" carFollowModel="IDM" maxSpeed="100" {params}/>'
+            )
+        lines.append("</additional>")
+        self._tmp = tempfile.TemporaryDirectory(prefix="hdsumo-replay-")
+        path = Path(self._tmp.name) / "vtypes.add.xml"
+        path.write_text("\n".join(lines) + "\n")
+        return path
 
     # ------------------------------------------------------------------ lifecycle
 
@@ -131,12 +156,9 @@ class Replay:
         api = self.sim.api
         for d in (1, 2):
             api.route.add(f"route_{edge_id(d)}", [edge_id(d)])
-        for name, vclass in VEHICLE_TYPES.items():
-            api.vehicletype.copy("DEFAULT_VEHTYPE", name)
-            api.vehicletype.setVehicleClass(name, vclass)
-            api.vehicletype.setMaxSpeed(name, 100.0)
         self.frame = frame - 1
         self._present = set()
+        self.released = set()
         self.stats = ReplayStats()
 
     def jump(
@@ -147,10 +169,13 @@ class Replay:
         SUMO's clock keeps running forward; only the replayed frame jumps.
         """
         vehicle = self.sim.api.vehicle
-        for vid in self._present:
-            vehicle.unsubscribe(str(vid))
-            vehicle.remove(str(vid))
+        alive = set(vehicle.getIDList())
+        for vid in self._present | self.released:
+            if str(vid) in alive:
+                vehicle.unsubscribe(str(vid))
+                vehicle.remove(str(vid))
         self._present = set()
+        self.released = set()
         if directions is not None:
             self.directions = tuple(sorted(set(directions)))
         self.exclude = {int(v) for v in exclude}
@@ -159,6 +184,7 @@ class Replay:
     def close(self) -> None:
         self.sim.close()
         self._present = set()
+        self.released = set()
 
     def __enter__(self) -> Replay:
         if not self.sim.running:
@@ -176,7 +202,7 @@ class Replay:
         rows = np.arange(sl.start, sl.stop)
         if len(self.directions) == 1:
             rows = rows[self.columns["direction"][sl] == self.directions[0]]
-        for vid in self.exclude:
+        for vid in self.exclude | self.released:
             rows = rows[self.columns["id"][rows] != vid]
         return rows
 
@@ -206,6 +232,8 @@ class Replay:
         self._present = now
         self.last_rows = rows
         self.sim.step()
+        if self.released:
+            self.released -= {int(v) for v in api.simulation.getArrivedIDList() if v.isdigit()}
         self.frame = frame
         self.stats.frames += 1
         for col in api.simulation.getCollisions():
@@ -233,15 +261,35 @@ class Replay:
             self.step()
         return self.stats
 
+    def release(self, vid: int, desired_speed: float) -> None:
+        """Hand a replayed vehicle over to SUMO's car-following (IDM) from its current state.
+
+        It keeps its lane (no lane changes), its position and speed carry on from the last frame, and it
+        leaves the simulation when it reaches the end of its edge.
+
+        Args:
+            vid: a recorded vehicle present in the replay.
+            desired_speed: its desired speed from now on [m/s] (e.g. its recorded maximum).
+        """
+        if vid not in self._present:
+            raise ValueError(f"vehicle {vid} is not replayed now")
+        vehicle = self.sim.api.vehicle
+        sid = str(vid)
+        vehicle.setMaxSpeed(sid, desired_speed)
+        vehicle.setSpeedMode(sid, 31)  # SUMO's default: safe speed, braking limits
+        vehicle.setSpeed(sid, -1)  # no more forced speed: the car-following model decides
+        self._present.discard(vid)
+        self.released.add(vid)
+
     @property
     def present(self) -> np.ndarray:
-        """Recorded ids of the vehicles in SUMO now, sorted."""
-        return np.array(sorted(self._present), dtype=np.int64)
+        """Recorded ids of the vehicles in SUMO now (replayed and handed over), sorted."""
+        return np.array(sorted(self._present | self.released), dtype=np.int64)
 
-    def read_states(self) -> VehicleStates:
-        """Vehicle states as SUMO holds them now, vectorised over the present vehicles."""
+    def read_states(self, released_only: bool = False) -> VehicleStates:
+        """States as SUMO holds them now, vectorised over the present (or only the handed-over) vehicles."""
         results = self.sim.api.vehicle.getAllSubscriptionResults()
-        ids = self.present
+        ids = np.array(sorted(self.released), dtype=np.int64) if released_only else self.present
         values = [results[str(v)] for v in ids]
         pos = np.array([r[_VAR_POSITION] for r in values], dtype=float).reshape(-1, 2)
         return VehicleStates(
