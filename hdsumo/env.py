@@ -115,12 +115,31 @@ class _Ego:
     width: float
     last_frame: int
     rows: np.ndarray  # its recorded trajectory rows, one per frame from its first
-    first_frame: int
+    first_frame: int  # its first recorded frame (rows[0])
+    sumo_id: str = "ego"
     lane: int = 0
     lane_changes: int = 0
     distance: float = 0.0
     cut_in_frame: int = -(10**9)  # frame of its last lane entry
     cut_in_gap: float = float("inf")  # [m] gap it left to the follower in that lane then
+    done: bool = False
+
+    def snapshot(self) -> Snapshot:
+        return Snapshot(
+            *(
+                np.array([v])
+                for v in (self.id, self.s, self.d, self.v_lon, self.v_lat, self.length, self.width)
+            )
+        )
+
+    def as_others(self) -> _Others:
+        psi = float(np.arctan2(self.v_lat, max(self.v_lon, 1e-6)))
+        return _Others(
+            *(
+                np.array([v])
+                for v in (self.id, self.s, self.d, psi, self.v_lon, self.v_lat, self.length, self.width)
+            )
+        )
 
 
 @dataclass(frozen=True)
@@ -208,7 +227,7 @@ class HighDEnv(gym.Env):
         self._loaded: dict[str, _Loaded] = {}
         self._replay: Replay | None = None
         self._current: str | None = None
-        self._ego: _Ego | None = None
+        self._egos: list[_Ego] = []
         self._hold_on_log = False
         self._done = True
         self._dt = 0.04
@@ -252,52 +271,75 @@ class HighDEnv(gym.Env):
         vehicle id), ``hold_on_log`` (place the ego on its log, ignoring actions)."""
         super().reset(seed=seed)
         options = options or {}
-        c = self.config
-        name = options.get("recording")
-        if name is None:
-            name = c.scenarios[int(self.np_random.integers(len(c.scenarios)))]
-        name = str(name)
-        loaded = self._scenario(name)
+        name, loaded = self._pick_scenario(options)
         if "ego_id" in options and options["ego_id"] is not None:
             ego_id = int(options["ego_id"])
             if ego_id not in loaded.first_row:
                 raise ValueError(f"{name}: no recorded vehicle with id {ego_id}")
         else:
-            if len(loaded.eligible) == 0:
-                raise ValueError(f"{name}: no vehicle eligible as ego (classes {c.ego_classes})")
-            ego_id = int(self.np_random.choice(loaded.eligible))
+            ego_id = int(self.np_random.choice(self._eligible(name, loaded)))
         self._hold_on_log = bool(options.get("hold_on_log", False))
-        traj = loaded.scenario.trajectories
-        row = traj.loc[loaded.first_row[ego_id]]
-        direction, frame0 = int(row["direction"]), int(row["frame"])
-        self._start_replay(name, loaded, frame0, direction, ego_id)
-        road = loaded.roads[direction]
-        s, d, psi = road.to_road(row["x"], row["y"], row["angle"], row["length"])
-        speed = float(row["speed"])
-        self._ego = _Ego(
-            id=ego_id,
-            road=road,
-            s=float(s),
-            d=float(d),
-            v_lon=speed * float(np.cos(psi)),
-            v_lat=speed * float(np.sin(psi)),
-            length=float(row["length"]),
-            width=float(row["width"]),
-            last_frame=loaded.last_frame[ego_id],
-            rows=loaded.rows_of[ego_id],
-            first_frame=frame0,
-            lane=int(road.lane_of(d)),
-        )
-        self._dt = loaded.scenario.step_length
-        self._add_ego_to_sumo()
-        self._advance_frame()
-        self._handed_over: set[int] = set()
-        self._shown = self._others()
-        self._done = False
-        obs = self._observe()
-        return obs, self._info(collision_with=0, off_road=False, sumo_collision=False, a=(0.0, 0.0), terms={})
+        frame0 = int(loaded.scenario.trajectories.at[loaded.first_row[ego_id], "frame"])
+        self._begin(name, loaded, frame0, [ego_id])
+        return self._observe(self._ego), self._info(self._ego, 0, False, False, (0.0, 0.0), {})
 
-    def _start_replay(self, name: str, loaded: _Loaded, frame: int, direction: int, ego_id: int) -> None:
+    @property
+    def _ego(self) -> _Ego | None:
+        return self._egos[0] if self._egos else None
+
+    def _pick_scenario(self, options: dict[str, Any]) -> tuple[str, _Loaded]:
+        c = self.config
+        name = options.get("recording")
+        if name is None:
+            name = c.scenarios[int(self.np_random.integers(len(c.scenarios)))]
+        return str(name), self._scenario(str(name))
+
+    def _eligible(self, name: str, loaded: _Loaded) -> np.ndarray:
+        if len(loaded.eligible) == 0:
+            raise ValueError(f"{name}: no vehicle eligible as ego (classes {self.config.ego_classes})")
+        return loaded.eligible
+
+    def _begin(self, name: str, loaded: _Loaded, frame: int, ego_ids: list[int]) -> None:
+        """Show ``frame`` with the given recorded vehicles handed to the agent, at their recorded states."""
+        traj = loaded.scenario.trajectories
+        direction = int(traj.at[loaded.first_row[ego_ids[0]], "direction"])
+        road = loaded.roads[direction]
+        self._dt = loaded.scenario.step_length
+        self._start_replay(name, loaded, frame, direction, ego_ids)
+        self._egos = []
+        for k, vid in enumerate(ego_ids):
+            rows = loaded.rows_of[vid]
+            first = int(traj.at[int(rows[0]), "frame"])
+            row = traj.loc[int(rows[frame - first])]
+            s, d, psi = road.to_road(row["x"], row["y"], row["angle"], row["length"])
+            speed = float(row["speed"])
+            e = _Ego(
+                id=vid,
+                road=road,
+                s=float(s),
+                d=float(d),
+                v_lon=speed * float(np.cos(psi)),
+                v_lat=speed * float(np.sin(psi)),
+                length=float(row["length"]),
+                width=float(row["width"]),
+                last_frame=loaded.last_frame[vid],
+                rows=rows,
+                first_frame=first,
+                sumo_id=EGO_ID if len(ego_ids) == 1 else f"{EGO_ID}{k}",
+                lane=int(road.lane_of(d)),
+            )
+            self._egos.append(e)
+            self._add_to_sumo(e)
+        for e in self._egos:
+            self._place(e)
+        self._replay.step()
+        self._handed_over: set[int] = set()
+        self._shown = {e.sumo_id: self._others(e) for e in self._egos}
+        self._done = False
+
+    def _start_replay(
+        self, name: str, loaded: _Loaded, frame: int, direction: int, ego_ids: list[int]
+    ) -> None:
         if (
             self._replay is None
             or self._current != name
@@ -306,56 +348,47 @@ class HighDEnv(gym.Env):
         ):
             if self._replay is not None:
                 self._replay.close()
-            self._replay = Replay(loaded.scenario, directions=(direction,), exclude=(ego_id,))
+            self._replay = Replay(loaded.scenario, directions=(direction,), exclude=ego_ids)
             self._replay.start(frame)
             self._current = name
         else:
-            api = self._replay.sim.api
-            if EGO_ID in api.vehicle.getIDList():
-                api.vehicle.remove(EGO_ID)
-            self._replay.jump(frame, directions=(direction,), exclude=(ego_id,))
+            vehicle = self._replay.sim.api.vehicle
+            for sid in vehicle.getIDList():
+                if sid.startswith(EGO_ID):
+                    vehicle.remove(sid)
+            self._replay.jump(frame, directions=(direction,), exclude=ego_ids)
 
-    def _add_ego_to_sumo(self) -> None:
-        api = self._replay.sim.api
-        e = self._ego
-        api.vehicle.add(
-            EGO_ID,
+    def _add_to_sumo(self, e: _Ego) -> None:
+        vehicle = self._replay.sim.api.vehicle
+        vehicle.add(
+            e.sumo_id,
             f"route_dir{e.road.direction}",
             typeID="Car",
             depart="now",
             departSpeed=f"{max(e.v_lon, 0.0):.3f}",
         )
-        api.vehicle.setLength(EGO_ID, e.length)
-        api.vehicle.setWidth(EGO_ID, e.width)
-        api.vehicle.setSpeedMode(EGO_ID, 0)
-        api.vehicle.setLaneChangeMode(EGO_ID, 0)
-        api.vehicle.setColor(EGO_ID, (220, 30, 30, 255))
+        vehicle.setLength(e.sumo_id, e.length)
+        vehicle.setWidth(e.sumo_id, e.width)
+        vehicle.setSpeedMode(e.sumo_id, 0)
+        vehicle.setLaneChangeMode(e.sumo_id, 0)
+        vehicle.setColor(e.sumo_id, (220, 30, 30, 255))
 
-    def _ego_pose(self) -> tuple[float, float, float]:
-        """The ego's SUMO front bumper (x, y) [m] and angle [deg]; its heading follows its velocity."""
-        e = self._ego
+    def _ego_pose(self, e: _Ego) -> tuple[float, float, float]:
+        """An ego's SUMO front bumper (x, y) [m] and angle [deg]; its heading follows its velocity."""
         psi = float(np.arctan2(e.v_lat, max(e.v_lon, 1e-6)))
         x, y, angle = e.road.to_sumo(e.s, e.d, psi, e.length)
         return float(x), float(y), float(angle)
 
-    def _place_ego(self) -> None:
-        e = self._ego
-        x, y, angle = self._ego_pose()
+    def _place(self, e: _Ego) -> None:
+        x, y, angle = self._ego_pose(e)
         lane = max(e.road.lane_index(e.d), 0)
         vehicle = self._replay.sim.api.vehicle
-        vehicle.moveToXY(
-            EGO_ID, f"dir{e.road.direction}", lane, float(x), float(y), float(angle), keepRoute=2
-        )
-        vehicle.setSpeed(EGO_ID, float(np.hypot(e.v_lon, e.v_lat)))
+        vehicle.moveToXY(e.sumo_id, f"dir{e.road.direction}", lane, x, y, angle, keepRoute=2)
+        vehicle.setSpeed(e.sumo_id, float(np.hypot(e.v_lon, e.v_lat)))
 
-    def _advance_frame(self) -> None:
-        self._place_ego()
-        self._replay.step()
-
-    def _hold_ego_on_log(self) -> None:
-        """Move the ego to its recorded state of the frame about to be shown."""
-        e = self._ego
-        row = self._recorded_row(self._replay.frame + 1)
+    def _hold_on_recorded_state(self, e: _Ego) -> None:
+        """Move an ego to its recorded state of the frame about to be shown."""
+        row = self._recorded_row(e, self._replay.frame + 1)
         if row is None:
             return
         s, d, psi = self._loaded[self._current].road_state[row]
@@ -363,44 +396,34 @@ class HighDEnv(gym.Env):
         e.s, e.d = float(s), float(d)
         e.v_lon, e.v_lat = float(speed * np.cos(psi)), float(speed * np.sin(psi))
 
-    def _recorded_row(self, frame: int) -> int | None:
-        """Trajectory row of the recorded ego vehicle at ``frame``, if it was recorded then."""
-        e = self._ego
+    def _recorded_row(self, e: _Ego, frame: int) -> int | None:
+        """Trajectory row of an ego's recorded vehicle at ``frame``, if it was recorded then."""
         k = frame - e.first_frame
         return int(e.rows[k]) if 0 <= k < len(e.rows) else None
 
-    def _snapshot(self) -> tuple[Snapshot, int]:
-        """Vehicles of the ego's carriageway as SUMO holds them now, the ego last."""
-        e = self._ego
+    def _active(self) -> list[_Ego]:
+        return [e for e in self._egos if not e.done]
+
+    def _observe(self, e: _Ego) -> np.ndarray:
+        """An ego's observation: the recorded vehicles as SUMO holds them now, plus every active ego."""
         states = self._replay.read_states()
         sizes = self._replay.sizes(states.ids)
         snap = Snapshot.from_sumo(e.road, states.ids, states.x, states.y, states.angle, states.speed, *sizes)
-        ego_snap = Snapshot(
-            np.array([e.id]),
-            np.array([e.s]),
-            np.array([e.d]),
-            np.array([e.v_lon]),
-            np.array([e.v_lat]),
-            np.array([e.length]),
-            np.array([e.width]),
-        )
-        joined = snap.concat(ego_snap)
-        return joined, len(joined) - 1
+        egos = [o for o in self._active() if o is not e] + [e]
+        for o in egos:
+            snap = snap.concat(o.snapshot())
+        return observe(snap, np.array([len(snap) - 1]), e.road, self.config.observation)[0].astype(np.float32)
 
-    def _observe(self) -> np.ndarray:
-        snap, ego = self._snapshot()
-        return observe(snap, np.array([ego]), self._ego.road, self.config.observation)[0].astype(np.float32)
-
-    def _others(self) -> _Others:
-        """The other vehicles of the ego's carriageway as shown now.
+    def _others(self, e: _Ego) -> _Others:
+        """The other vehicles of an ego's carriageway as shown now.
 
         Replayed vehicles are where their logs put them (the replay forces them there to the centimetre), so
-        their states come from the precomputed road-frame log; handed-over ones are read back from SUMO.
+        their states come from the precomputed road-frame log; handed-over ones are read back from SUMO;
+        other egos are where the agent drove them.
         """
         rows = self._replay.last_rows
-        loaded = self._loaded[self._current]
         cols = self._replay.columns
-        state = loaded.road_state[rows]
+        state = self._loaded[self._current].road_state[rows]
         speed = cols["speed"][rows]
         others = _Others(
             ids=cols["id"][rows],
@@ -412,18 +435,20 @@ class HighDEnv(gym.Env):
             length=cols["length"][rows],
             width=cols["width"][rows],
         )
-        if not self._replay.released:
-            return others
-        st = self._replay.read_states(released_only=True)
-        length, width = self._replay.sizes(st.ids)
-        s, d, psi = self._ego.road.to_road(st.x, st.y, st.angle, length)
-        return others.concat(
-            _Others(st.ids, s, d, psi, st.speed * np.cos(psi), st.speed * np.sin(psi), length, width)
-        )
+        if self._replay.released:
+            st = self._replay.read_states(released_only=True)
+            length, width = self._replay.sizes(st.ids)
+            s, d, psi = e.road.to_road(st.x, st.y, st.angle, length)
+            v_lon, v_lat = st.speed * np.cos(psi), st.speed * np.sin(psi)
+            others = others.concat(_Others(st.ids, s, d, psi, v_lon, v_lat, length, width))
+        for o in self._active():
+            if o is not e:
+                others = others.concat(o.as_others())
+        return others
 
-    def _handover(self, others: _Others) -> None:
-        """Reactive traffic: hand followers in the ego's way over to SUMO's car-following model."""
-        e, c = self._ego, self.config
+    def _handover(self, e: _Ego, others: _Others) -> None:
+        """Reactive traffic: hand replayed followers in the ego's way over to SUMO's car-following model."""
+        c = self.config
         lanes = [
             lane
             for lane in {e.road.lane_index(e.d - e.width / 2), e.road.lane_index(e.d + e.width / 2)}
@@ -434,27 +459,26 @@ class HighDEnv(gym.Env):
         with np.errstate(divide="ignore", invalid="ignore"):
             ttc = np.where(closing > 0, gap / closing, np.inf)
         in_way = np.isin(e.road.lane_of(others.d), lanes) & (others.s < e.s)
-        replayed = ~np.isin(others.ids, list(self._replay.released))
+        replayed = np.isin(others.ids, self._replay.replayed_ids())
         for vid in others.ids[in_way & replayed & ((gap < c.handover_gap) | (ttc < c.handover_ttc))].tolist():
             self._replay.release(int(vid), self._loaded[self._current].max_speed[int(vid)])
             self._handed_over.add(int(vid))
 
-    def _note_lane_entry(self, others: _Others, lane: int) -> None:
-        """Remember when the ego entered ``lane`` and the gap it left to the nearest follower there."""
-        e = self._ego
+    def _note_lane_entry(self, e: _Ego, others: _Others, lane: int) -> None:
+        """Remember when an ego entered ``lane`` and the gap it left to the nearest follower there."""
         behind = (e.road.lane_of(others.d) == lane) & (others.s < e.s)
         gaps = (e.s - e.length / 2) - (others.s[behind] + others.length[behind] / 2)
         e.cut_in_frame = self._replay.frame
         e.cut_in_gap = float(gaps.min()) if len(gaps) else float("inf")
 
-    def _collision(self, others: _Others) -> tuple[int, bool | None]:
+    def _collision(self, e: _Ego, others: _Others) -> tuple[int, bool | None]:
         """(id of a vehicle overlapping the ego now, or 0; whether the ego is at fault, None without one).
 
         At fault: it ran into a vehicle ahead; it hit one beside it while moving towards it faster than that
         one moved towards it; or it entered the lane less than ``cut_in_window`` ago leaving less than
         ``cut_in_gap`` to the follower there. Otherwise the other vehicle drove into the ego.
         """
-        e, c = self._ego, self.config
+        c = self.config
         # Cheap bound first: only boxes whose circumscribed circles meet need the exact test.
         reach = (np.hypot(others.length, others.width) + np.hypot(e.length, e.width)) / 2
         near = np.flatnonzero(np.hypot(others.s - e.s, others.d - e.d) < reach)
@@ -472,18 +496,22 @@ class HighDEnv(gym.Env):
         beside = abs(ds) < (e.length + others.length[k]) / 2
         towards_other, towards_ego = np.sign(dd) * e.v_lat, -np.sign(dd) * others.v_lat[k]
         side_swipe = beside and towards_other > max(towards_ego, 0.0)
-        cut_in = (
-            self._replay.frame - e.cut_in_frame
-        ) * self._dt <= c.cut_in_window and e.cut_in_gap < c.cut_in_gap
-        at_fault = bool((ds > 0 and not beside) or side_swipe or cut_in)
-        return int(others.ids[k]), at_fault
+        recent = (self._replay.frame - e.cut_in_frame) * self._dt <= c.cut_in_window
+        cut_in = recent and e.cut_in_gap < c.cut_in_gap
+        return int(others.ids[k]), bool((ds > 0 and not beside) or side_swipe or cut_in)
 
     def step(self, action: Any):
         if self._ego is None or self._done:
             raise RuntimeError("the episode has ended (or never started): call reset() first")
-        a_lon, a_lat = self.accelerations(action)
+        acc = self.accelerations(action)
+        obs, rewards, terms, truncs, infos = self._guarded_advance({self._ego.sumo_id: acc})
+        self._done = True if self._ego.done else False
+        sid = self._ego.sumo_id
+        return obs[sid], rewards[sid], terms[sid], truncs[sid], infos[sid]
+
+    def _guarded_advance(self, accs: dict[str, tuple[float, float]]):
         try:
-            return self._step(a_lon, a_lat)
+            return self._advance(accs)
         except Exception as err:
             if isinstance(err, (ValueError, RuntimeError)) and not _is_sumo_error(err):
                 raise
@@ -495,54 +523,93 @@ class HighDEnv(gym.Env):
                 f"SUMO stopped during the episode ({err}); call reset() to start a new one"
             ) from err
 
-    def _step(self, a_lon: float, a_lat: float):
-        e, c, dt = self._ego, self.config, self._dt
-        s_before = e.s
-        collision_with, at_fault, off_road, sumo_collision, truncated = 0, None, False, False, False
-        for _ in range(c.frames_per_action):
-            if c.traffic == "reactive":
-                self._handover(self._shown)
-            if self._hold_on_log:
-                self._hold_ego_on_log()
-            else:
-                e.s += e.v_lon * dt + 0.5 * a_lon * dt * dt
-                e.d += e.v_lat * dt + 0.5 * a_lat * dt * dt
-                e.v_lon = max(e.v_lon + a_lon * dt, 0.0)
-                e.v_lat += a_lat * dt
-            self._advance_frame()
-            sumo_collision |= any(
-                EGO_ID in (col.collider, col.victim)
-                for col in self._replay.sim.api.simulation.getCollisions()
-            )
-            self._shown = self._others()
-            lane = e.road.lane_index(e.d)
-            if lane >= 0 and lane != e.lane:
-                e.lane_changes += 1
-                e.lane = lane
-                self._note_lane_entry(self._shown, lane)
-            off_road = not 0.0 <= e.d <= e.road.width
-            collision_with, at_fault = self._collision(self._shown)
-            if collision_with or off_road:
-                break
-            if e.s >= e.road.s_end or self._replay.frame + c.frames_per_action > e.last_frame:
-                truncated = True
-                break
-        e.distance += e.s - s_before
-        terminated = bool(collision_with or off_road)
-        terms = {
-            "progress": c.progress_weight * (e.s - s_before),
-            "collision": -c.collision_penalty if collision_with else 0.0,
-            "off_road": -c.off_road_penalty if off_road else 0.0,
-        }
-        self._done = terminated or truncated
-        obs = self._observe()
-        info = self._info(collision_with, off_road, sumo_collision, (a_lon, a_lat), terms)
-        info["collision_at_fault"] = at_fault
-        return obs, float(sum(terms.values())), terminated, truncated, info
+    def _advance(self, accs: dict[str, tuple[float, float]]):
+        """Hold each active ego's accelerations (a_lon, a_lat) [m/s^2] for ``frames_per_action`` frames.
 
-    def _info(self, collision_with: int, off_road: bool, sumo_collision: bool, a, terms) -> dict[str, Any]:
-        e = self._ego
-        row = self._recorded_row(self._replay.frame)
+        An ego that collides, leaves the road or runs out of stretch or recorded time stops there (and leaves
+        SUMO); the others go on. Returns obs, rewards, terminations, truncations, infos, keyed by SUMO id.
+        """
+        c, dt = self.config, self._dt
+        egos = [e for e in self._active() if e.sumo_id in accs]
+        s_before = {e.sumo_id: e.s for e in egos}
+        out: dict[str, dict[str, Any]] = {
+            e.sumo_id: {
+                "collision_with": 0,
+                "at_fault": None,
+                "off_road": False,
+                "sumo_collision": False,
+                "truncated": False,
+            }
+            for e in egos
+        }
+        running = list(egos)
+        for _ in range(c.frames_per_action):
+            if not running:
+                break
+            for e in running:
+                if c.traffic == "reactive":
+                    self._handover(e, self._shown[e.sumo_id])
+                if self._hold_on_log:
+                    self._hold_on_recorded_state(e)
+                else:
+                    a_lon, a_lat = accs[e.sumo_id]
+                    e.s += e.v_lon * dt + 0.5 * a_lon * dt * dt
+                    e.d += e.v_lat * dt + 0.5 * a_lat * dt * dt
+                    e.v_lon = max(e.v_lon + a_lon * dt, 0.0)
+                    e.v_lat += a_lat * dt
+                self._place(e)
+            self._replay.step()
+            sumo_hits = {
+                v
+                for col in self._replay.sim.api.simulation.getCollisions()
+                for v in (col.collider, col.victim)
+            }
+            ended = []
+            for e in running:
+                r = out[e.sumo_id]
+                r["sumo_collision"] |= e.sumo_id in sumo_hits
+                others = self._shown[e.sumo_id] = self._others(e)
+                lane = e.road.lane_index(e.d)
+                if lane >= 0 and lane != e.lane:
+                    e.lane_changes += 1
+                    e.lane = lane
+                    self._note_lane_entry(e, others, lane)
+                r["off_road"] = not 0.0 <= e.d <= e.road.width
+                r["collision_with"], r["at_fault"] = self._collision(e, others)
+                if r["collision_with"] or r["off_road"]:
+                    ended.append(e)
+                elif e.s >= e.road.s_end or self._replay.frame + c.frames_per_action > e.last_frame:
+                    r["truncated"] = True
+                    ended.append(e)
+            running = [e for e in running if e not in ended]
+        obs, rewards, terms, truncs, infos = {}, {}, {}, {}, {}
+        for e in egos:
+            r, sid = out[e.sumo_id], e.sumo_id
+            e.distance += e.s - s_before[sid]
+            terminated = bool(r["collision_with"] or r["off_road"])
+            reward_terms = {
+                "progress": c.progress_weight * (e.s - s_before[sid]),
+                "collision": -c.collision_penalty if r["collision_with"] else 0.0,
+                "off_road": -c.off_road_penalty if r["off_road"] else 0.0,
+            }
+            obs[sid] = self._observe(e)
+            rewards[sid] = float(sum(reward_terms.values()))
+            terms[sid], truncs[sid] = terminated, r["truncated"]
+            infos[sid] = self._info(
+                e, r["collision_with"], r["off_road"], r["sumo_collision"], accs[sid], reward_terms
+            )
+            infos[sid]["collision_at_fault"] = r["at_fault"]
+        for e in egos:
+            if terms[e.sumo_id] or truncs[e.sumo_id]:
+                e.done = True
+                if len(self._egos) > 1:  # with several egos an ended one leaves the road to the others
+                    self._replay.sim.api.vehicle.remove(e.sumo_id)
+        return obs, rewards, terms, truncs, infos
+
+    def _info(
+        self, e: _Ego, collision_with: int, off_road: bool, sumo_collision: bool, a, terms
+    ) -> dict[str, Any]:
+        row = self._recorded_row(e, self._replay.frame)
         cols = self._replay.columns
         return {
             "recording": self._current,
@@ -550,6 +617,7 @@ class HighDEnv(gym.Env):
             "frame": self._replay.frame,
             "collision": bool(collision_with),
             "collision_with": collision_with,
+            "collision_at_fault": None,
             "sumo_collision": sumo_collision,
             "off_road": off_road,
             "speed": float(np.hypot(e.v_lon, e.v_lat)),
@@ -560,10 +628,9 @@ class HighDEnv(gym.Env):
             "distance": e.distance,
             "s": e.s,
             "d": e.d,
-            "xy": self._ego_pose()[:2],
+            "xy": self._ego_pose(e)[:2],
             "recorded_xy": None if row is None else (float(cols["x"][row]), float(cols["y"][row])),
             "reward_terms": terms,
-            "collision_at_fault": None,
             "handed_over": sorted(self._handed_over),
         }
 

@@ -281,6 +281,10 @@ class Replay:
         self._present.discard(vid)
         self.released.add(vid)
 
+    def replayed_ids(self) -> np.ndarray:
+        """Recorded ids of the vehicles following their logs now, sorted."""
+        return np.array(sorted(self._present), dtype=np.int64)
+
     @property
     def present(self) -> np.ndarray:
         """Recorded ids of the vehicles in SUMO now (replayed and handed over), sorted."""
