@@ -219,11 +219,11 @@ class HighDEnv(gym.Env):
         config = config or EnvConfig()
         self.config = replace(config, **overrides) if overrides else config
         c = self.config
-        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(OBS_DIM,), dtype=np.float32)
+        self._obs_space = spaces.Box(-np.inf, np.inf, shape=(OBS_DIM,), dtype=np.float32)
         if c.action_type == "continuous":
-            self.action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
+            self._act_space: spaces.Space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
         else:
-            self.action_space = spaces.Discrete(len(c.discrete_acc_lon) * len(c.discrete_acc_lat))
+            self._act_space = spaces.Discrete(len(c.discrete_acc_lon) * len(c.discrete_acc_lat))
         self._loaded: dict[str, _Loaded] = {}
         self._replay: Replay | None = None
         self._current: str | None = None
@@ -232,6 +232,14 @@ class HighDEnv(gym.Env):
         self._done = True
         self._dt = 0.04
 
+    @property
+    def observation_space(self) -> spaces.Box:  # type: ignore[override]
+        return self._obs_space
+
+    @property
+    def action_space(self) -> spaces.Space:  # type: ignore[override]
+        return self._act_space
+
     # ------------------------------------------------------------------ actions
 
     def accelerations(self, action: Any) -> tuple[float, float]:
@@ -239,12 +247,8 @@ class HighDEnv(gym.Env):
         c = self.config
         if c.action_type == "discrete":
             a = np.asarray(action)
-            if (
-                a.size != 1
-                or not np.issubdtype(a.dtype, np.integer)
-                or not self.action_space.contains(int(a))
-            ):
-                raise ValueError(f"action must be an integer in [0, {self.action_space.n}), got {action!r}")
+            if a.size != 1 or not np.issubdtype(a.dtype, np.integer) or not self._act_space.contains(int(a)):
+                raise ValueError(f"action must be an integer in [0, {self._act_space.n}), got {action!r}")
             i, j = divmod(int(a), len(c.discrete_acc_lat))
             return c.discrete_acc_lon[i], c.discrete_acc_lat[j]
         a = np.asarray(action, dtype=np.float64)
@@ -493,7 +497,9 @@ class HighDEnv(gym.Env):
             return 0, None
         k = int(near[hit][0])
         ds, dd = others.s[k] - e.s, others.d[k] - e.d
-        beside = abs(ds) < (e.length + others.length[k]) / 2
+        # Boxes that overlap less along the road than across it met end to end; otherwise side by side.
+        end_to_end = (e.length + others.length[k]) / 2 - abs(ds) < (e.width + others.width[k]) / 2 - abs(dd)
+        beside = not end_to_end
         towards_other, towards_ego = np.sign(dd) * e.v_lat, -np.sign(dd) * others.v_lat[k]
         side_swipe = beside and towards_other > max(towards_ego, 0.0)
         recent = (self._replay.frame - e.cut_in_frame) * self._dt <= c.cut_in_window
@@ -655,10 +661,103 @@ def _alive(replay: Replay) -> bool:
     return True
 
 
+class HighDMultiEnv(HighDEnv):
+    """``hdsumo/HighDMulti-v0``: up to ``num_egos`` recorded vehicles of one time window driven at once.
+
+    Parameter sharing in the PS-GAIL style: every ego is driven by the same policy and sees the others as
+    ordinary neighbours. The API is PettingZoo's parallel one (without depending on PettingZoo), the choice
+    that keeps each ego's episode its own: ``reset`` returns ``({agent: obs}, {agent: info})`` and ``step``
+    takes ``{agent: action}`` and returns five dicts for the agents that acted; :attr:`agents` lists those
+    still driving. Agents are named ``ego0``, ``ego1``, ...; ``info["ego_id"]`` is the recorded vehicle.
+
+    At reset an anchor ego is sampled among the eligible ones; the episode starts at its first frame and
+    the other egos are cars of the ego classes present then on the same carriageway with at least
+    ``min_remaining`` seconds of recording left (sampled with the seed). An ego that ends leaves SUMO.
+    """
+
+    def __init__(
+        self, config: EnvConfig | None = None, num_egos: int = 4, min_remaining: float = 4.0, **overrides: Any
+    ) -> None:
+        super().__init__(config, **overrides)
+        if num_egos < 1:
+            raise ValueError(f"num_egos must be >= 1, got {num_egos}")
+        self.num_egos = num_egos
+        self.min_remaining = min_remaining
+        self.possible_agents = [f"{EGO_ID}{k}" for k in range(num_egos)]
+
+    def observation_space(self, agent: str) -> spaces.Space:  # type: ignore[override]
+        """PettingZoo-style: every agent shares the single-ego observation space."""
+        return self._obs_space
+
+    def action_space(self, agent: str) -> spaces.Space:  # type: ignore[override]
+        """PettingZoo-style: every agent shares the single-ego action space."""
+        return self._act_space
+
+    @property
+    def agents(self) -> list[str]:
+        return [e.sumo_id for e in self._active()]
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        """``options``: ``recording``; ``ego_ids`` (recorded ids present at ``frame``) and ``frame``,
+        both or neither."""
+        gym.Env.reset(self, seed=seed)
+        options = options or {}
+        name, loaded = self._pick_scenario(options)
+        traj = loaded.scenario.trajectories
+        if options.get("ego_ids"):
+            ids = [int(v) for v in options["ego_ids"]]
+            frame = int(options.get("frame") or traj.at[loaded.first_row[ids[0]], "frame"])
+            for vid in ids:
+                if vid not in loaded.rows_of:
+                    raise ValueError(f"{name}: no recorded vehicle with id {vid}")
+                first = int(traj.at[loaded.first_row[vid], "frame"])
+                if not first <= frame <= loaded.last_frame[vid]:
+                    raise ValueError(f"{name}: vehicle {vid} is not recorded at frame {frame}")
+        else:
+            anchor = int(self.np_random.choice(self._eligible(name, loaded)))
+            frame = int(traj.at[loaded.first_row[anchor], "frame"])
+            at = traj.iloc[loaded.scenario.frame_slice(frame)]
+            direction = int(traj.at[loaded.first_row[anchor], "direction"])
+            last = at["id"].map(loaded.last_frame).to_numpy()
+            keep = (
+                (at["direction"].to_numpy() == direction)
+                & at["class"].astype(str).isin(self.config.ego_classes).to_numpy()
+                & (last - frame >= self.min_remaining / loaded.scenario.step_length)
+                & (at["id"].to_numpy() != anchor)
+            )
+            pool = at["id"].to_numpy()[keep]
+            extra = self.np_random.choice(pool, size=min(self.num_egos - 1, len(pool)), replace=False)
+            ids = [anchor, *sorted(int(v) for v in extra)]
+        self._hold_on_log = False
+        self._begin(name, loaded, frame, ids)
+        obs = {e.sumo_id: self._observe(e) for e in self._egos}
+        infos = {e.sumo_id: self._info(e, 0, False, False, (0.0, 0.0), {}) for e in self._egos}
+        return obs, infos
+
+    def step(self, actions: dict[str, Any]):  # type: ignore[override]
+        if not self._egos or not self.agents:
+            raise RuntimeError("every ego has finished (or none started): call reset() first")
+        unknown = set(actions) - set(self.agents)
+        if unknown:
+            raise ValueError(
+                f"actions for agents that are not driving: {sorted(unknown)} (driving: {self.agents})"
+            )
+        missing = set(self.agents) - set(actions)
+        if missing:
+            raise ValueError(f"no action for driving agents {sorted(missing)}")
+        accs = {agent: self.accelerations(a) for agent, a in actions.items()}
+        return self._guarded_advance(accs)
+
+
 def register_envs() -> None:
-    """Register ``hdsumo/HighD-v0`` with Gymnasium (also run through the ``gymnasium.envs`` entry point)."""
+    """Register ``hdsumo/HighD-v0`` and ``hdsumo/HighDMulti-v0`` with Gymnasium."""
     if "hdsumo/HighD-v0" not in gym.registry:
         gym.register(id="hdsumo/HighD-v0", entry_point="hdsumo.env:HighDEnv")
+    if "hdsumo/HighDMulti-v0" not in gym.registry:
+        # Its dict-per-agent API is PettingZoo's, not Gymnasium's, so Gymnasium's checker must stay off.
+        gym.register(
+            id="hdsumo/HighDMulti-v0", entry_point="hdsumo.env:HighDMultiEnv", disable_env_checker=True
+        )
 
 
 register_envs()

@@ -1,0 +1,82 @@
+"""Several egos at once (`hdsumo/HighDMulti-v0`): a parallel, parameter-sharing API."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+from hdsumo.env import HighDMultiEnv
+from hdsumo.observation import NEIGHBOURS, OBS_DIM
+
+
+@pytest.fixture
+def multi(nets):
+    env = HighDMultiEnv(scenarios=("track_07",), scenario_root=str(nets), num_egos=3)
+    yield env
+    env.close()
+
+
+def test_parallel_api_until_every_ego_is_done(multi) -> None:
+    obs, infos = multi.reset(seed=2)
+    assert 2 <= len(obs) <= 3 and set(obs) == set(multi.agents) == set(infos)
+    ids_by_agent = {a: infos[a]["ego_id"] for a in obs}
+    assert len(set(ids_by_agent.values())) == len(obs) and len({infos[a]["frame"] for a in obs}) == 1
+    for a in obs:
+        assert obs[a].shape == (OBS_DIM,) and multi.observation_space(a).contains(obs[a])
+    finished = set()
+    for _ in range(500):
+        actions = {a: np.zeros(2, dtype=np.float32) for a in multi.agents}
+        obs, rewards, terms, truncs, infos = multi.step(actions)
+        assert set(obs) == set(actions)
+        finished |= {a for a in obs if terms[a] or truncs[a]}
+        assert not finished & set(multi.agents)
+        if not multi.agents:
+            break
+    assert finished == set(ids_by_agent) and not multi.agents
+    with pytest.raises(RuntimeError, match="reset"):
+        multi.step({})
+
+
+def test_egos_see_and_hit_each_other(multi) -> None:
+    env = multi
+    traj = env._scenario("track_07").scenario.trajectories
+    # two cars in the same lane at the same frame, one behind the other
+    for frame, rows in traj[traj["class"] == "Car"].groupby("frame"):  # noqa: B007 - used after the loop
+        rows = rows[(rows["direction"] == 2)].sort_values("x")
+        same = rows[rows["lane"] == rows["lane"].iloc[0]] if len(rows) else rows
+        if len(same) >= 2 and 15 < same["x"].iloc[1] - same["x"].iloc[0] < 40:
+            behind, ahead = int(same["id"].iloc[0]), int(same["id"].iloc[1])
+            break
+    else:
+        pytest.fail("no two cars following each other in the built-in recording")
+    obs, infos = env.reset(options={"ego_ids": [behind, ahead], "frame": int(frame)})
+    follower = next(a for a in obs if infos[a]["ego_id"] == behind)
+    k = NEIGHBOURS.index("preceding")
+    assert obs[follower][6 + 5 * k] == 1  # the other ego is its preceding vehicle
+    for _ in range(200):
+        actions = {a: np.array([1.0 if a == follower else -1.0, 0.0], dtype=np.float32) for a in env.agents}
+        obs, _, terms, truncs, infos = env.step(actions)
+        if follower in obs and (terms[follower] or truncs[follower]):
+            break
+    assert terms[follower] and infos[follower]["collision_with"] == ahead
+    assert infos[follower]["collision_at_fault"] is True
+
+
+def test_bad_multi_input(multi) -> None:
+    obs, _ = multi.reset(seed=0)
+    with pytest.raises(ValueError, match="no action"):
+        multi.step({})
+    with pytest.raises(ValueError, match="not driving"):
+        multi.step({**{a: np.zeros(2) for a in obs}, "ego9": np.zeros(2)})
+    with pytest.raises(ValueError, match="not recorded at frame"):
+        multi.reset(options={"ego_ids": [int(multi.eligible_egos("track_07")[0])], "frame": 10**6})
+
+
+def test_registered(nets) -> None:
+    env = gym.make("hdsumo/HighDMulti-v0", scenarios=("track_07",), scenario_root=str(nets), num_egos=2)
+    try:
+        obs, _ = env.unwrapped.reset(seed=0)
+        assert 1 <= len(obs) <= 2
+    finally:
+        env.close()
