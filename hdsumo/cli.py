@@ -202,3 +202,265 @@ def replay(
         f"{factor:.0f}x real time; {len(stats.collisions)} SUMO collisions, {stats.teleports} teleports",
         highlight=False,
     )
+
+
+@app.command()
+def evaluate(
+    policies: Annotated[
+        list[Path] | None,
+        typer.Option("--policy", "-p", help="A saved policy folder (repeat for several). None: Human only."),
+    ] = None,
+    recordings: Annotated[
+        str, typer.Option("--recordings", "-r", help="Recording ids, e.g. 16-30 or 7,12.")
+    ] = "16-30",
+    egos_per_recording: Annotated[
+        int, typer.Option("--egos-per-recording", "-n", help="Egos drawn per recording.", min=1)
+    ] = 50,
+    all_egos: Annotated[
+        bool, typer.Option("--all-egos", help="Every eligible ego (overrides --egos-per-recording).")
+    ] = False,
+    workers: Annotated[int, typer.Option("--workers", "-w", help="Parallel worker processes.", min=1)] = 1,
+    backend: Annotated[str, typer.Option(help="local (process pool) or ray.")] = "local",
+    ray_address: Annotated[
+        str | None, typer.Option(help="Ray cluster address (ray.init). Default: start a local Ray.")
+    ] = None,
+    out_dir: Annotated[
+        Path | None,
+        typer.Option(
+            "--out", "-o", help="Results folder (resumed if it exists). Default: results/<policies>."
+        ),
+    ] = None,
+    seed: Annotated[int, typer.Option(help="Seed of ego selection and episodes.")] = 0,
+    root: Annotated[Path, typer.Option("--root", help="Folder holding the scenario folders.")] = Path(
+        "sumo_nets"
+    ),
+    highd_dir: HighdDir = None,
+) -> None:
+    """Drive every selected ego of every recording with every policy, headless, in the replayed traffic.
+
+    Also scores the recorded drivers of the same egos (the Human baseline). Episodes stream to
+    OUT/episodes/*.parquet; a rerun skips finished ones. Writes OUT/summary.csv per policy.
+    """
+    from rich.progress import TimeRemainingColumn
+    from rich.table import Table
+
+    from hdsumo.converters.highd import HighDFormatError, parse_recording_spec
+    from hdsumo.converters.scenario import ScenarioError
+    from hdsumo.evaluate import EvalConfig, EvaluationError
+    from hdsumo.evaluate import evaluate as run_evaluation
+    from hdsumo.metrics import summary_table
+    from hdsumo.simulation import SumoError
+
+    try:
+        ids = parse_recording_spec(recordings)
+        config = EvalConfig(
+            policies=tuple(str(p) for p in policies or ()),
+            recordings=tuple(ids),
+            egos_per_recording=None if all_egos else egos_per_recording,
+            seed=seed,
+            workers=workers,
+            backend=backend,
+            ray_address=ray_address,
+            scenario_root=str(root),
+            highd_dir=str(highd_dir) if highd_dir else None,
+        )
+    except ValueError as e:
+        raise _fail(str(e)) from None
+    if out_dir is None:
+        out_dir = Path("results") / ("-".join(p.resolve().name for p in policies or ()) or "human")
+    progress = Progress(
+        TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
+        TextColumn("{task.fields[rate]} episodes/s"), TimeElapsedColumn(), TextColumn("ETA"),
+        TimeRemainingColumn(), console=err, transient=False,
+    )  # fmt: skip
+    t0 = time.perf_counter()
+    with progress:
+        task = progress.add_task("evaluate", total=None, rate="-")
+
+        def on_progress(n: int, total: int) -> None:
+            progress.update(task, total=total, advance=n)
+            done = progress.tasks[0].completed
+            progress.update(task, rate=f"{done / max(time.perf_counter() - t0, 1e-9):.1f}")
+
+        try:
+            result = run_evaluation(config, out_dir, on_progress)
+        except (EvaluationError, ScenarioError, HighDFormatError, SumoError) as e:
+            progress.stop()
+            raise _fail(str(e)) from None
+    out.print(
+        f"{out_dir}: {result.ran} episodes run ({result.failed} failed), {result.skipped} already done; "
+        f"policies drove {result.km:.1f} km; {result.wall_s:.1f} s",
+        highlight=False,
+    )
+    if result.failed:
+        err.print(f"[yellow]{result.failed} episode(s) failed; see {out_dir / 'errors.json'}[/]")
+    if len(result.episodes):
+        summary = summary_table(result.episodes)
+        table = Table("policy", *_EVAL_COLUMNS.values())
+        for _, row in summary.iterrows():
+            table.add_row(str(row["policy"]), *(f"{row[n]:.3g}" for n in _EVAL_COLUMNS))
+        out.print(table)
+
+
+_EVAL_COLUMNS = {  # summary column -> short header (the full table: `hdsumo report`)
+    "episodes": "episodes",
+    "collisions": "collisions",
+    "collision_rate": "coll./ep",
+    "speed_mean": "v (km/h)",
+    "acc_lon_mean": "a (m/s²)",
+    "lane_changes_per_episode": "LC/ep",
+}
+
+
+@app.command()
+def report(
+    results: Annotated[list[Path], typer.Argument(help="Results folder(s) written by `hdsumo evaluate`.")],
+    out_dir: Annotated[
+        Path | None, typer.Option("--out", "-o", help="Report folder. Default: <first results>/report.")
+    ] = None,
+) -> None:
+    """Write the comparison table (Markdown, CSV, JSON) and figures of one or more evaluations."""
+    from hdsumo.report import ReportError, write_report
+
+    try:
+        files = write_report(results, out_dir)
+    except ReportError as e:
+        raise _fail(str(e)) from None
+    for f in files:
+        out.print(str(f), highlight=False)
+
+
+@app.command()
+def train(
+    algo: Annotated[str, typer.Option("--algo", "-a", help="bc, mdn-bc, gan, gail or air-gail.")],
+    train_recordings: Annotated[
+        str, typer.Option("--train-recordings", help="Recordings to imitate, e.g. 1-15 or 1,3,5-7.")
+    ] = "1-15",
+    val_recordings: Annotated[
+        str, typer.Option("--val-recordings", help="Held-out recordings for validation ('none': skip).")
+    ] = "16-17",
+    out_dir: Annotated[
+        Path | None, typer.Option("--out", "-o", help="Run folder. Default: runs/ALGO.", show_default=False)
+    ] = None,
+    seed: Annotated[int, typer.Option(help="Random seed.")] = 0,
+    epochs: Annotated[
+        int | None, typer.Option(help="Training epochs (bc, mdn-bc, gan).", min=0, show_default=False)
+    ] = None,
+    timesteps: Annotated[
+        int | None,
+        typer.Option(help="Environment decisions (gail, air-gail).", min=0, show_default=False),
+    ] = None,
+    workers: Annotated[
+        int | None,
+        typer.Option(help="Environment workers, one SUMO each (gail, air-gail).", min=1, show_default=False),
+    ] = None,
+    action_type: Annotated[
+        str, typer.Option("--action-type", help="The env's action variant: continuous or discrete.")
+    ] = "continuous",
+    config_file: Annotated[
+        Path | None,
+        typer.Option(
+            "--config",
+            help='JSON with "algo" (algorithm fields) and/or "run" (run fields), as a run\'s config.json.',
+            show_default=False,
+        ),
+    ] = None,
+    val_episodes: Annotated[
+        int | None,
+        typer.Option(help="Closed-loop held-out episodes (default 10).", min=0, show_default=False),
+    ] = None,
+    highd_dir: HighdDir = None,
+    scenario_root: Annotated[
+        Path, typer.Option("--scenario-root", help="Folder holding (or receiving) the scenario folders.")
+    ] = Path("sumo_nets"),
+    resume: Annotated[
+        bool, typer.Option("--resume", help="Continue the run in --out from its last checkpoint.")
+    ] = False,
+) -> None:
+    """Train an imitation-learning driver on highD expert pairs and validate it on held-out recordings.
+
+    Writes OUT/config.json, the policy (OUT/policy.json + weights, loadable by `hdsumo evaluate`),
+    TensorBoard logs in OUT/tb and OUT/validation.json. Ctrl-C leaves a loadable checkpoint; --resume
+    continues it (--epochs/--timesteps then give the new total).
+    """
+    import json
+
+    from hdsumo.converters.highd import HighDFormatError, parse_recording_spec
+
+    try:
+        from hdsumo.agents.train import TrainConfig, get_trainer, run_training
+
+        trainer_cls = get_trainer(algo)
+    except ValueError as e:
+        raise _fail(f"--algo: {e}") from None
+    offline = trainer_cls.budget_field == "epochs"
+    if (timesteps is not None or workers is not None) and offline:
+        raise _fail(f"{algo} trains offline: give --epochs, not --timesteps/--workers")
+    if epochs is not None and not offline:
+        raise _fail(f"{algo} trains in the environment: give --timesteps, not --epochs")
+    file_cfg: dict = {}
+    if config_file is not None:
+        try:
+            file_cfg = json.loads(config_file.read_text())
+        except (OSError, json.JSONDecodeError) as e:
+            raise _fail(f"--config {config_file}: {e}") from None
+        if not isinstance(file_cfg, dict) or not set(file_cfg) <= {"run", "algo", "hdsumo_version"}:
+            raise _fail(f'--config {config_file}: expected an object with "run" and/or "algo"')
+    algo_overrides = dict(file_cfg.get("algo", {}))
+    for name, value in (("epochs", epochs), ("timesteps", timesteps), ("n_envs", workers)):
+        if value is not None:
+            algo_overrides[name] = value
+    try:
+        run_fields = dict(file_cfg.get("run", {})) | {
+            "algo": algo,
+            "train_recordings": parse_recording_spec(train_recordings),
+            "val_recordings": []
+            if val_recordings.lower() == "none"
+            else parse_recording_spec(val_recordings),
+            "highd_dir": str(highd_dir) if highd_dir else None,
+            "scenario_root": str(scenario_root),
+            "action_type": action_type,
+            "seed": seed,
+        }
+        if val_episodes is not None:
+            run_fields["val_episodes"] = val_episodes
+        cfg = TrainConfig(**run_fields)
+    except (ValueError, TypeError) as e:
+        raise _fail(str(e)) from None
+    out_dir = out_dir or Path("runs") / algo
+    unit = trainer_cls.budget_field
+
+    def show(step: int, metrics: dict[str, float]) -> None:
+        shown = {
+            k.removeprefix("train/").removeprefix("time/").removeprefix("rollout/"): v
+            for k, v in metrics.items()
+            if not k.startswith("disc/")
+        }
+        text = ", ".join(f"{k} {v:.4g}" for k, v in shown.items())
+        err.print(f"{unit[:-1]} {step}: {text}", highlight=False)
+
+    t0 = time.perf_counter()
+    try:
+        summary = run_training(
+            cfg,
+            algo_overrides,
+            out_dir,
+            resume=resume,
+            listener=show,
+            status=lambda m: err.print(m, highlight=False),
+        )
+    except KeyboardInterrupt:
+        err.print(f"interrupted; resume with: hdsumo train --algo {algo} --out {out_dir} --resume")
+        raise typer.Exit(code=130) from None
+    except (FileExistsError, FileNotFoundError, ValueError, HighDFormatError) as e:
+        raise _fail(str(e)) from None
+    off = summary.get("offline", {})
+    line = f"{algo}: {summary['progress'][unit]} {unit} in {time.perf_counter() - t0:.1f} s -> {out_dir}"
+    if off:
+        line += (
+            f"; held-out rmse lon {off['rmse_lon']:.3f} / lat {off['rmse_lat']:.3f} m/s^2 "
+            f"(constant: {off['baseline_rmse_lon']:.3f} / {off['baseline_rmse_lat']:.3f})"
+        )
+    if cl := summary.get("closed_loop"):
+        line += f"; {cl['episodes']} episodes, collision rate {cl['collision_rate']:.2f}"
+    out.print(line, highlight=False)

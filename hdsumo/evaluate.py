@@ -1,0 +1,672 @@
+"""Headless closed-loop batch evaluation: every selected ego of every recording, driven by every policy in
+the replayed traffic, plus the recorded (human) drivers of the same egos.
+
+Work runs on a local process pool (one libsumo per worker process, started with ``forkserver``) or on a Ray
+cluster; each task is one recording and a few egos of one group of policies that share an environment
+configuration, so that a worker rarely restarts SUMO. Every task writes its episodes to one Parquet part
+file (atomically: a temporary file renamed into place), so a crashed worker loses only its own task and a
+rerun of the same command skips every finished (policy, recording, ego) key.
+
+Results folder::
+
+    manifest.json                 policies (label, folder, algo, env settings), recordings, egos, seed
+    episodes/part-*.parquet       one row per episode (see :func:`_record`)
+    summary.csv                   one row per policy (and Human): :data:`hdsumo.metrics.AGGREGATES`
+    summary_by_recording.csv      the same per (policy, recording)
+
+Every episode's result depends only on (policy, recording, ego, seed): ego selection and environment seeds
+are derived from them with a stable hash, never from the order in which workers pick up tasks.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib
+import json
+import os
+import sys
+import time
+import zlib
+from collections.abc import Callable, Iterable, Iterator
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
+from contextlib import contextmanager
+from dataclasses import asdict, dataclass, field
+from multiprocessing import get_context
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+import hdsumo
+from hdsumo.metrics import HUMAN, Trace, episode_record, summary_table
+
+MANIFEST = "manifest.json"
+PARTS_DIR = "episodes"
+KEY = ("policy", "recording", "ego_id")
+BACKENDS = ("local", "ray")
+
+
+class EvaluationError(RuntimeError):
+    """The evaluation cannot run (bad policies, a results folder made with other settings, a dead worker)."""
+
+
+@dataclass(frozen=True)
+class EvalConfig:
+    """What to evaluate and how."""
+
+    policies: tuple[str, ...] = ()  # policy folders (written by Policy.save); labelled by folder name
+    recordings: tuple[int, ...] = ()  # recording ids
+    egos_per_recording: int | None = 50  # egos drawn per recording; None: every eligible ego
+    seed: int = 0  # ego selection and environment seeds derive from it
+    workers: int = 1  # parallel worker processes (Ray: concurrent tasks)
+    backend: str = "local"  # "local" (process pool) | "ray"
+    ray_address: str | None = None  # ray.init(address=...); None starts a local Ray
+    scenario_root: str = "sumo_nets"  # scenario folders; missing built-in recordings are converted here
+    highd_dir: str | None = None  # highD data for conversions (None: $HDSUMO_HIGHD_DIR, else built-in)
+    batch_size: int = 8  # [egos] per task: what a crashed worker can lose
+    deterministic: bool = True  # policies act on their mode / mean
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "policies", tuple(str(p) for p in self.policies))
+        object.__setattr__(self, "recordings", tuple(sorted({int(r) for r in self.recordings})))
+        if not self.recordings:
+            raise ValueError("recordings must name at least one recording")
+        if self.egos_per_recording is not None and self.egos_per_recording < 1:
+            raise ValueError(f"egos_per_recording must be >= 1 (or None), got {self.egos_per_recording}")
+        if self.workers < 1:
+            raise ValueError(f"workers must be >= 1, got {self.workers}")
+        if self.backend not in BACKENDS:
+            raise ValueError(f"backend must be one of {', '.join(BACKENDS)}, got {self.backend!r}")
+        if self.batch_size < 1:
+            raise ValueError(f"batch_size must be >= 1, got {self.batch_size}")
+
+
+@dataclass(frozen=True)
+class PolicySpec:
+    """A policy as the manifest and the workers know it."""
+
+    label: str
+    folder: str
+    algo: str
+    env_kwargs: dict[str, Any] = field(hash=False)
+    module: str = ""  # where its class lives, imported by workers before load_policy
+
+
+@dataclass(frozen=True)
+class EvalResult:
+    """What :func:`evaluate` did."""
+
+    out_dir: Path
+    episodes: pd.DataFrame  # every finished episode of the folder (also those of earlier runs)
+    ran: int  # episodes run now
+    skipped: int  # episodes already in the folder
+    failed: int  # episodes that raised (recorded with status "error"; a rerun retries them)
+    wall_s: float
+    km: float  # simulated by the policies now
+
+
+# ------------------------------------------------------------------------------------------ the plan
+
+
+def recording_name(rid: int) -> str:
+    return f"track_{int(rid):02d}"
+
+
+def stable_seed(*parts: object) -> int:
+    """A 31-bit seed from the parts' text (Python's ``hash`` differs between processes)."""
+    return zlib.crc32(":".join(str(p) for p in parts).encode()) & 0x7FFFFFFF
+
+
+def select_egos(eligible: np.ndarray, n: int | None, seed: int, recording: str) -> list[int]:
+    """``n`` of a recording's eligible egos drawn without replacement (all if None), ascending."""
+    eligible = np.asarray(sorted(int(e) for e in eligible), dtype=np.int64)
+    if n is None or n >= len(eligible):
+        return eligible.tolist()
+    rng = np.random.default_rng(stable_seed(seed, recording, "egos"))
+    return sorted(int(e) for e in rng.choice(eligible, size=n, replace=False))
+
+
+def policy_specs(folders: Iterable[str]) -> list[PolicySpec]:
+    """Load every policy once (through :func:`hdsumo.agents.common.load_policy`), to check it and learn
+    its environment settings before any worker starts."""
+    from hdsumo.agents.common import load_policy
+
+    specs: list[PolicySpec] = []
+    for folder in folders:
+        path = Path(folder).resolve()
+        label = path.name
+        if label == HUMAN or label in {s.label for s in specs}:
+            raise EvaluationError(f"{folder}: policy label {label!r} is taken (labels are folder names)")
+        try:
+            policy = load_policy(path)
+        except (FileNotFoundError, ValueError) as e:
+            raise EvaluationError(str(e)) from None
+        kwargs = {k: list(v) if isinstance(v, tuple) else v for k, v in policy.env_kwargs.items()}
+        specs.append(PolicySpec(label, str(path), policy.algo, kwargs, type(policy).__module__))
+    return specs
+
+
+# ------------------------------------------------------------------------------------------ tasks
+
+
+@dataclass(frozen=True)
+class _Task:
+    """Episodes of one recording, all run by one worker with one environment configuration."""
+
+    recording: str
+    episodes: tuple[tuple[str, int], ...]  # (policy label, ego id); label HUMAN: the recorded driver
+    policies: tuple[PolicySpec, ...]  # the specs of the labels above (none for a HUMAN task)
+    env_kwargs: str  # JSON of the group's EnvConfig overrides
+    scenario_root: str
+    seed: int
+    deterministic: bool
+    out_dir: str
+    modules: tuple[str, ...]
+    sys_path: tuple[str, ...]
+
+
+@dataclass(frozen=True)
+class _TaskResult:
+    episodes: int
+    failed: int
+    km: float
+    first_error: str | None = None
+
+
+class _WorkerState:
+    """What a worker process keeps between tasks: one environment (one libsumo), loaded policies and the
+    recorded drivers' traces per recording."""
+
+    def __init__(self) -> None:
+        self.env: Any = None
+        self.env_key: str | None = None
+        self.policies: dict[str, Any] = {}
+        self.human: dict[str, Any] = {}
+
+    def close(self) -> None:
+        if self.env is not None:
+            self.env.close()
+        self.__init__()
+
+
+_STATE = _WorkerState()
+
+
+def _prepare_worker(modules: Iterable[str], sys_path: Iterable[str]) -> None:
+    """Make the parent's policy classes importable and registered (they may live outside hdsumo, e.g. in
+    tests): workers start from a fresh interpreter under forkserver and Ray."""
+    for p in sys_path:
+        if p not in sys.path:
+            sys.path.append(p)
+    for m in modules:
+        importlib.import_module(m)
+
+
+def _env(scenario_root: str, env_kwargs: str):
+    """The worker's environment with these settings, replacing (closing) one with other settings."""
+    from hdsumo.env import HighDEnv
+
+    key = f"{scenario_root}|{env_kwargs}"
+    if _STATE.env is None or _STATE.env_key != key:
+        if _STATE.env is not None:
+            _STATE.env.close()
+        kwargs = {k: tuple(v) if isinstance(v, list) else v for k, v in json.loads(env_kwargs).items()}
+        _STATE.env = HighDEnv(scenario_root=scenario_root, **kwargs)
+        _STATE.env_key = key
+    return _STATE.env
+
+
+def _prepare_recording(args: tuple[int, str, str | None, str]) -> tuple[str, list[int]]:
+    """Convert a recording if needed and list its eligible egos (no SUMO started), with the environment
+    of the first policy group, which then keeps the scenario loaded for its episodes."""
+    from hdsumo.converters.scenario import ensure_scenarios
+
+    rid, root, highd_dir, env_kwargs = args
+    ensure_scenarios([rid], highd_dir, root)
+    name = recording_name(rid)
+    return name, [int(e) for e in _env(root, env_kwargs).eligible_egos(name)]
+
+
+def _drive(env: Any, policy: Any, recording: str, ego: int, seed: int, deterministic: bool):
+    """One closed-loop episode. Returns its :class:`Trace` and its events (end, collision details)."""
+    obs, info = env.reset(seed=seed, options={"recording": recording, "ego_id": ego})
+    frame0, dt_frame = int(info["frame"]), env._dt
+    observations, actions, errors = [], [], []
+    while True:
+        action = policy.act(obs, deterministic=deterministic)
+        observations.append(obs)
+        actions.append(env.accelerations(action))
+        obs, _, terminated, truncated, info = env.step(action)
+        rec = info["recorded_xy"]
+        errors.append(float(np.hypot(*np.subtract(info["xy"], rec))) if rec is not None else np.nan)
+        if terminated or truncated:
+            break
+    trace = Trace(
+        obs=np.asarray(observations, dtype=np.float64),
+        actions=np.asarray(actions, dtype=np.float64),
+        dt=env.config.frames_per_action * dt_frame,
+        log_error=np.asarray(errors),
+        distance=float(info["distance"]),
+        lane_changes=int(info["lane_changes"]),
+        collision_with=int(info["collision_with"]),
+        off_road=bool(info["off_road"]),
+    )
+    hit = bool(info["collision"])
+    events = {
+        "end": "collision" if hit else "off_road" if info["off_road"] else "end",
+        "steps": len(actions),
+        "collision_with": int(info["collision_with"]),
+        "collision_time": (int(info["frame"]) - frame0) * dt_frame if hit else np.nan,
+        "collision_x": float(info["xy"][0]) if hit else np.nan,
+        "collision_y": float(info["xy"][1]) if hit else np.nan,
+        "collision_s": float(info["s"]) if hit else np.nan,
+        "sumo_collision": bool(info["sumo_collision"]),
+    }
+    return trace, events
+
+
+_SNAPSHOT_COLUMNS = ("id", "x", "y", "angle", "speed", "length", "width")
+
+
+def recorded_pairs(
+    scenario: Any, egos: Iterable[int], frames_per_action: int
+) -> dict[int, tuple[np.ndarray, np.ndarray]]:
+    """:func:`hdsumo.dataset.scenario_pairs` for some vehicles only: per ego, its observations (T, OBS_DIM)
+    and recorded actions (T, 2) [m/s^2] at its decision steps, the same numbers (tests check it).
+
+    The dataset computes every vehicle's observations, about 10 s for a full-size recording; an evaluation
+    needs a few dozen egos', so only the frames where they decide are observed.
+    """
+    from hdsumo.dataset import road_of
+    from hdsumo.observation import OBS_DIM, ObservationConfig, Snapshot, observe
+
+    traj, k = scenario.trajectories, frames_per_action
+    cols = {c: traj[c].to_numpy() for c in (*_SNAPSHOT_COLUMNS, "direction", "frame")}
+    by_id = traj.groupby("id", sort=False).indices
+    roads = {d: road_of(scenario, d) for d in (1, 2)}
+    dt = k * scenario.step_length
+    out: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+    wanted: dict[tuple[int, int], list[tuple[int, int]]] = {}  # (frame, direction) -> [(ego, step)]
+    for ego in egos:
+        rows = np.sort(by_id[int(ego)])  # its rows in frame order, one per frame
+        frames = cols["frame"][rows]
+        d = int(cols["direction"][rows[0]])
+        steps = np.flatnonzero(((frames - frames[0]) % k == 0) & (frames + k <= frames[-1]))
+        own = Snapshot.from_sumo(roads[d], *(cols[c][rows] for c in _SNAPSHOT_COLUMNS))
+        actions = np.stack(
+            [(own.v_lon[steps + k] - own.v_lon[steps]) / dt, (own.v_lat[steps + k] - own.v_lat[steps]) / dt],
+            axis=1,
+        )
+        out[int(ego)] = (np.empty((len(steps), OBS_DIM)), actions)
+        for j, f in enumerate(frames[steps]):
+            wanted.setdefault((int(f), d), []).append((int(ego), j))
+    config = ObservationConfig()
+    for (f, d), requests in wanted.items():
+        sl = scenario.frame_slice(f)
+        sel = sl.start + np.flatnonzero(cols["direction"][sl] == d)  # the carriageway, in recorded order
+        snap = Snapshot.from_sumo(roads[d], *(cols[c][sel] for c in _SNAPSHOT_COLUMNS))
+        index = {int(v): i for i, v in enumerate(snap.ids)}
+        obs = observe(snap, np.array([index[e] for e, _ in requests]), roads[d], config)
+        for (e, j), o in zip(requests, obs, strict=True):
+            out[e][0][j] = o
+    return out
+
+
+def _human_data(recording: str, scenario_root: str, egos: Iterable[int]) -> dict[str, Any]:
+    """The recorded drivers of a recording as the environment's ego would see them, for ``egos``."""
+    from hdsumo.converters.scenario import load_scenario
+    from hdsumo.dataset import road_of
+    from hdsumo.env import EnvConfig
+
+    if recording not in _STATE.human:
+        sc = load_scenario(recording, scenario_root)
+        _STATE.human[recording] = {
+            "scenario": sc,
+            "pairs": {},
+            "frames": sc.trajectories.groupby("id", sort=False).indices,
+            "roads": {d: road_of(sc, d) for d in (1, 2)},
+            "k": EnvConfig().frames_per_action,  # the recorded drivers decide as the default environment
+        }
+    h = _STATE.human[recording]
+    missing = [int(e) for e in egos if int(e) not in h["pairs"]]
+    if missing:
+        h["pairs"].update(recorded_pairs(h["scenario"], missing, h["k"]))
+    return h
+
+
+def _human(recording: str, ego: int, scenario_root: str):
+    """The recorded driver of ``ego`` as a :class:`Trace` (same decision steps as a policy's episode)."""
+    h = _human_data(recording, scenario_root, [ego])
+    traj = h["scenario"].trajectories
+    rows = traj.iloc[np.sort(h["frames"][ego])]  # all of its frames, in order
+    obs, actions = h["pairs"][ego]
+    first, last = rows.iloc[0], rows.iloc[-1]
+    road = h["roads"][int(first["direction"])]
+    s0 = road.to_road(first["x"], first["y"], first["angle"], first["length"])[0]
+    s1 = road.to_road(last["x"], last["y"], last["angle"], last["length"])[0]
+    lane_col = "lane_id" if "lane_id" in rows else "lane"
+    trace = Trace(
+        obs=obs,
+        actions=actions,
+        dt=h["k"] * h["scenario"].step_length,
+        log_error=np.zeros(len(obs)),
+        distance=float(s1 - s0),
+        lane_changes=int(np.count_nonzero(np.diff(rows[lane_col].to_numpy()))),
+    )
+    events = {"end": "end", "steps": len(trace.obs), "collision_with": 0, "sumo_collision": False}
+    return trace, events
+
+
+def _record(
+    spec_label: str, algo: str, recording: str, ego: int, seed: int, trace: Trace, events: dict, wall: float
+) -> dict[str, Any]:
+    """One episode's row: key, status, events, :func:`hdsumo.metrics.episode_record` and wall time [s]."""
+    row: dict[str, Any] = {
+        "policy": spec_label,
+        "algo": algo,
+        "recording": recording,
+        "ego_id": int(ego),
+        "seed": int(seed),
+        "status": "ok",
+        "error": "",
+        "collision_time": np.nan,
+        "collision_x": np.nan,
+        "collision_y": np.nan,
+        "collision_s": np.nan,
+    }
+    row.update(events)
+    row.update(episode_record(trace))
+    row["wall_s"] = wall
+    return row
+
+
+def _run_task(task: _Task) -> _TaskResult:
+    """Run one task's episodes and write them as one part file."""
+    from hdsumo.agents.common import load_policy
+
+    _prepare_worker(task.modules, task.sys_path)
+    specs = {s.label: s for s in task.policies}
+    env = _env(task.scenario_root, task.env_kwargs) if specs else None
+    humans = [ego for label, ego in task.episodes if label == HUMAN]
+    if humans:  # all at once: egos deciding at the same frame share its snapshot
+        _human_data(task.recording, task.scenario_root, humans)
+    rows, failed, km, first_error = [], 0, 0.0, None
+    for label, ego in task.episodes:
+        seed = stable_seed(task.seed, label, task.recording, ego)
+        t0 = time.perf_counter()
+        try:
+            if label == HUMAN:
+                trace, events = _human(task.recording, ego, task.scenario_root)
+                algo = "human"
+            else:
+                spec = specs[label]
+                if label not in _STATE.policies:
+                    _STATE.policies[label] = load_policy(spec.folder)
+                policy = _STATE.policies[label]
+                if callable(getattr(policy, "seed", None)):  # stochastic acting, repeatable per episode
+                    policy.seed(seed)
+                trace, events = _drive(env, policy, task.recording, ego, seed, task.deterministic)
+                algo = spec.algo
+                km += trace.distance / 1000.0
+            rows.append(
+                _record(label, algo, task.recording, ego, seed, trace, events, time.perf_counter() - t0)
+            )
+        except Exception as e:  # noqa: BLE001 - one failed episode must not lose the others
+            failed += 1
+            first_error = first_error or f"{label} {task.recording} ego {ego}: {type(e).__name__}: {e}"
+            rows.append({"policy": label, "recording": task.recording, "ego_id": int(ego), "seed": seed,
+                         "status": "error", "error": f"{type(e).__name__}: {e}"})  # fmt: skip
+    _write_part(Path(task.out_dir), task, rows)
+    return _TaskResult(len(rows), failed, km, first_error)
+
+
+def _write_part(out_dir: Path, task: _Task, rows: list[dict[str, Any]]) -> Path:
+    parts = out_dir / PARTS_DIR
+    parts.mkdir(parents=True, exist_ok=True)
+    digest = hashlib.sha1(repr(task.episodes).encode()).hexdigest()[:10]
+    labels = "-".join(sorted({label for label, _ in task.episodes}))
+    safe = "".join(c if c.isalnum() or c in "-_" else "_" for c in labels)[:60]
+    path = parts / f"part-{task.recording}-{safe}-{digest}.parquet"
+    # through pandas: a failed episode's row lacks the metric columns, which become nulls
+    table = pa.Table.from_pandas(pd.DataFrame(rows), preserve_index=False)
+    tmp = parts / f".{path.name}.{os.getpid()}.tmp"
+    pq.write_table(table, tmp)
+    tmp.replace(path)
+    return path
+
+
+# ------------------------------------------------------------------------------------------ backends
+
+
+Mapper = Callable[[Callable, list], Iterator]
+"""``map(fn, items)`` yielding ``fn(item)`` results as they finish (in any order)."""
+
+
+def _map_inline(fn: Callable, items: list) -> Iterator:
+    for item in items:
+        yield fn(item)
+
+
+def _init_pool_worker() -> None:
+    # One thread per worker: a policy acts on one observation at a time, and W workers share W cores
+    # (Ray sets the same for tasks of one CPU). Set before torch is first imported in this process.
+    os.environ["OMP_NUM_THREADS"] = "1"
+    os.environ["MKL_NUM_THREADS"] = "1"
+
+
+@contextmanager
+def _local_pool(workers: int) -> Iterator[Mapper]:
+    # forkserver: a fresh interpreter per worker, never a fork of a process that may hold libsumo.
+    ctx = get_context("forkserver")
+    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_init_pool_worker) as pool:
+
+        def map_(fn: Callable, items: list) -> Iterator:
+            pending = {pool.submit(fn, item) for item in items}
+            try:
+                while pending:
+                    done, pending = wait(pending, return_when=FIRST_COMPLETED)
+                    for f in done:
+                        yield f.result()
+            except BrokenProcessPool:
+                raise EvaluationError(
+                    "a worker process died (finished episodes are saved: rerun the same command to resume)"
+                ) from None
+            finally:
+                for f in pending:
+                    f.cancel()
+
+        yield map_
+
+
+@contextmanager
+def _ray_cluster(workers: int, address: str | None) -> Iterator[Mapper]:
+    try:
+        import ray
+    except ImportError:
+        raise EvaluationError("--backend ray needs Ray: pip install 'hdsumo[ray]'") from None
+    started = not ray.is_initialized()
+    if started:
+        kwargs = {"num_cpus": workers} if address is None else {}
+        ray.init(address=address, include_dashboard=False, log_to_driver=False, **kwargs)
+
+    def map_(fn: Callable, items: list) -> Iterator:
+        remote = ray.remote(num_cpus=1, max_retries=0)(fn)
+        pending = [remote.remote(item) for item in items]
+        while pending:
+            done, pending = ray.wait(pending, num_returns=1)
+            for ref in done:
+                try:
+                    yield ray.get(ref)
+                except ray.exceptions.RayError as e:
+                    raise EvaluationError(
+                        f"a Ray task failed ({e}); rerun the same command to resume"
+                    ) from None
+
+    try:
+        yield map_
+    finally:
+        if started:
+            ray.shutdown()
+
+
+@contextmanager
+def _backend(config: EvalConfig) -> Iterator[Mapper]:
+    """The mapper of the configured backend; one worker on the local backend runs in this process."""
+    if config.backend == "ray":
+        with _ray_cluster(config.workers, config.ray_address) as map_:
+            yield map_
+    elif config.workers > 1:
+        with _local_pool(config.workers) as map_:
+            yield map_
+    else:
+        try:
+            yield _map_inline
+        finally:
+            _STATE.close()  # one libsumo per process: leave none open in the caller's process
+
+
+# ------------------------------------------------------------------------------------------ results
+
+
+def load_episodes(out_dir: Path | str, *, include_errors: bool = False) -> pd.DataFrame:
+    """Every episode row of a results folder, one per key (an ok row beats a failed try), sorted by key."""
+    parts = sorted((Path(out_dir) / PARTS_DIR).glob("part-*.parquet"))
+    if not parts:
+        return pd.DataFrame(columns=[*KEY, "status"])
+    df = pa.concat_tables([pq.read_table(p) for p in parts], promote_options="default").to_pandas()
+    df["_ok"] = df["status"] == "ok"
+    df = df.sort_values([*KEY, "_ok"]).drop_duplicates(list(KEY), keep="last").drop(columns="_ok")
+    if not include_errors:
+        df = df[df["status"] == "ok"]
+    return df.reset_index(drop=True)
+
+
+def _done_keys(out_dir: Path) -> set[tuple[str, str, int]]:
+    done = load_episodes(out_dir)
+    return {(str(p), str(r), int(e)) for p, r, e in done[list(KEY)].itertuples(index=False)}
+
+
+def _check_manifest(out_dir: Path, config: EvalConfig, specs: list[PolicySpec]) -> dict[str, Any]:
+    """The merged manifest: a rerun may add policies or recordings, but not change what episodes mean."""
+    manifest = {
+        "hdsumo_version": hdsumo.__version__,
+        "seed": config.seed,
+        "egos_per_recording": config.egos_per_recording,
+        "deterministic": config.deterministic,
+        "scenario_root": str(Path(config.scenario_root).resolve()),
+        "policies": [asdict(s) for s in specs],
+        "recordings": [recording_name(r) for r in config.recordings],
+        "egos": {},
+    }
+    path = out_dir / MANIFEST
+    if not path.is_file():
+        return manifest
+    old = json.loads(path.read_text())
+    for k in ("seed", "egos_per_recording", "deterministic"):
+        if old.get(k) != manifest[k]:
+            raise EvaluationError(
+                f"{out_dir} holds results made with {k}={old.get(k)!r}, not {manifest[k]!r}: "
+                "use another --out or the same settings"
+            )
+    known = {p["label"]: p for p in old.get("policies", [])}
+    for s in specs:
+        if s.label in known and known[s.label]["folder"] != s.folder:
+            raise EvaluationError(
+                f"{out_dir} holds policy {s.label!r} from {known[s.label]['folder']}, not {s.folder}"
+            )
+        known[s.label] = asdict(s)
+    manifest["policies"] = list(known.values())
+    manifest["recordings"] = sorted(set(old.get("recordings", [])) | set(manifest["recordings"]))
+    manifest["egos"] = old.get("egos", {})
+    return manifest
+
+
+def _write_json(path: Path, data: Any) -> None:
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text(json.dumps(data, indent=2, default=str))
+    tmp.replace(path)
+
+
+def evaluate(
+    config: EvalConfig,
+    out_dir: Path | str,
+    on_progress: Callable[[int, int], None] | None = None,
+) -> EvalResult:
+    """Run (or resume) an evaluation into ``out_dir``. See the module docstring.
+
+    Args:
+        config: what to run.
+        out_dir: the results folder (created; an existing one is resumed).
+        on_progress: called as ``on_progress(episodes_done_now, episodes_to_run)`` after each task.
+
+    Raises:
+        EvaluationError: a policy does not load, the folder holds other settings, a worker died.
+    """
+    t_start = time.perf_counter()
+    out_dir = Path(out_dir)
+    specs = policy_specs(config.policies)
+    manifest = _check_manifest(out_dir, config, specs)
+    out_dir.mkdir(parents=True, exist_ok=True)
+
+    with _backend(config) as map_:
+        return _evaluate(config, out_dir, specs, manifest, map_, on_progress, t_start)
+
+
+def _evaluate(config, out_dir, specs, manifest, map_: Mapper, on_progress, t_start: float) -> EvalResult:
+    # Phase 1: scenarios converted and eligible egos listed, in the workers (conversion is slow).
+    first_group = json.dumps(specs[0].env_kwargs, sort_keys=True) if specs else "{}"
+    prep = [(r, config.scenario_root, config.highd_dir, first_group) for r in config.recordings]
+    egos: dict[str, list[int]] = {}
+    for name, eligible in map_(_prepare_recording, prep):
+        egos[name] = select_egos(np.array(eligible), config.egos_per_recording, config.seed, name)
+        if name in manifest["egos"] and manifest["egos"][name] != egos[name]:
+            raise EvaluationError(f"{out_dir}: the egos of {name} differ from the earlier run's")
+        manifest["egos"][name] = egos[name]
+    _write_json(out_dir / MANIFEST, manifest)
+
+    # Phase 2: the episodes not done yet, grouped by environment settings, recording and ego batches.
+    done = _done_keys(out_dir)
+    groups: dict[str, list[PolicySpec]] = {}
+    for s in specs:
+        groups.setdefault(json.dumps(s.env_kwargs, sort_keys=True), []).append(s)
+    modules = tuple(sorted({s.module for s in specs}))
+    common = dict(scenario_root=config.scenario_root, seed=config.seed, deterministic=config.deterministic,
+                  out_dir=str(out_dir), modules=modules, sys_path=tuple(sys.path))  # fmt: skip
+    tasks: list[_Task] = []
+    skipped = 0
+    for name in sorted(egos):
+        todo = [(HUMAN, e) for e in egos[name] if (HUMAN, name, e) not in done]
+        skipped += len(egos[name]) - len(todo)
+        if todo:  # the recorded drivers of a recording are cheap: one task, one pass over its log
+            tasks.append(_Task(name, tuple(todo), (), "{}", **common))
+    for env_kwargs, group in groups.items():
+        for name in sorted(egos):
+            for i in range(0, len(egos[name]), config.batch_size):
+                batch = egos[name][i : i + config.batch_size]
+                todo = [(s.label, e) for e in batch for s in group if (s.label, name, e) not in done]
+                skipped += len(batch) * len(group) - len(todo)
+                if todo:
+                    tasks.append(_Task(name, tuple(todo), tuple(group), env_kwargs, **common))
+    total = sum(len(t.episodes) for t in tasks)
+    ran = failed = 0
+    km = 0.0
+    first_error = None
+    for result in map_(_run_task, tasks):
+        ran += result.episodes
+        failed += result.failed
+        km += result.km
+        first_error = first_error or result.first_error
+        if on_progress is not None:
+            on_progress(result.episodes, total)
+
+    episodes = load_episodes(out_dir)
+    if len(episodes):
+        summary_table(episodes).to_csv(out_dir / "summary.csv", index=False)
+        summary_table(episodes, by_recording=True).to_csv(out_dir / "summary_by_recording.csv", index=False)
+    if first_error:
+        _write_json(out_dir / "errors.json", {"failed": failed, "first": first_error})
+    return EvalResult(out_dir, episodes, ran, skipped, failed, time.perf_counter() - t_start, km)

@@ -1,0 +1,239 @@
+"""Batch evaluation: the Human baseline matches the CSVs, replayed actions stay on the log, hard braking is
+counted as collisions, and parallel, resumed and Ray runs give the same episodes as one plain run.
+
+The policies here are small real :class:`Policy` subclasses (test-only algo names), saved with
+``Policy.save`` and loaded by the evaluation through ``load_policy`` like trained ones; worker processes
+import this module to have them registered.
+"""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from hdsumo.agents.common import ActionSpec, Normaliser, Policy, register_policy
+from hdsumo.converters.highd import load_recording
+from hdsumo.dataset import build_dataset
+from hdsumo.evaluate import EvalConfig, EvaluationError, evaluate, load_episodes
+from hdsumo.metrics import HUMAN, summary_table
+from hdsumo.observation import OBS_DIM
+
+DRIFT_BOUND = 0.5  # [m] as tests/test_dataset.py: an ego replaying its recorded actions stays this close
+EGOS = 4  # egos per recording in the small runs
+VOLATILE = ["wall_s"]  # columns that legitimately differ between two runs of the same episodes
+
+
+def _identity() -> Normaliser:
+    return Normaliser(np.zeros(OBS_DIM, np.float32), np.ones(OBS_DIM, np.float32))
+
+
+@register_policy
+class HardBrake(Policy):
+    """Full braking, straight ahead: the replayed followers do not react, so they run into the ego."""
+
+    algo = "test-hard-brake"
+
+    def _act(self, obs: np.ndarray, deterministic: bool) -> np.ndarray:
+        return np.tile(np.array([[-1.0, 0.0]], dtype=np.float32), (len(obs), 1))
+
+    def _save_weights(self, directory: Path) -> None:
+        pass
+
+    def _load_weights(self, directory: Path) -> None:
+        pass
+
+
+@register_policy
+class LogReplay(Policy):
+    """The logged action of the nearest recorded observation (1-NN over one recording's expert pairs): on
+    its own log an ego finds its own next action."""
+
+    algo = "test-log-replay"
+
+    def __init__(self, config, normaliser, action_spec) -> None:
+        super().__init__(config, normaliser, action_spec)
+        self.obs = np.zeros((0, OBS_DIM), np.float32)
+        self.actions = np.zeros((0, 2), np.float32)
+
+    def _act(self, obs: np.ndarray, deterministic: bool) -> np.ndarray:
+        d = ((obs[:, None, :] - self.obs[None]) ** 2).sum(axis=2)
+        return self.action_spec.to_env(self.actions[d.argmin(axis=1)])
+
+    def _save_weights(self, directory: Path) -> None:
+        np.savez(directory / "pairs.npz", obs=self.obs, actions=self.actions)
+
+    def _load_weights(self, directory: Path) -> None:
+        with np.load(directory / "pairs.npz") as z:
+            self.obs, self.actions = z["obs"], z["actions"]
+
+
+@pytest.fixture(scope="session")
+def policies(nets: Path, tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+    """Saved test policies: ``brake`` and ``replay`` (its actions up to 10 m/s^2, never clipped)."""
+    root = tmp_path_factory.mktemp("policies")
+    brake = HardBrake({}, _identity(), ActionSpec()).save(root / "brake")
+    data = build_dataset(["track_07"], root=nets)
+    replay = LogReplay({}, _identity(), ActionSpec(max_acc_lon=10.0, max_acc_lat=10.0))
+    replay.obs, replay.actions = data.obs, data.actions
+    return {"brake": brake, "replay": replay.save(root / "replay")}
+
+
+def _config(nets: Path, policies: list[Path], **kw) -> EvalConfig:
+    kw.setdefault("egos_per_recording", EGOS)
+    return EvalConfig(policies=tuple(map(str, policies)), recordings=(7,), scenario_root=str(nets), **kw)
+
+
+def _stable(df: pd.DataFrame) -> pd.DataFrame:
+    return df.drop(columns=VOLATILE).sort_values(["policy", "recording", "ego_id"]).reset_index(drop=True)
+
+
+@pytest.fixture(scope="session")
+def reference(
+    nets: Path, policies: dict[str, Path], tmp_path_factory: pytest.TempPathFactory
+) -> pd.DataFrame:
+    """One plain run (one worker, in-process) of both policies and the Human baseline."""
+    out = tmp_path_factory.mktemp("results") / "reference"
+    result = evaluate(_config(nets, [policies["replay"], policies["brake"]]), out)
+    assert result.failed == 0 and result.ran == 3 * EGOS
+    return result.episodes
+
+
+def test_human_reproduces_the_csvs(reference: pd.DataFrame, highd_dir: Path) -> None:
+    rec = load_recording(highd_dir, 7)
+    tracks, meta = rec.tracks, rec.tracks_meta.set_index("id")
+    human = reference[reference["policy"] == HUMAN]
+    assert len(human) == EGOS
+    k = 5  # decision interval [frames] of the default environment
+    for _, ep in human.iterrows():
+        t = tracks[tracks["id"] == ep["ego_id"]].sort_values("frame")
+        speed = 3.6 * np.hypot(t["xVelocity"], t["yVelocity"]).to_numpy()
+        steps = int(ep["steps"])
+        # the trace samples every k-th frame from the first: exactly the CSV's speeds there
+        np.testing.assert_allclose(ep["samples_speed"], speed[: steps * k : k], atol=0.02)
+        assert ep["speed_mean"] == pytest.approx(speed.mean(), abs=0.5)
+        # along the direction of travel; the trace's accelerations are means over each interval
+        acc = (t["xAcceleration"] * np.sign(t["xVelocity"])).to_numpy()
+        assert ep["acc_lon_mean"] == pytest.approx(acc[: steps * k].mean(), abs=0.05)
+        assert ep["lane_changes"] == meta.loc[ep["ego_id"], "numLaneChanges"]
+        assert ep["distance"] == pytest.approx(abs(t["x"].iloc[-1] - t["x"].iloc[0]), abs=0.5)
+        assert ep["collision"] == 0 and ep["log_div_mean"] == 0
+    # the table's Human column is the pooled CSV speeds of those decision steps
+    summary = summary_table(reference).set_index("policy")
+    pooled = np.concatenate(list(human["samples_speed"]))
+    assert summary.loc[HUMAN, "speed_mean"] == pytest.approx(pooled.mean(), rel=1e-6)
+    assert summary.loc[HUMAN, "kl_speed"] == pytest.approx(0.0, abs=1e-12)
+
+
+def test_replayed_log_actions_stay_on_the_log(reference: pd.DataFrame) -> None:
+    replay = reference[reference["policy"] == "replay"].set_index("ego_id")
+    human = reference[reference["policy"] == HUMAN].set_index("ego_id")
+    assert len(replay) == EGOS and (replay["collision"] == 0).all() and (replay["off_road"] == 0).all()
+    assert (replay["log_div_mean"] < DRIFT_BOUND).all(), replay["log_div_mean"]
+    assert (replay["log_div_final"] < 2 * DRIFT_BOUND).all(), replay["log_div_final"]
+    np.testing.assert_allclose(replay["speed_mean"], human.loc[replay.index, "speed_mean"], atol=0.5)
+    np.testing.assert_allclose(replay["acc_lon_mean"], human.loc[replay.index, "acc_lon_mean"], atol=0.05)
+
+
+def test_hard_braking_collisions_are_counted(nets: Path, policies: dict[str, Path], tmp_path: Path) -> None:
+    # every eligible ego: some have a follower close enough to hit them before their log ends
+    result = evaluate(_config(nets, [policies["brake"]], egos_per_recording=None), tmp_path / "brake")
+    brake = result.episodes[result.episodes["policy"] == "brake"]
+    hits = brake[brake["collision"] == 1]
+    assert len(hits) >= 1
+    assert (hits["end"] == "collision").all() and (hits["collision_with"] > 0).all()
+    assert (hits["collision_time"] > 0).all() and hits[
+        ["collision_x", "collision_y", "collision_s"]
+    ].notna().all().all()
+    assert np.isnan(brake.loc[brake["collision"] == 0, "collision_time"]).all()
+    # braking at -4 m/s^2 (the action's full range) until standstill
+    assert np.allclose(np.concatenate(list(brake["samples_acc_lon"])), -4.0)
+    summary = summary_table(result.episodes).set_index("policy")
+    assert summary.loc["brake", "collisions"] == len(hits)
+    assert summary.loc["brake", "collision_rate"] == pytest.approx(len(hits) / len(brake))
+    km = brake["distance"].sum() / 1000
+    assert summary.loc["brake", "collisions_per_1000km"] == pytest.approx(len(hits) / km * 1000)
+    assert summary.loc[HUMAN, "collisions"] == 0
+
+
+def test_two_workers_give_the_same_episodes(
+    nets: Path, policies: dict[str, Path], reference: pd.DataFrame, tmp_path: Path
+) -> None:
+    config = _config(nets, [policies["replay"], policies["brake"]], workers=2, batch_size=1)
+    result = evaluate(config, tmp_path / "two")
+    pd.testing.assert_frame_equal(_stable(result.episodes), _stable(reference))
+
+
+def test_an_interrupted_run_resumes(
+    nets: Path, policies: dict[str, Path], reference: pd.DataFrame, tmp_path: Path
+) -> None:
+    config = _config(nets, [policies["replay"], policies["brake"]], batch_size=1)
+    out = tmp_path / "resumed"
+    done = []
+
+    def interrupt(n: int, total: int) -> None:
+        done.append(n)
+        if len(done) == 3:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        evaluate(config, out, on_progress=interrupt)
+    first = len(load_episodes(out))
+    assert 0 < first < 3 * EGOS
+    result = evaluate(config, out)
+    assert result.skipped == first and result.ran == 3 * EGOS - first
+    pd.testing.assert_frame_equal(_stable(result.episodes), _stable(reference))
+    # and nothing is left to do
+    again = evaluate(config, out)
+    assert again.ran == 0 and again.skipped == 3 * EGOS
+
+
+def test_resume_refuses_other_settings(nets: Path, policies: dict[str, Path], tmp_path: Path) -> None:
+    evaluate(_config(nets, [], egos_per_recording=1), tmp_path / "r")
+    with pytest.raises(EvaluationError, match="seed"):
+        evaluate(_config(nets, [], egos_per_recording=1, seed=1), tmp_path / "r")
+    with pytest.raises(EvaluationError, match="no saved policy"):
+        evaluate(_config(nets, [tmp_path / "nowhere"]), tmp_path / "r2")
+
+
+def test_ray_backend_gives_the_same_episodes(
+    nets: Path, policies: dict[str, Path], reference: pd.DataFrame, tmp_path: Path
+) -> None:
+    pytest.importorskip("ray")
+    config = _config(nets, [policies["replay"], policies["brake"]], workers=2, backend="ray")
+    result = evaluate(config, tmp_path / "ray")
+    pd.testing.assert_frame_equal(_stable(result.episodes), _stable(reference))
+
+
+def test_results_folder_layout(reference: pd.DataFrame, nets: Path, policies, tmp_path: Path) -> None:
+    out = tmp_path / "layout"
+    shutil.rmtree(out, ignore_errors=True)
+    evaluate(_config(nets, [policies["brake"]], egos_per_recording=2), out)
+    import json
+
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["seed"] == 0 and manifest["recordings"] == ["track_07"]
+    assert [p["label"] for p in manifest["policies"]] == ["brake"] and manifest["hdsumo_version"]
+    assert len(manifest["egos"]["track_07"]) == 2
+    assert list((out / "episodes").glob("*.parquet")) and not list((out / "episodes").glob(".*tmp"))
+    summary = pd.read_csv(out / "summary.csv")
+    assert set(summary["policy"]) == {HUMAN, "brake"}
+
+
+def test_recorded_pairs_are_the_datasets(nets: Path) -> None:
+    from hdsumo.converters.scenario import load_scenario
+    from hdsumo.dataset import DatasetConfig, scenario_pairs
+    from hdsumo.evaluate import recorded_pairs
+
+    sc = load_scenario("track_07", nets)
+    full = scenario_pairs(sc, DatasetConfig())
+    egos = [int(v) for v in np.unique(full["vehicle"])[::7]]
+    mine = recorded_pairs(sc, egos, DatasetConfig().frames_per_action)
+    for ego in egos:
+        rows = np.flatnonzero(full["vehicle"] == ego)
+        rows = rows[np.argsort(full["frame"][rows])]
+        np.testing.assert_allclose(mine[ego][0], full["obs"][rows], rtol=0, atol=1e-9)
+        np.testing.assert_allclose(mine[ego][1], full["actions"][rows], rtol=0, atol=1e-9)
