@@ -231,6 +231,19 @@ def evaluate(
         ),
     ] = None,
     seed: Annotated[int, typer.Option(help="Seed of ego selection and episodes.")] = 0,
+    traffic: Annotated[
+        str,
+        typer.Option(
+            help="replay (vehicles follow their logs) or reactive (followers in the ego's way "
+            "are handed over to SUMO's IDM)."
+        ),
+    ] = "replay",
+    egos_at_once: Annotated[
+        int,
+        typer.Option(
+            "--egos-at-once", help="Drive each ego beside up to K-1 other policy-driven cars.", min=1
+        ),
+    ] = 1,
     root: Annotated[Path, typer.Option("--root", help="Folder holding the scenario folders.")] = Path(
         "sumo_nets"
     ),
@@ -263,6 +276,8 @@ def evaluate(
             ray_address=ray_address,
             scenario_root=str(root),
             highd_dir=str(highd_dir) if highd_dir else None,
+            traffic=traffic,
+            egos_at_once=egos_at_once,
         )
     except ValueError as e:
         raise _fail(str(e)) from None

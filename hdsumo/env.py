@@ -352,7 +352,11 @@ class HighDEnv(gym.Env):
         ):
             if self._replay is not None:
                 self._replay.close()
-            self._replay = Replay(loaded.scenario, directions=(direction,), exclude=ego_ids)
+            # The episode records collisions itself; SUMO's warnings (emergency braking of handed-over
+            # vehicles, its own collision notes) would only flood the console of a batch evaluation.
+            self._replay = Replay(
+                loaded.scenario, directions=(direction,), exclude=ego_ids, sumo_args=["--no-warnings", "true"]
+            )
             self._replay.start(frame)
             self._current = name
         else:
@@ -698,8 +702,8 @@ class HighDMultiEnv(HighDEnv):
         return [e.sumo_id for e in self._active()]
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
-        """``options``: ``recording``; ``ego_ids`` (recorded ids present at ``frame``) and ``frame``,
-        both or neither."""
+        """``options``: ``recording``; ``ego_id`` (the anchor, else sampled); or ``ego_ids`` (recorded ids
+        present at ``frame``, default the first one's first frame) to choose every ego."""
         gym.Env.reset(self, seed=seed)
         options = options or {}
         name, loaded = self._pick_scenario(options)
@@ -714,7 +718,12 @@ class HighDMultiEnv(HighDEnv):
                 if not first <= frame <= loaded.last_frame[vid]:
                     raise ValueError(f"{name}: vehicle {vid} is not recorded at frame {frame}")
         else:
-            anchor = int(self.np_random.choice(self._eligible(name, loaded)))
+            if options.get("ego_id") is not None:
+                anchor = int(options["ego_id"])
+                if anchor not in loaded.rows_of:
+                    raise ValueError(f"{name}: no recorded vehicle with id {anchor}")
+            else:
+                anchor = int(self.np_random.choice(self._eligible(name, loaded)))
             frame = int(traj.at[loaded.first_row[anchor], "frame"])
             at = traj.iloc[loaded.scenario.frame_slice(frame)]
             direction = int(traj.at[loaded.first_row[anchor], "direction"])

@@ -69,6 +69,8 @@ class EvalConfig:
     highd_dir: str | None = None  # highD data for conversions (None: $HDSUMO_HIGHD_DIR, else built-in)
     batch_size: int = 8  # [egos] per task: what a crashed worker can lose
     deterministic: bool = True  # policies act on their mode / mean
+    traffic: str = "replay"  # "replay" | "reactive" (followers in the ego's way handed over to SUMO's IDM)
+    egos_at_once: int = 1  # each evaluated ego drives with up to K - 1 other policy-driven cars of its window
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "policies", tuple(str(p) for p in self.policies))
@@ -83,6 +85,10 @@ class EvalConfig:
             raise ValueError(f"backend must be one of {', '.join(BACKENDS)}, got {self.backend!r}")
         if self.batch_size < 1:
             raise ValueError(f"batch_size must be >= 1, got {self.batch_size}")
+        if self.traffic not in ("replay", "reactive"):
+            raise ValueError(f"traffic must be 'replay' or 'reactive', got {self.traffic!r}")
+        if self.egos_at_once < 1:
+            raise ValueError(f"egos_at_once must be >= 1, got {self.egos_at_once}")
 
 
 @dataclass(frozen=True)
@@ -162,6 +168,7 @@ class _Task:
     policies: tuple[PolicySpec, ...]  # the specs of the labels above (none for a HUMAN task)
     env_kwargs: str  # JSON of the group's EnvConfig overrides
     scenario_root: str
+    egos_at_once: int
     seed: int
     deterministic: bool
     out_dir: str
@@ -206,16 +213,19 @@ def _prepare_worker(modules: Iterable[str], sys_path: Iterable[str]) -> None:
         importlib.import_module(m)
 
 
-def _env(scenario_root: str, env_kwargs: str):
+def _env(scenario_root: str, env_kwargs: str, egos_at_once: int = 1):
     """The worker's environment with these settings, replacing (closing) one with other settings."""
-    from hdsumo.env import HighDEnv
+    from hdsumo.env import HighDEnv, HighDMultiEnv
 
-    key = f"{scenario_root}|{env_kwargs}"
+    key = f"{scenario_root}|{env_kwargs}|{egos_at_once}"
     if _STATE.env is None or _STATE.env_key != key:
         if _STATE.env is not None:
             _STATE.env.close()
         kwargs = {k: tuple(v) if isinstance(v, list) else v for k, v in json.loads(env_kwargs).items()}
-        _STATE.env = HighDEnv(scenario_root=scenario_root, **kwargs)
+        if egos_at_once > 1:
+            _STATE.env = HighDMultiEnv(scenario_root=scenario_root, num_egos=egos_at_once, **kwargs)
+        else:
+            _STATE.env = HighDEnv(scenario_root=scenario_root, **kwargs)
         _STATE.env_key = key
     return _STATE.env
 
@@ -232,15 +242,35 @@ def _prepare_recording(args: tuple[int, str, str | None, str]) -> tuple[str, lis
 
 
 def _drive(env: Any, policy: Any, recording: str, ego: int, seed: int, deterministic: bool):
-    """One closed-loop episode. Returns its :class:`Trace` and its events (end, collision details)."""
+    """One closed-loop episode. Returns its :class:`Trace` and its events (end, collision details).
+
+    With a :class:`~hdsumo.env.HighDMultiEnv` the ego drives beside the other policy-driven egos of its
+    time window; the episode (and its record) is the ego's own, and ends with it.
+    """
+    from hdsumo.env import HighDMultiEnv
+
+    multi = isinstance(env, HighDMultiEnv)
     obs, info = env.reset(seed=seed, options={"recording": recording, "ego_id": ego})
+    me = next(a for a in obs if info[a]["ego_id"] == ego) if multi else None
+    if multi:
+        all_obs, obs, info = obs, obs[me], info[me]
     frame0, dt_frame = int(info["frame"]), env._dt
     observations, actions, errors = [], [], []
     while True:
-        action = policy.act(obs, deterministic=deterministic)
+        if multi:
+            agents = env.agents
+            batch = policy.act(np.stack([all_obs[a] for a in agents]), deterministic=deterministic)
+            act = dict(zip(agents, batch, strict=True))
+            action = act[me]
+        else:
+            action = policy.act(obs, deterministic=deterministic)
         observations.append(obs)
         actions.append(env.accelerations(action))
-        obs, _, terminated, truncated, info = env.step(action)
+        if multi:
+            all_obs, _, terms, truncs, infos = env.step(act)
+            obs, terminated, truncated, info = all_obs[me], terms[me], truncs[me], infos[me]
+        else:
+            obs, _, terminated, truncated, info = env.step(action)
         rec = info["recorded_xy"]
         errors.append(float(np.hypot(*np.subtract(info["xy"], rec))) if rec is not None else np.nan)
         if terminated or truncated:
@@ -265,6 +295,8 @@ def _drive(env: Any, policy: Any, recording: str, ego: int, seed: int, determini
         "collision_y": float(info["xy"][1]) if hit else np.nan,
         "collision_s": float(info["s"]) if hit else np.nan,
         "sumo_collision": bool(info["sumo_collision"]),
+        "collision_at_fault": float(info["collision_at_fault"]) if hit else np.nan,
+        "handed_over": len(info["handed_over"]),
     }
     return trace, events
 
@@ -377,6 +409,8 @@ def _record(
         "collision_x": np.nan,
         "collision_y": np.nan,
         "collision_s": np.nan,
+        "collision_at_fault": np.nan,
+        "handed_over": 0,
     }
     row.update(events)
     row.update(episode_record(trace))
@@ -390,7 +424,7 @@ def _run_task(task: _Task) -> _TaskResult:
 
     _prepare_worker(task.modules, task.sys_path)
     specs = {s.label: s for s in task.policies}
-    env = _env(task.scenario_root, task.env_kwargs) if specs else None
+    env = _env(task.scenario_root, task.env_kwargs, task.egos_at_once) if specs else None
     humans = [ego for label, ego in task.episodes if label == HUMAN]
     if humans:  # all at once: egos deciding at the same frame share its snapshot
         _human_data(task.recording, task.scenario_root, humans)
@@ -418,8 +452,16 @@ def _run_task(task: _Task) -> _TaskResult:
         except Exception as e:  # noqa: BLE001 - one failed episode must not lose the others
             failed += 1
             first_error = first_error or f"{label} {task.recording} ego {ego}: {type(e).__name__}: {e}"
-            rows.append({"policy": label, "recording": task.recording, "ego_id": int(ego), "seed": seed,
-                         "status": "error", "error": f"{type(e).__name__}: {e}"})  # fmt: skip
+            rows.append(
+                {
+                    "policy": label,
+                    "recording": task.recording,
+                    "ego_id": int(ego),
+                    "seed": seed,
+                    "status": "error",
+                    "error": f"{type(e).__name__}: {e}",
+                }
+            )
     _write_part(Path(task.out_dir), task, rows)
     return _TaskResult(len(rows), failed, km, first_error)
 
@@ -557,6 +599,8 @@ def _check_manifest(out_dir: Path, config: EvalConfig, specs: list[PolicySpec]) 
         "seed": config.seed,
         "egos_per_recording": config.egos_per_recording,
         "deterministic": config.deterministic,
+        "traffic": config.traffic,
+        "egos_at_once": config.egos_at_once,
         "scenario_root": str(Path(config.scenario_root).resolve()),
         "policies": [asdict(s) for s in specs],
         "recordings": [recording_name(r) for r in config.recordings],
@@ -566,8 +610,8 @@ def _check_manifest(out_dir: Path, config: EvalConfig, specs: list[PolicySpec]) 
     if not path.is_file():
         return manifest
     old = json.loads(path.read_text())
-    for k in ("seed", "egos_per_recording", "deterministic"):
-        if old.get(k) != manifest[k]:
+    for k in ("seed", "egos_per_recording", "deterministic", "traffic", "egos_at_once"):
+        if old.get(k, {"traffic": "replay", "egos_at_once": 1}.get(k)) != manifest[k]:
             raise EvaluationError(
                 f"{out_dir} holds results made with {k}={old.get(k)!r}, not {manifest[k]!r}: "
                 "use another --out or the same settings"
@@ -616,9 +660,14 @@ def evaluate(
         return _evaluate(config, out_dir, specs, manifest, map_, on_progress, t_start)
 
 
+def _env_key(spec: PolicySpec, config: EvalConfig) -> str:
+    """JSON of the EnvConfig overrides a policy's episodes run with: its own plus the traffic mode."""
+    return json.dumps({**spec.env_kwargs, "traffic": config.traffic}, sort_keys=True)
+
+
 def _evaluate(config, out_dir, specs, manifest, map_: Mapper, on_progress, t_start: float) -> EvalResult:
     # Phase 1: scenarios converted and eligible egos listed, in the workers (conversion is slow).
-    first_group = json.dumps(specs[0].env_kwargs, sort_keys=True) if specs else "{}"
+    first_group = _env_key(specs[0], config) if specs else "{}"
     prep = [(r, config.scenario_root, config.highd_dir, first_group) for r in config.recordings]
     egos: dict[str, list[int]] = {}
     for name, eligible in map_(_prepare_recording, prep):
@@ -632,10 +681,17 @@ def _evaluate(config, out_dir, specs, manifest, map_: Mapper, on_progress, t_sta
     done = _done_keys(out_dir)
     groups: dict[str, list[PolicySpec]] = {}
     for s in specs:
-        groups.setdefault(json.dumps(s.env_kwargs, sort_keys=True), []).append(s)
+        groups.setdefault(_env_key(s, config), []).append(s)
     modules = tuple(sorted({s.module for s in specs}))
-    common = dict(scenario_root=config.scenario_root, seed=config.seed, deterministic=config.deterministic,
-                  out_dir=str(out_dir), modules=modules, sys_path=tuple(sys.path))  # fmt: skip
+    common = dict(
+        scenario_root=config.scenario_root,
+        egos_at_once=config.egos_at_once,
+        seed=config.seed,
+        deterministic=config.deterministic,
+        out_dir=str(out_dir),
+        modules=modules,
+        sys_path=tuple(sys.path),
+    )
     tasks: list[_Task] = []
     skipped = 0
     for name in sorted(egos):

@@ -334,6 +334,30 @@ def agg_collision_rate(episodes: pd.DataFrame, human: pd.DataFrame | None) -> fl
     return _mean(episodes, "collision")
 
 
+def _fault_column(episodes: pd.DataFrame) -> np.ndarray:
+    """1 where the ego caused its collision, 0 where another vehicle drove into it, NaN without one."""
+    if "collision_at_fault" not in episodes or not len(episodes):
+        return np.full(len(episodes), np.nan)
+    return episodes["collision_at_fault"].to_numpy(dtype=np.float64)
+
+
+@aggregate(
+    "collisions_at_fault", "count", "collisions the ego caused (rear-ending, side-swiping, cutting in)"
+)
+def agg_collisions_at_fault(episodes: pd.DataFrame, human: pd.DataFrame | None) -> float:
+    return float(np.sum(_fault_column(episodes) == 1.0))
+
+
+@aggregate("collisions_not_at_fault", "count", "collisions where a (log-replayed) vehicle drove into the ego")
+def agg_collisions_not_at_fault(episodes: pd.DataFrame, human: pd.DataFrame | None) -> float:
+    return float(np.sum(_fault_column(episodes) == 0.0))
+
+
+@aggregate("handed_over_per_episode", "vehicles", "vehicles handed over to SUMO's IDM (reactive traffic)")
+def agg_handed_over(episodes: pd.DataFrame, human: pd.DataFrame | None) -> float:
+    return _mean(episodes, "handed_over") if "handed_over" in episodes else 0.0
+
+
 @aggregate("collisions_per_1000km", "per 1000 km", "collisions per 1,000 km driven")
 def agg_collisions_per_km(episodes: pd.DataFrame, human: pd.DataFrame | None) -> float:
     km = agg_km(episodes, human)

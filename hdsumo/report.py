@@ -23,6 +23,8 @@ TABLE_ROWS = (  # the paper's rows first, then what the field reports now
     "episodes",
     "collisions",
     "collision_rate",
+    "collisions_at_fault",
+    "collisions_not_at_fault",
     "speed_mean",
     "acc_lon_mean",
     "lane_changes_per_episode",
@@ -40,6 +42,7 @@ TABLE_ROWS = (  # the paper's rows first, then what the field reports now
     "kl_acc_lon",
     "kl_jerk_lon",
     "kl_thw",
+    "handed_over_per_episode",
 )
 FIGURE_DPI = 120
 AXIS_LABELS = {  # distribution name -> (axis label, unit as printed)

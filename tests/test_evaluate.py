@@ -237,3 +237,37 @@ def test_recorded_pairs_are_the_datasets(nets: Path) -> None:
         rows = rows[np.argsort(full["frame"][rows])]
         np.testing.assert_allclose(mine[ego][0], full["obs"][rows], rtol=0, atol=1e-9)
         np.testing.assert_allclose(mine[ego][1], full["actions"][rows], rtol=0, atol=1e-9)
+
+
+def test_reactive_traffic_and_fault_split(nets: Path, policies: dict[str, Path], tmp_path: Path) -> None:
+    runs = {}
+    for traffic in ("replay", "reactive"):
+        config = _config(nets, [policies["brake"]], egos_per_recording=None, traffic=traffic)
+        runs[traffic] = evaluate(config, tmp_path / traffic).episodes
+        runs[traffic] = runs[traffic][runs[traffic]["policy"] == "brake"]
+    replay, reactive = runs["replay"], runs["reactive"]
+    hits = replay[replay["collision"] == 1]
+    # a braking ego is mostly run into from behind by followers that follow their logs: not its fault (it
+    # keeps its initial lateral speed, so now and then it drifts into a neighbour: its fault)
+    assert len(hits) >= 1 and hits["collision_at_fault"].isin([0.0, 1.0]).all()
+    assert (hits["collision_at_fault"] == 0).mean() >= 0.5
+    assert (replay["handed_over"] == 0).all()
+    # with reactive followers those collisions go away, and vehicles were handed over to SUMO
+    assert reactive["collision"].sum() < len(hits) and reactive["handed_over"].sum() > 0
+    summary = summary_table(pd.concat([replay, reactive.assign(policy="brake-reactive")])).set_index("policy")
+    assert summary.loc["brake", "collisions_not_at_fault"] == (hits["collision_at_fault"] == 0).sum()
+    assert summary.loc["brake", "collisions_at_fault"] + summary.loc[
+        "brake", "collisions_not_at_fault"
+    ] == len(hits)
+    with pytest.raises(EvaluationError, match="traffic"):
+        evaluate(
+            _config(nets, [policies["brake"]], egos_per_recording=None, traffic="reactive"),
+            tmp_path / "replay",
+        )
+
+
+def test_several_egos_at_once(nets: Path, policies: dict[str, Path], tmp_path: Path) -> None:
+    result = evaluate(_config(nets, [policies["replay"]], egos_at_once=3), tmp_path / "multi")
+    eps = result.episodes[result.episodes["policy"] == "replay"]
+    assert result.failed == 0 and len(eps) == EGOS
+    assert (eps["steps"] > 0).all() and np.isfinite(eps["speed_mean"]).all()
