@@ -10,14 +10,21 @@ discrete one. :attr:`Policy.env_kwargs` are the :class:`hdsumo.env.EnvConfig` fi
 from __future__ import annotations
 
 import json
+import os
 from abc import ABC, abstractmethod
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
+import torch
+from torch import nn
 
 import hdsumo
+
+if TYPE_CHECKING:
+    from hdsumo.dataset import ExpertDataset
 
 POLICY_FILE = "policy.json"
 
@@ -39,6 +46,10 @@ class Normaliser:
     def from_dict(cls, d: dict[str, list[float]]) -> Normaliser:
         return cls(np.asarray(d["mean"], dtype=np.float32), np.asarray(d["std"], dtype=np.float32))
 
+    @classmethod
+    def from_dataset(cls, dataset: ExpertDataset) -> Normaliser:
+        return cls(dataset.obs_mean.astype(np.float32), dataset.obs_std.astype(np.float32))
+
 
 @dataclass(frozen=True)
 class ActionSpec:
@@ -59,6 +70,21 @@ class ActionSpec:
     @property
     def env_kwargs(self) -> dict[str, Any]:
         return asdict(self)
+
+    @property
+    def scale(self) -> np.ndarray:
+        """(max_acc_lon, max_acc_lat) [m/s^2], shape (2,): accelerations / scale are continuous actions."""
+        return np.array([self.max_acc_lon, self.max_acc_lat], dtype=np.float32)
+
+    @property
+    def n_discrete(self) -> int:
+        return len(self.discrete_acc_lon) * len(self.discrete_acc_lat)
+
+    def from_env(self, actions: np.ndarray) -> np.ndarray:
+        """Environment actions (continuous (B, 2) or grid indices (B,)) -> accelerations (B, 2) [m/s^2]."""
+        if self.action_type == "continuous":
+            return np.clip(np.asarray(actions, dtype=np.float32).reshape(-1, 2), -1.0, 1.0) * self.scale
+        return self.grid()[np.asarray(actions, dtype=np.int64).reshape(-1)].astype(np.float32)
 
     def to_env(self, acc: np.ndarray) -> np.ndarray:
         """Accelerations (B, 2) [m/s^2] -> continuous actions (B, 2) in [-1, 1] or grid indices (B,)."""
@@ -172,3 +198,162 @@ def load_policy(directory: Path | str) -> Policy:
     if algo not in POLICIES:
         raise ValueError(f"{meta_file}: unknown algo {algo!r} (known: {', '.join(sorted(POLICIES))})")
     return POLICIES[algo].load(directory)
+
+
+# ----------------------------------------------------------------------------- torch building blocks
+
+WEIGHTS_FILE = "weights.pt"
+
+ACTIVATIONS: dict[str, type[nn.Module]] = {"relu": nn.ReLU, "tanh": nn.Tanh, "elu": nn.ELU}
+
+
+def mlp(in_dim: int, hidden: Sequence[int], out_dim: int, activation: str = "relu") -> nn.Sequential:
+    """Fully connected network ``in_dim -> hidden... -> out_dim``, no activation on the output."""
+    if activation not in ACTIVATIONS:
+        raise ValueError(f"activation must be one of {sorted(ACTIVATIONS)}, got {activation!r}")
+    layers: list[nn.Module] = []
+    for width in hidden:
+        layers += [nn.Linear(in_dim, int(width)), ACTIVATIONS[activation]()]
+        in_dim = int(width)
+    layers.append(nn.Linear(in_dim, out_dim))
+    return nn.Sequential(*layers)
+
+
+def save_torch(obj: Any, path: Path) -> None:
+    """``torch.save`` through a temporary file, so that an interrupted save never leaves a torn file."""
+    tmp = path.with_name(path.name + ".tmp")
+    torch.save(obj, tmp)
+    os.replace(tmp, path)
+
+
+def load_torch(path: Path) -> Any:
+    return torch.load(path, map_location="cpu", weights_only=True)
+
+
+class TorchPolicy(Policy):
+    """A :class:`Policy` whose weights are one torch module built from its config by :meth:`build_net`.
+
+    Stochastic acting draws from the policy's own generator (:meth:`seed`), so that runs are repeatable.
+    The config may carry ``frames_per_action``, which then joins :attr:`env_kwargs`.
+    """
+
+    def __init__(self, config: dict[str, Any], normaliser: Normaliser, action_spec: ActionSpec) -> None:
+        super().__init__(config, normaliser, action_spec)
+        self.net = self.build_net()
+        self.net.eval()
+        self.generator = torch.Generator().manual_seed(int(self.config.get("seed", 0)))
+
+    @abstractmethod
+    def build_net(self) -> nn.Module:
+        """The policy's network(s), freshly initialised, shaped by :attr:`config`."""
+
+    @property
+    def env_kwargs(self) -> dict[str, Any]:
+        kwargs = super().env_kwargs
+        if "frames_per_action" in self.config:
+            kwargs["frames_per_action"] = int(self.config["frames_per_action"])
+        return kwargs
+
+    def seed(self, seed: int) -> None:
+        self.generator.manual_seed(int(seed))
+
+    def _save_weights(self, directory: Path) -> None:
+        save_torch(self.net.state_dict(), directory / WEIGHTS_FILE)
+
+    def _load_weights(self, directory: Path) -> None:
+        self.net.load_state_dict(load_torch(directory / WEIGHTS_FILE))
+        self.net.eval()
+
+
+# ---------------------------------------------------------------------------------------- expert data
+
+
+def load_expert_data(
+    recording_ids: Sequence[int],
+    highd_dir: str | Path | None = None,
+    root: str | Path = "sumo_nets",
+    frames_per_action: int = 5,
+) -> ExpertDataset:
+    """Expert pairs of the given recordings, converting (and, built-in, generating) missing scenarios.
+
+    Args:
+        recording_ids: highD recording ids, e.g. ``parse_recording_spec("1-15")``.
+        highd_dir: highD folder; None: ``$HDSUMO_HIGHD_DIR``, else the built-in recordings.
+        root: scenario root that holds (or receives) ``track_NN/``.
+        frames_per_action: decision interval [frames], as the environment's.
+    """
+    from hdsumo.converters.scenario import ensure_scenarios
+    from hdsumo.dataset import DatasetConfig, build_dataset
+
+    scenarios = ensure_scenarios(list(recording_ids), highd_dir, root)
+    return build_dataset(scenarios, DatasetConfig(frames_per_action=frames_per_action), root)
+
+
+def split_by_vehicle(
+    dataset: ExpertDataset, fraction: float, seed: int = 0
+) -> tuple[ExpertDataset, ExpertDataset]:
+    """Split into (rest, held-out) by whole vehicles, about ``fraction`` of them held out.
+
+    Both keep the input's normalisation statistics, so that a model fitted on ``rest`` sees ``held-out``
+    as it would at test time.
+    """
+    from dataclasses import replace
+
+    keys = dataset.recording.astype(np.int64) * 1_000_000 + dataset.vehicle
+    vehicles = np.unique(keys)
+    rng = np.random.default_rng(seed)
+    held = rng.choice(vehicles, size=max(1, int(round(fraction * len(vehicles)))), replace=False)
+    mask = np.isin(keys, held)
+
+    def part(m: np.ndarray) -> ExpertDataset:
+        rows = {
+            k: getattr(dataset, k)[m]
+            for k in ("obs", "actions", "episode_starts", "recording", "vehicle", "frame")
+        }
+        return replace(dataset, **rows)
+
+    return part(~mask), part(mask)
+
+
+def minibatches(n: int, batch_size: int, rng: np.random.Generator) -> Iterator[np.ndarray]:
+    """Shuffled index batches covering ``range(n)`` once; the last one may be smaller."""
+    order = rng.permutation(n)
+    for start in range(0, n, batch_size):
+        yield order[start : start + batch_size]
+
+
+# ---------------------------------------------------------------------------------------- logging
+
+
+class RunLogger:
+    """Scalars to TensorBoard and to an optional listener (the CLI's progress line).
+
+    Args:
+        tb_dir: TensorBoard log folder; None logs nowhere but the listener.
+        listener: called as ``listener(step, metrics)`` after every :meth:`log`.
+    """
+
+    def __init__(
+        self, tb_dir: Path | None = None, listener: Callable[[int, dict[str, float]], None] | None = None
+    ) -> None:
+        self.tb_dir = tb_dir
+        self.listener = listener
+        self._writer = None
+        if tb_dir is not None:
+            from torch.utils.tensorboard import SummaryWriter
+
+            self._writer = SummaryWriter(str(tb_dir))
+
+    def log(self, step: int, metrics: dict[str, float]) -> None:
+        """Record ``metrics`` (names like ``train/loss``) at ``step`` (epoch or environment step)."""
+        if self._writer is not None:
+            for name, value in metrics.items():
+                self._writer.add_scalar(name, float(value), step)
+            self._writer.flush()
+        if self.listener is not None:
+            self.listener(step, metrics)
+
+    def close(self) -> None:
+        if self._writer is not None:
+            self._writer.close()
+            self._writer = None

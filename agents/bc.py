@@ -1,0 +1,89 @@
+"""Behaviour cloning: an MLP regresses the expert action (MSE), or classifies it on the discrete grid
+(cross-entropy against the grid cell nearest the expert's acceleration).
+
+Action variants: continuous (outputs (a_lon, a_lat) / max_acc in [-1, 1]) and discrete (logits over the grid).
+``act(deterministic=False)`` samples the grid cell from the softmax; continuous BC has no noise to sample.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+from hdsumo.agents.common import TorchPolicy, mlp, register_policy
+from hdsumo.agents.train import OfflineTrainer, register_trainer
+
+
+@dataclass(frozen=True)
+class BCConfig:
+    epochs: int = 20  # passes over the expert pairs
+    hidden: tuple[int, ...] = (256, 256)
+    activation: str = "relu"
+    lr: float = 1e-3
+    batch_size: int = 512
+    weight_decay: float = 0.0
+    max_grad_norm: float = 1.0  # gradient clipping
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "hidden", tuple(int(h) for h in self.hidden))
+        if self.epochs < 0 or self.batch_size < 1 or self.lr <= 0 or self.max_grad_norm <= 0:
+            raise ValueError("epochs >= 0, batch_size >= 1, lr > 0 and max_grad_norm > 0 are required")
+
+
+@register_policy
+class BCPolicy(TorchPolicy):
+    algo = "bc"
+
+    def build_net(self) -> nn.Module:
+        discrete = self.action_spec.action_type == "discrete"
+        out = self.action_spec.n_discrete if discrete else 2
+        return mlp(self.config["obs_dim"], self.config["hidden"], out, self.config["activation"])
+
+    @torch.no_grad()
+    def _act(self, obs: np.ndarray, deterministic: bool) -> np.ndarray:
+        out = self.net(torch.from_numpy(obs))
+        if self.action_spec.action_type == "continuous":
+            return out.clamp(-1.0, 1.0).numpy().astype(np.float32)
+        if deterministic:
+            return out.argmax(dim=1).numpy().astype(np.int64)
+        return (
+            torch.multinomial(out.softmax(dim=1), 1, generator=self.generator)[:, 0].numpy().astype(np.int64)
+        )
+
+
+@register_trainer
+class BCTrainer(OfflineTrainer):
+    algo = "bc"
+    config_class = BCConfig
+
+    def __init__(self, config: BCConfig, data, logger, seed: int = 0) -> None:
+        super().__init__(config, data, logger, seed)
+        self.optimizer = torch.optim.Adam(
+            self.policy.net.parameters(), lr=config.lr, weight_decay=config.weight_decay
+        )
+
+    def make_policy(self) -> BCPolicy:
+        return BCPolicy(self.policy_config(), self.data.normaliser, self.data.action_spec)
+
+    def targets(self, acc: np.ndarray) -> np.ndarray:
+        if self.data.action_spec.action_type == "discrete":
+            return self.data.action_spec.to_env(acc)  # (M,) grid indices
+        return super().targets(acc)
+
+    def _loss(self, obs: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+        out = self.policy.net(obs)
+        if self.data.action_spec.action_type == "discrete":
+            return F.cross_entropy(out, target)
+        return F.mse_loss(out, target)
+
+    def update(self, obs: torch.Tensor, target: torch.Tensor) -> dict[str, float]:
+        loss = self._loss(obs, target)
+        self.step(self.optimizer, loss, self.policy.net.parameters())
+        return {"loss": loss.item()}
+
+    def losses(self, obs: torch.Tensor, target: torch.Tensor) -> dict[str, float]:
+        return {"loss": float(self._loss(obs, target))}

@@ -1,0 +1,393 @@
+"""GAIL (Ho & Ermon 2016) on Stable-Baselines3 PPO in the hdsumo environment, written on SB3 directly.
+
+A discriminator D(s, a) (logit; sigmoid = probability that the pair is the expert's) is trained against
+the expert pairs; PPO maximises the reward ``-log(1 - D(s, a)) = softplus(logit)``. Each PPO iteration:
+
+1. ``n_envs`` environments (one libsumo per worker process; one env runs in this process) drive
+   ``n_steps`` decisions each; :class:`DiscriminatorReward` replaces the env reward with D's, computed with
+   the discriminator of the previous iteration.
+2. D takes ``disc_updates`` minibatch steps: expert pairs labelled 1, the rollout's pairs labelled 0.
+3. PPO updates the policy on the rollout.
+
+Collisions and leaving the road are *terminations* in :class:`~hdsumo.env.HighDEnv`; SB3 bootstraps only
+truncations (``TimeLimit.truncated``), so the positive GAIL reward makes crashing cost the rest of the
+episode. Optionally the policy is first warm-started by behaviour cloning (maximum likelihood of the
+expert actions under PPO's action distribution).
+
+D sees (normalised observation, action) with actions as accelerations standardised by the expert's
+statistics. Action variants: both, natively (PPO's Gaussian for continuous, categorical for discrete).
+
+:class:`GAILTrainer` exposes hooks that :mod:`hdsumo.agents.air_gail` overrides: :meth:`~GAILTrainer.reward`,
+:meth:`~GAILTrainer.observe_transitions` and :meth:`~GAILTrainer.negatives`.
+"""
+
+from __future__ import annotations
+
+import functools
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+from gymnasium import spaces
+from stable_baselines3 import PPO
+from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.logger import Logger, TensorBoardOutputFormat
+from stable_baselines3.common.policies import ActorCriticPolicy
+from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv, VecEnvWrapper
+from torch import nn
+
+from hdsumo.agents.common import ACTIVATIONS, TorchPolicy, mlp, register_policy, save_torch
+from hdsumo.agents.train import STATE_FILE, Trainer, register_trainer
+from hdsumo.env import EnvConfig, HighDEnv
+
+PPO_FILE = "ppo.zip"
+
+
+@dataclass(frozen=True)
+class GAILConfig:
+    timesteps: int = 300_000  # environment decisions (0.2 s each), all workers together
+    # environment workers (1: in this process). On 2 cores, 2 workers and the learner oversubscribe:
+    # 1 worker measured 418 env steps/s, 2 workers 291 (benchmarks/bench_train.py).
+    n_envs: int = 1
+    hidden: tuple[int, ...] = (128, 128)  # PPO actor and critic
+    activation: str = "tanh"
+    n_steps: int = 512  # decisions per worker per PPO iteration
+    batch_size: int = 256
+    n_epochs: int = 5
+    learning_rate: float = 3e-4
+    gamma: float = 0.99  # per decision (0.2 s): a horizon of about 20 s
+    gae_lambda: float = 0.95
+    clip_range: float = 0.2
+    ent_coef: float = 0.0
+    log_std_init: float = -1.0  # continuous: initial exploration std exp(-1) = 0.37 action units
+    disc_hidden: tuple[int, ...] = (128, 128)
+    disc_lr: float = 3e-4
+    disc_updates: int = 10  # discriminator minibatch steps per PPO iteration
+    disc_batch_size: int = 512
+    bc_epochs: int = 2  # behaviour-cloning warm start (0: none)
+    bc_lr: float = 1e-3
+    bc_batch_size: int = 512
+    checkpoint_seconds: float = 60.0  # [s] between checkpoints (also at the end and on Ctrl-C)
+
+    def __post_init__(self) -> None:
+        for name in ("hidden", "disc_hidden"):
+            object.__setattr__(self, name, tuple(int(h) for h in getattr(self, name)))
+        if self.activation not in ACTIVATIONS:
+            raise ValueError(f"activation must be one of {sorted(ACTIVATIONS)}, got {self.activation!r}")
+        if self.timesteps < 0 or self.n_envs < 1 or self.n_steps < 2 or self.batch_size < 2:
+            raise ValueError("timesteps >= 0, n_envs >= 1, n_steps >= 2 and batch_size >= 2 are required")
+        if self.disc_updates < 0 or self.bc_epochs < 0:
+            raise ValueError("disc_updates and bc_epochs must be >= 0")
+
+
+def ppo_policy_kwargs(config: dict[str, Any]) -> dict[str, Any]:
+    """The ActorCriticPolicy architecture, the same for PPO and for reloading the saved policy."""
+    return {
+        "net_arch": {"pi": list(config["hidden"]), "vf": list(config["hidden"])},
+        "activation_fn": ACTIVATIONS[config["activation"]],
+        "log_std_init": config["log_std_init"],
+    }
+
+
+@register_policy
+class GAILPolicy(TorchPolicy):
+    """PPO's actor-critic; acting uses the actor (deterministic: the Gaussian mean or the argmax)."""
+
+    algo = "gail"
+
+    def build_net(self) -> nn.Module:
+        obs_space = spaces.Box(-np.inf, np.inf, shape=(self.config["obs_dim"],), dtype=np.float32)
+        if self.action_spec.action_type == "continuous":
+            act_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
+        else:
+            act_space = spaces.Discrete(self.action_spec.n_discrete)
+        return ActorCriticPolicy(obs_space, act_space, lambda _: 0.0, **ppo_policy_kwargs(self.config))
+
+    @torch.no_grad()
+    def _act(self, obs: np.ndarray, deterministic: bool) -> np.ndarray:
+        actions, _ = self.net.predict(obs, deterministic=deterministic)
+        if self.action_spec.action_type == "continuous":
+            return np.asarray(actions, dtype=np.float32).reshape(-1, 2)
+        return np.asarray(actions, dtype=np.int64).reshape(-1)
+
+
+def _make_env(env_config: EnvConfig) -> HighDEnv:
+    return HighDEnv(env_config)
+
+
+class DiscriminatorReward(VecEnvWrapper):
+    """Normalises observations with the expert statistics and replaces rewards by the trainer's.
+
+    Also keeps episode statistics (discriminator return, env return, collisions, off-road) and the wall
+    time spent inside the wrapped environments' ``reset``/``step``.
+    """
+
+    def __init__(self, venv: VecEnv, trainer: GAILTrainer) -> None:
+        super().__init__(venv)
+        self.trainer = trainer
+        self.env_seconds = 0.0
+        self.episodes: list[dict[str, float]] = []
+        self._obs = np.zeros((venv.num_envs, venv.observation_space.shape[0]), dtype=np.float32)
+        self._actions: np.ndarray | None = None
+        self._ret = np.zeros(venv.num_envs)
+        self._env_ret = np.zeros(venv.num_envs)
+        self._len = np.zeros(venv.num_envs, dtype=np.int64)
+
+    def reset(self) -> np.ndarray:
+        t0 = time.perf_counter()
+        obs = self.venv.reset()
+        self.env_seconds += time.perf_counter() - t0
+        self._obs = self.trainer.data.normaliser(obs)
+        return self._obs
+
+    def step_async(self, actions: np.ndarray) -> None:
+        self._actions = np.asarray(actions)
+        t0 = time.perf_counter()
+        self.venv.step_async(actions)
+        self.env_seconds += time.perf_counter() - t0
+
+    def step_wait(self):
+        t0 = time.perf_counter()
+        obs, env_rewards, dones, infos = self.venv.step_wait()
+        self.env_seconds += time.perf_counter() - t0
+        norm = self.trainer.data.normaliser
+        obs = norm(obs)
+        for info in infos:
+            if info.get("terminal_observation") is not None:
+                info["terminal_observation"] = norm(info["terminal_observation"])
+        rewards = self.trainer.reward(self._obs, self._actions, infos)
+        self.trainer.observe_transitions(self._obs, self._actions, dones, infos)
+        self._ret += rewards
+        self._env_ret += env_rewards
+        self._len += 1
+        for i in np.flatnonzero(dones):
+            self.episodes.append(
+                {
+                    "return": float(self._ret[i]),
+                    "env_return": float(self._env_ret[i]),
+                    "length": float(self._len[i]),
+                    "collision": float(bool(infos[i].get("collision"))),
+                    "off_road": float(bool(infos[i].get("off_road"))),
+                }
+            )
+            self._ret[i], self._env_ret[i], self._len[i] = 0.0, 0.0, 0
+        self._obs = obs
+        return obs, rewards.astype(np.float32), dones, infos
+
+
+class _IterationCallback(BaseCallback):
+    """After each rollout: update D, log, checkpoint."""
+
+    def __init__(self, trainer: GAILTrainer, checkpoint) -> None:
+        super().__init__()
+        self.trainer = trainer
+        self.checkpoint = checkpoint
+        self.t0 = self.saved = time.perf_counter()
+        self.env0 = 0.0
+
+    def _on_training_start(self) -> None:
+        self.t0, self.env0 = time.perf_counter(), self.trainer.wrapper.env_seconds
+
+    def _on_step(self) -> bool:
+        self.trainer.progress = int(self.model.num_timesteps)
+        return True
+
+    def _on_rollout_end(self) -> None:
+        tr = self.trainer
+        tr.progress = int(self.model.num_timesteps)
+        metrics = tr.update_discriminator(self.model.rollout_buffer)
+        eps, tr.wrapper.episodes = tr.wrapper.episodes, []
+        if eps:
+            for key in ("return", "env_return", "length", "collision", "off_road"):
+                metrics[f"rollout/ep_{key}"] = float(np.mean([e[key] for e in eps]))
+        wall = time.perf_counter() - self.t0
+        env = tr.wrapper.env_seconds - self.env0
+        metrics["time/env_steps_per_s"] = (tr.progress - tr.progress_at_start) / max(wall, 1e-9)
+        metrics["time/outside_env_fraction"] = 1.0 - env / max(wall, 1e-9)
+        # a PPO zip costs tens of ms: saving every iteration would eat into the env-stepping share
+        if time.perf_counter() - self.saved >= tr.config.checkpoint_seconds:
+            self.checkpoint()
+            self.saved = time.perf_counter()
+        tr.logger.log(tr.progress, metrics)
+
+
+@register_trainer
+class GAILTrainer(Trainer):
+    algo = "gail"
+    config_class = GAILConfig
+    budget_field = "timesteps"
+    policy_class: type[GAILPolicy] = GAILPolicy
+
+    def __init__(self, config: GAILConfig, data, logger, seed: int = 0) -> None:
+        super().__init__(config, data, logger, seed)
+        spec = data.action_spec
+        expert_acc = spec.from_env(spec.to_env(data.train.actions))  # what the env can execute
+        self.act_mean = expert_acc.mean(axis=0)
+        self.act_std = np.maximum(expert_acc.std(axis=0), 1e-2)
+        self.expert = torch.from_numpy(
+            self.pairs(data.normaliser(data.train.obs), spec.to_env(data.train.actions))
+        )
+        self.discriminator = mlp(self.expert.shape[1], config.disc_hidden, 1, config.activation)
+        self.disc_optimizer = torch.optim.Adam(self.discriminator.parameters(), lr=config.disc_lr)
+        self.rng = np.random.default_rng(seed)
+        self.model: PPO | None = None
+        self.wrapper: DiscriminatorReward | None = None
+        self.progress_at_start = 0
+        self._ppo_state: Path | None = None
+
+    def make_policy(self) -> GAILPolicy:
+        return self.policy_class(self.policy_config(), self.data.normaliser, self.data.action_spec)
+
+    # ------------------------------------------------------------------ hooks (AIR-GAIL overrides these)
+
+    def pairs(self, obs_n: np.ndarray, actions: np.ndarray) -> np.ndarray:
+        """Discriminator inputs (B, OBS_DIM + 2): normalised obs and standardised executed accelerations."""
+        acc = self.data.action_spec.from_env(actions)
+        return np.concatenate([obs_n, (acc - self.act_mean) / self.act_std], axis=1).astype(np.float32)
+
+    @torch.no_grad()
+    def reward(self, obs_n: np.ndarray, actions: np.ndarray, infos: list[dict]) -> np.ndarray:
+        """Per-env reward (n_envs,) of the pairs just taken: ``-log(1 - D) = softplus(logit)``."""
+        logits = self.discriminator(torch.from_numpy(self.pairs(obs_n, actions)))[:, 0]
+        return F.softplus(logits).numpy()
+
+    def observe_transitions(
+        self, obs_n: np.ndarray, actions: np.ndarray, dones: np.ndarray, infos: list[dict]
+    ) -> None:
+        """Sees every vector step's pairs and outcomes; GAIL keeps nothing."""
+
+    def negatives(self, policy_pairs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The discriminator's label-0 pairs (N, D) and their loss weights (N,): the rollout's pairs."""
+        return policy_pairs, np.ones(len(policy_pairs), dtype=np.float32)
+
+    # ------------------------------------------------------------------ training
+
+    def update_discriminator(self, buffer) -> dict[str, float]:
+        """``disc_updates`` minibatch steps, expert pairs (label 1) against :meth:`negatives` (label 0)."""
+        c = self.config
+        actions = buffer.actions.reshape(-1, buffer.actions.shape[-1])
+        if self.data.action_spec.action_type == "discrete":
+            actions = actions[:, 0].astype(np.int64)
+        obs = buffer.observations.reshape(-1, buffer.observations.shape[-1])
+        neg, weight = self.negatives(self.pairs(obs, actions))
+        neg, weight = torch.from_numpy(neg), torch.from_numpy(weight)
+        metrics: dict[str, float] = {}
+        for _ in range(c.disc_updates):
+            e = self.expert[self.rng.integers(len(self.expert), size=c.disc_batch_size)]
+            j = torch.from_numpy(self.rng.integers(len(neg), size=c.disc_batch_size))
+            le, ln = self.discriminator(e)[:, 0], self.discriminator(neg[j])[:, 0]
+            loss = (
+                F.binary_cross_entropy_with_logits(le, torch.ones_like(le))
+                + (
+                    F.binary_cross_entropy_with_logits(ln, torch.zeros_like(ln), reduction="none") * weight[j]
+                ).mean()
+            )
+            self.disc_optimizer.zero_grad(set_to_none=True)
+            loss.backward()
+            self.disc_optimizer.step()
+            metrics = {
+                "disc/loss": loss.item(),
+                "disc/expert_accuracy": (le > 0).float().mean().item(),
+                "disc/policy_accuracy": (ln < 0).float().mean().item(),
+            }
+        return metrics
+
+    def behaviour_clone(self, policy: ActorCriticPolicy) -> None:
+        """Warm start: ``bc_epochs`` of maximum likelihood of the expert actions under PPO's policy."""
+        c = self.config
+        obs = torch.from_numpy(self.data.normaliser(self.data.train.obs))
+        act = torch.as_tensor(self.data.action_spec.to_env(self.data.train.actions))
+        optimizer = torch.optim.Adam(policy.parameters(), lr=c.bc_lr)
+        policy.set_training_mode(True)
+        for epoch in range(c.bc_epochs):
+            total = 0.0
+            for idx in np.array_split(self.rng.permutation(len(obs)), max(len(obs) // c.bc_batch_size, 1)):
+                _, log_prob, _ = policy.evaluate_actions(obs[idx], act[idx])
+                loss = -log_prob.mean()
+                optimizer.zero_grad(set_to_none=True)
+                loss.backward()
+                torch.nn.utils.clip_grad_norm_(policy.parameters(), 1.0)
+                optimizer.step()
+                total += loss.item() * len(idx)
+            self.logger.log(epoch + 1, {"bc_warmstart/nll": total / len(obs)})
+        policy.set_training_mode(False)
+
+    def make_venv(self) -> VecEnv:
+        """``n_envs`` environments: in this process for 1, else one forkserver worker (own libsumo) each."""
+        fns = [functools.partial(_make_env, self.data.env_config) for _ in range(self.config.n_envs)]
+        if len(fns) == 1:
+            return DummyVecEnv(fns)
+        return SubprocVecEnv(fns, start_method="forkserver")
+
+    def fit(self, checkpoint) -> None:
+        c = self.config
+        self.wrapper = DiscriminatorReward(self.make_venv(), self)
+        if self._ppo_state is not None:
+            self.model = PPO.load(self._ppo_state, env=self.wrapper, device="cpu")
+        else:
+            self.model = PPO(
+                "MlpPolicy",
+                self.wrapper,
+                n_steps=c.n_steps,
+                batch_size=c.batch_size,
+                n_epochs=c.n_epochs,
+                learning_rate=c.learning_rate,
+                gamma=c.gamma,
+                gae_lambda=c.gae_lambda,
+                clip_range=c.clip_range,
+                ent_coef=c.ent_coef,
+                policy_kwargs=ppo_policy_kwargs(self.policy.config),
+                seed=self.seed,
+                device="cpu",
+            )
+            if c.bc_epochs:
+                self.behaviour_clone(self.model.policy)
+        self.policy.net = self.model.policy  # the saved policy is PPO's, updated in place
+        if self.logger.tb_dir is not None:
+            self.model.set_logger(Logger(None, [TensorBoardOutputFormat(str(self.logger.tb_dir / "ppo"))]))
+        self.progress = self.progress_at_start = int(self.model.num_timesteps)
+        remaining = self.budget - self.progress
+        if remaining > 0:
+            self.model.learn(
+                remaining, callback=_IterationCallback(self, checkpoint), reset_num_timesteps=False
+            )
+        self.policy.net.eval()
+
+    # ------------------------------------------------------------------ checkpoints
+
+    def state_dict(self) -> dict[str, Any]:
+        return super().state_dict() | {
+            "discriminator": self.discriminator.state_dict(),
+            "disc_optimizer": self.disc_optimizer.state_dict(),
+            "rng": self.rng.bit_generator.state,
+        }
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        super().load_state_dict(state)
+        self.discriminator.load_state_dict(state["discriminator"])
+        self.disc_optimizer.load_state_dict(state["disc_optimizer"])
+        self.rng.bit_generator.state = state["rng"]
+
+    def save_state(self, directory: Path) -> None:
+        if self.model is not None:
+            tmp = directory / (PPO_FILE + ".tmp.zip")
+            self.model.save(tmp)
+            tmp.replace(directory / PPO_FILE)
+        save_torch(self.state_dict(), directory / STATE_FILE)
+
+    def load_state(self, directory: Path) -> None:
+        super().load_state(directory)
+        if (directory / PPO_FILE).is_file():
+            self._ppo_state = directory / PPO_FILE
+
+    def close(self) -> None:
+        if self.wrapper is not None:
+            try:
+                self.wrapper.close()
+            except (EOFError, BrokenPipeError, ConnectionResetError):
+                pass  # workers already gone (Ctrl-C reaches them too)
+            self.wrapper = None

@@ -1,0 +1,467 @@
+"""Training runs: the ``--algo`` trainer registry, the shared offline (epoch) loop, and the run folder.
+
+A run folder (``runs/NAME``) holds::
+
+    config.json            resolved run and algorithm config, hdsumo version
+    policy.json, weights.pt the policy (:meth:`Policy.save`, normaliser inside): ``load_policy(run_dir)``
+    trainer_state.pt       optimisers, progress and RNG state for ``--resume`` (GAIL adds ppo.zip)
+    tb/                    TensorBoard event files
+    validation.json        held-out summary: offline action errors, closed-loop episodes
+
+Every algorithm module defines a frozen config dataclass, a :class:`~hdsumo.agents.common.Policy` and a
+:class:`Trainer` registered with :func:`register_trainer`. The checkpoint is rewritten after every epoch
+(offline learners) or PPO iteration (GAIL), and on Ctrl-C, so that an interrupted run leaves a loadable
+policy.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from abc import ABC, abstractmethod
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, dataclass, fields
+from pathlib import Path
+from typing import Any, ClassVar
+
+import numpy as np
+import torch
+
+import hdsumo
+from hdsumo.agents.common import (
+    ActionSpec,
+    Normaliser,
+    RunLogger,
+    TorchPolicy,
+    load_expert_data,
+    load_torch,
+    minibatches,
+    save_torch,
+)
+from hdsumo.dataset import ExpertDataset
+from hdsumo.env import EnvConfig
+from hdsumo.observation import OBS_DIM
+
+CONFIG_FILE = "config.json"
+STATE_FILE = "trainer_state.pt"
+VALIDATION_FILE = "validation.json"
+TB_DIR = "tb"
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """What a run trains on; the algorithm's own knobs are in its config (``BCConfig``, ...)."""
+
+    algo: str
+    train_recordings: tuple[int, ...] = tuple(range(1, 16))  # highD recording ids
+    val_recordings: tuple[int, ...] = (16, 17)  # held out; () skips validation
+    highd_dir: str | None = None  # None: $HDSUMO_HIGHD_DIR, else the built-in recordings
+    scenario_root: str = "sumo_nets"
+    action_type: str = "continuous"  # "continuous" | "discrete" (the env's action variants)
+    frames_per_action: int = 5  # [frames] decision interval, as the env's
+    seed: int = 0
+    val_episodes: int = 10  # closed-loop episodes on the held-out recordings (0: none)
+    threads: int = 2  # torch intra-op threads (the target machine has 2 cores)
+
+    def __post_init__(self) -> None:
+        for name in ("train_recordings", "val_recordings"):
+            object.__setattr__(self, name, tuple(int(r) for r in getattr(self, name)))
+        if not self.train_recordings:
+            raise ValueError("train_recordings must name at least one recording")
+        if overlap := set(self.train_recordings) & set(self.val_recordings):
+            raise ValueError(f"validation recordings {sorted(overlap)} are also training recordings")
+        ActionSpec(self.action_type)  # validates the name
+        if self.frames_per_action < 1 or self.val_episodes < 0 or self.threads < 1:
+            raise ValueError("frames_per_action and threads must be >= 1, val_episodes >= 0")
+
+
+@dataclass
+class TrainingData:
+    """What a trainer is given.
+
+    Attributes:
+        train: expert pairs of the training recordings.
+        val: expert pairs of the held-out recordings, or None.
+        normaliser: observation statistics of ``train``.
+        action_spec: the environment actions the policy emits.
+        env_config: the environment over the training scenarios (for env-based learners).
+        frames_per_action: decision interval [frames].
+    """
+
+    train: ExpertDataset
+    val: ExpertDataset | None
+    normaliser: Normaliser
+    action_spec: ActionSpec
+    env_config: EnvConfig
+    frames_per_action: int = 5
+
+
+class Trainer(ABC):
+    """One algorithm's training procedure. Subclasses set the class attributes and implement :meth:`fit`.
+
+    Attributes:
+        algo: the ``--algo`` name (also the policy's).
+        config_class: the algorithm's frozen config dataclass.
+        budget_field: the config field with the total budget (``epochs`` or ``timesteps``).
+        action_types: the env action variants the algorithm trains for.
+        progress: budget spent so far (epochs or environment steps).
+    """
+
+    algo: ClassVar[str] = ""
+    config_class: ClassVar[type]
+    budget_field: ClassVar[str] = "epochs"
+    action_types: ClassVar[tuple[str, ...]] = ("continuous", "discrete")
+
+    def __init__(self, config: Any, data: TrainingData, logger: RunLogger, seed: int = 0) -> None:
+        if data.action_spec.action_type not in self.action_types:
+            raise ValueError(f"{self.algo} does not train for {data.action_spec.action_type!r} actions")
+        self.config = config
+        self.data = data
+        self.logger = logger
+        self.seed = seed
+        self.progress = 0
+        torch.manual_seed(seed)
+        self.policy: TorchPolicy = self.make_policy()
+
+    @property
+    def budget(self) -> int:
+        return int(getattr(self.config, self.budget_field))
+
+    def policy_config(self) -> dict[str, Any]:
+        """The policy's saved config: the algorithm's plus what acting needs."""
+        return asdict(self.config) | {
+            "obs_dim": OBS_DIM,
+            "frames_per_action": self.data.frames_per_action,
+            "seed": self.seed,
+        }
+
+    @abstractmethod
+    def make_policy(self) -> TorchPolicy: ...
+
+    @abstractmethod
+    def fit(self, checkpoint: Callable[[], None]) -> None:
+        """Train until :attr:`progress` reaches :attr:`budget`, calling ``checkpoint()`` regularly."""
+
+    def state_dict(self) -> dict[str, Any]:
+        """Everything but the policy weights that ``--resume`` needs."""
+        return {"progress": self.progress}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        self.progress = int(state["progress"])
+
+    def save_state(self, directory: Path) -> None:
+        save_torch(self.state_dict(), directory / STATE_FILE)
+
+    def load_state(self, directory: Path) -> None:
+        self.policy._load_weights(directory)
+        self.load_state_dict(load_torch(directory / STATE_FILE))
+
+    def validate(self, dataset: ExpertDataset) -> dict[str, float]:
+        """Algorithm-specific held-out figures (e.g. the MDN's NLL); none by default."""
+        return {}
+
+    def close(self) -> None:  # noqa: B027 - optional hook: offline learners hold nothing
+        """Release environments and workers (idempotent)."""
+
+
+TRAINERS: dict[str, type[Trainer]] = {}
+"""``--algo`` name -> Trainer class, filled by :func:`register_trainer`."""
+
+
+def register_trainer(cls: type[Trainer]) -> type[Trainer]:
+    """Class decorator adding a trainer to :data:`TRAINERS` under its ``algo`` name (refusing duplicates)."""
+    if not cls.algo or cls.algo in TRAINERS:
+        raise ValueError(f"trainer algo name {cls.algo!r} is empty or registered twice")
+    TRAINERS[cls.algo] = cls
+    return cls
+
+
+def get_trainer(algo: str) -> type[Trainer]:
+    import hdsumo.agents  # noqa: F401 - registers the algorithms
+
+    if algo not in TRAINERS:
+        raise ValueError(f"unknown algo {algo!r} (known: {', '.join(sorted(TRAINERS))})")
+    return TRAINERS[algo]
+
+
+def make_config(config_class: type, overrides: dict[str, Any]) -> Any:
+    """``config_class(**overrides)``, refusing unknown fields by name."""
+    known = {f.name for f in fields(config_class)}
+    if unknown := sorted(set(overrides) - known):
+        raise ValueError(f"unknown {config_class.__name__} field(s) {unknown} (known: {sorted(known)})")
+    return config_class(**overrides)
+
+
+# ---------------------------------------------------------------------------------------- offline learners
+
+
+class OfflineTrainer(Trainer):
+    """Epoch loop over the expert pairs, shared by bc, mdn-bc and gan.
+
+    Subclasses implement :meth:`update` (one minibatch step) and may change :meth:`targets` (what the
+    network fits, default the continuous action ``clip(acc / scale, -1, 1)``) and :meth:`losses` (held-out
+    losses logged each epoch). The config needs ``epochs`` and ``batch_size``.
+    """
+
+    budget_field = "epochs"
+
+    def __init__(self, config: Any, data: TrainingData, logger: RunLogger, seed: int = 0) -> None:
+        super().__init__(config, data, logger, seed)
+        self.rng = np.random.default_rng(seed)
+        self.obs = torch.from_numpy(data.normaliser(data.train.obs))
+        self.target = torch.from_numpy(self.targets(data.train.actions))
+        self.val = None
+        if data.val is not None and len(data.val):
+            self.val = (
+                torch.from_numpy(data.normaliser(data.val.obs)),
+                torch.from_numpy(self.targets(data.val.actions)),
+            )
+
+    def targets(self, acc: np.ndarray) -> np.ndarray:
+        """Expert accelerations (M, 2) [m/s^2] -> the network's targets, default (M, 2) in [-1, 1]."""
+        return np.clip(acc / self.data.action_spec.scale, -1.0, 1.0).astype(np.float32)
+
+    @abstractmethod
+    def update(self, obs: torch.Tensor, target: torch.Tensor) -> dict[str, float]:
+        """One gradient step on a minibatch (B, OBS_DIM) normalised, (B, ...) targets; returns losses."""
+
+    def losses(self, obs: torch.Tensor, target: torch.Tensor) -> dict[str, float]:
+        """Held-out losses, computed without gradients; none by default."""
+        return {}
+
+    def fit(self, checkpoint: Callable[[], None]) -> None:
+        n, batch = len(self.obs), int(self.config.batch_size)
+        while self.progress < self.budget:
+            t0 = time.perf_counter()
+            self.policy.net.train()
+            totals: dict[str, float] = {}
+            for idx in minibatches(n, batch, self.rng):
+                for k, v in self.update(self.obs[idx], self.target[idx]).items():
+                    totals[k] = totals.get(k, 0.0) + v * len(idx)
+            self.policy.net.eval()
+            self.progress += 1
+            seconds = time.perf_counter() - t0
+            metrics = {f"train/{k}": v / n for k, v in totals.items()}
+            metrics["time/samples_per_s"] = n / seconds
+            if self.val is not None:
+                with torch.no_grad():
+                    metrics |= {f"val/{k}": v for k, v in self.losses(*self.val).items()}
+            checkpoint()
+            self.logger.log(self.progress, metrics)
+
+    def state_dict(self) -> dict[str, Any]:
+        return super().state_dict() | {
+            "rng": self.rng.bit_generator.state,
+            "torch_rng": torch.get_rng_state(),
+            "optimizers": {k: o.state_dict() for k, o in self.optimizers().items()},
+        }
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        super().load_state_dict(state)
+        self.rng.bit_generator.state = state["rng"]
+        torch.set_rng_state(state["torch_rng"])
+        for k, o in self.optimizers().items():
+            o.load_state_dict(state["optimizers"][k])
+
+    def optimizers(self) -> dict[str, torch.optim.Optimizer]:
+        """The optimisers to checkpoint, by name."""
+        return {"policy": self.optimizer}
+
+    def step(self, optimizer: torch.optim.Optimizer, loss: torch.Tensor, params) -> None:
+        """Backward, clip the gradient norm to ``config.max_grad_norm``, step."""
+        optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        torch.nn.utils.clip_grad_norm_(params, self.config.max_grad_norm)
+        optimizer.step()
+
+
+# ---------------------------------------------------------------------------------------- validation
+
+
+def action_errors(policy: TorchPolicy, dataset: ExpertDataset, constant: np.ndarray) -> dict[str, float]:
+    """Held-out action errors [m/s^2] of the deterministic policy and of a constant-action baseline.
+
+    Both are compared with the expert action as the env can execute it (clipped, or snapped to the grid);
+    ``mse_ratio`` < 1 means the policy beats the constant.
+
+    Args:
+        policy: the trained policy.
+        dataset: held-out expert pairs.
+        constant: the baseline's acceleration (2,) [m/s^2], e.g. the training mean.
+    """
+    spec = policy.action_spec
+    expert = spec.from_env(spec.to_env(dataset.actions))
+    predicted = spec.from_env(policy.act(dataset.obs, deterministic=True))
+    base = spec.from_env(spec.to_env(np.asarray(constant)[None]))
+    err, base_err = (predicted - expert) ** 2, (base - expert) ** 2
+    return {
+        "samples": len(dataset),
+        "rmse_lon": float(np.sqrt(err[:, 0].mean())),
+        "rmse_lat": float(np.sqrt(err[:, 1].mean())),
+        "baseline_rmse_lon": float(np.sqrt(base_err[:, 0].mean())),
+        "baseline_rmse_lat": float(np.sqrt(base_err[:, 1].mean())),
+        "mse_ratio": float((err / spec.scale**2).sum() / max((base_err / spec.scale**2).sum(), 1e-12)),
+    }
+
+
+def closed_loop(policy: TorchPolicy, env_config: EnvConfig, episodes: int, seed: int = 0) -> dict[str, float]:
+    """Drive ``episodes`` episodes (random egos) with the deterministic policy; collision and off-road rates.
+
+    Opens one simulation in this process: call only when no other is open here.
+    """
+    from hdsumo.env import HighDEnv
+
+    env = HighDEnv(env_config, **policy.env_kwargs)
+    ends = {"collision": 0, "off_road": 0}
+    distance, steps = [], 0
+    try:
+        for ep in range(episodes):
+            obs, info = env.reset(seed=seed + ep)
+            done = False
+            while not done:
+                obs, _, terminated, truncated, info = env.step(policy.act(obs, deterministic=True))
+                steps += 1
+                done = terminated or truncated
+            ends["collision"] += info["collision"]
+            ends["off_road"] += info["off_road"]
+            distance.append(info["distance"])
+    finally:
+        env.close()
+    return {
+        "episodes": episodes,
+        "collision_rate": ends["collision"] / max(episodes, 1),
+        "off_road_rate": ends["off_road"] / max(episodes, 1),
+        "mean_distance_m": float(np.mean(distance)) if distance else 0.0,
+        "mean_steps": steps / max(episodes, 1),
+    }
+
+
+# ---------------------------------------------------------------------------------------- runs
+
+
+def env_config_for(cfg: TrainConfig, recordings: Sequence[int]) -> EnvConfig:
+    """The environment over the given recordings' scenarios, with the run's action variant."""
+    from hdsumo.converters.scenario import scenario_dir
+
+    return EnvConfig(
+        scenarios=tuple(scenario_dir(Path(cfg.scenario_root), r).name for r in recordings),
+        scenario_root=str(cfg.scenario_root),
+        action_type=cfg.action_type,
+        frames_per_action=cfg.frames_per_action,
+    )
+
+
+def read_run_config(out: Path) -> tuple[TrainConfig, dict[str, Any]]:
+    """The run config and the algorithm config fields saved in ``out/config.json``."""
+    saved = json.loads((out / CONFIG_FILE).read_text())
+    return TrainConfig(**saved["run"]), dict(saved["algo"])
+
+
+def run_training(
+    cfg: TrainConfig,
+    algo_overrides: dict[str, Any],
+    out: Path | str,
+    resume: bool = False,
+    listener: Callable[[int, dict[str, float]], None] | None = None,
+    status: Callable[[str], None] = print,
+) -> dict[str, Any]:
+    """Train ``cfg.algo`` into the run folder ``out`` and validate it; returns the validation summary.
+
+    Args:
+        cfg: the run config (ignored with ``resume``: the saved one is used).
+        algo_overrides: algorithm config fields; with ``resume`` they update the saved ones (e.g. a larger
+            ``epochs`` budget, which counts from the run's start).
+        out: the run folder.
+        resume: continue the run saved in ``out`` from its last checkpoint.
+        listener: receives every logged ``(step, metrics)`` (the CLI's progress display).
+        status: receives one-line status messages.
+
+    Raises:
+        FileExistsError: ``out`` holds a run and ``resume`` is False.
+        FileNotFoundError: ``resume`` without a run in ``out``.
+        ValueError: bad configuration.
+        KeyboardInterrupt: after writing a checkpoint.
+    """
+    out = Path(out)
+    algo_fields: dict[str, Any] = {}
+    if resume:
+        if not (out / STATE_FILE).is_file():
+            raise FileNotFoundError(f"{out}: no checkpoint to resume (no {STATE_FILE})")
+        cfg, algo_fields = read_run_config(out)
+    elif (out / CONFIG_FILE).exists():
+        raise FileExistsError(f"{out} already holds a run: pass --resume, or choose another --out")
+    trainer_cls = get_trainer(cfg.algo)
+    algo_cfg = make_config(trainer_cls.config_class, algo_fields | algo_overrides)
+    torch.set_num_threads(cfg.threads)
+
+    t0 = time.perf_counter()
+    status(f"building expert data from recordings {_spec(cfg.train_recordings)} ...")
+    train = load_expert_data(cfg.train_recordings, cfg.highd_dir, cfg.scenario_root, cfg.frames_per_action)
+    val = None
+    if cfg.val_recordings:
+        val = load_expert_data(cfg.val_recordings, cfg.highd_dir, cfg.scenario_root, cfg.frames_per_action)
+    data_seconds = time.perf_counter() - t0
+    status(f"{len(train)} training pairs, {len(val) if val else 0} held-out pairs ({data_seconds:.1f} s)")
+    data = TrainingData(
+        train=train,
+        val=val,
+        normaliser=Normaliser.from_dataset(train),
+        action_spec=ActionSpec(cfg.action_type),
+        env_config=env_config_for(cfg, cfg.train_recordings),
+        frames_per_action=cfg.frames_per_action,
+    )
+
+    out.mkdir(parents=True, exist_ok=True)
+    config_json = {"run": asdict(cfg), "algo": asdict(algo_cfg), "hdsumo_version": hdsumo.__version__}
+    logger = RunLogger(out / TB_DIR, listener)
+    trainer = trainer_cls(algo_cfg, data, logger, cfg.seed)
+    try:
+        if resume:
+            trainer.load_state(out)
+            status(f"resuming at {trainer.progress}/{trainer.budget} {trainer.budget_field}")
+        (out / CONFIG_FILE).write_text(json.dumps(config_json, indent=2))
+
+        def checkpoint() -> None:
+            trainer.policy.save(out)
+            trainer.save_state(out)
+
+        t1 = time.perf_counter()
+        try:
+            trainer.fit(checkpoint)
+        except KeyboardInterrupt:
+            checkpoint()
+            status(f"interrupted: checkpoint at {trainer.progress} {trainer.budget_field} in {out}")
+            raise
+        checkpoint()
+        train_seconds = time.perf_counter() - t1
+    finally:
+        trainer.close()
+        logger.close()
+
+    summary: dict[str, Any] = {
+        "algo": cfg.algo,
+        "progress": {trainer.budget_field: trainer.progress},
+        "data_seconds": data_seconds,
+        "train_seconds": train_seconds,
+        "hdsumo_version": hdsumo.__version__,
+    }
+    if val is not None and len(val):
+        summary["offline"] = action_errors(
+            trainer.policy, val, train.actions.mean(axis=0)
+        ) | trainer.validate(val)
+        if cfg.val_episodes:
+            status(f"driving {cfg.val_episodes} held-out episodes ...")
+            summary["closed_loop"] = closed_loop(
+                trainer.policy, env_config_for(cfg, cfg.val_recordings), cfg.val_episodes, cfg.seed
+            )
+    (out / VALIDATION_FILE).write_text(json.dumps(summary, indent=2))
+    return summary
+
+
+def _spec(ids: Sequence[int]) -> str:
+    ids = sorted(ids)
+    return (
+        f"{ids[0]}-{ids[-1]}"
+        if ids == list(range(ids[0], ids[-1] + 1)) and len(ids) > 1
+        else ",".join(map(str, ids))
+    )

@@ -1,0 +1,238 @@
+"""The five drivers: registries, save/load round trips, fit quality, MDN numerics, GAIL and AIR-GAIL."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from hdsumo.agents.common import (
+    POLICIES,
+    ActionSpec,
+    Normaliser,
+    RunLogger,
+    load_policy,
+    split_by_vehicle,
+)
+from hdsumo.agents.mdn import mixture_nll, mixture_params
+from hdsumo.agents.train import TRAINERS, TrainingData, action_errors, get_trainer
+from hdsumo.dataset import ExpertDataset, build_dataset
+from hdsumo.env import EnvConfig
+
+ALGOS = {"bc", "mdn-bc", "gan", "gail", "air-gail"}
+
+
+@pytest.fixture(autouse=True)
+def _one_thread():
+    torch.set_num_threads(1)
+
+
+@pytest.fixture(scope="module")
+def expert(nets: Path) -> ExpertDataset:
+    return build_dataset(["track_07"], root=nets)
+
+
+def _data(ds: ExpertDataset, nets: Path | None = None, action_type: str = "continuous", val=None):
+    return TrainingData(
+        train=ds,
+        val=val,
+        normaliser=Normaliser.from_dataset(ds),
+        action_spec=ActionSpec(action_type),
+        env_config=EnvConfig(
+            scenarios=("track_07",), scenario_root=str(nets or "."), action_type=action_type
+        ),
+    )
+
+
+def _trainer(algo: str, data: TrainingData, **fields):
+    cls = get_trainer(algo)
+    return cls(cls.config_class(**fields), data, RunLogger(), seed=0)
+
+
+def test_registries_hold_the_five_algorithms() -> None:
+    get_trainer("bc")  # imports hdsumo.agents
+    assert set(TRAINERS) == ALGOS and ALGOS <= set(POLICIES)  # other tests may register test policies
+    with pytest.raises(ValueError, match="unknown algo"):
+        get_trainer("dagger")
+
+
+def test_mixture_nll_matches_brute_force() -> None:
+    rng = np.random.default_rng(0)
+    b, k = 7, 3
+    out = torch.from_numpy(rng.normal(size=(b, 5 * k)))
+    y = torch.from_numpy(rng.normal(size=(b, 2)))
+    log_w, mu, sigma = mixture_params(out, k, sigma_floor=0.05)
+    nll = mixture_nll(log_w, mu, sigma, y).numpy()
+    w, m, s, t = log_w.exp().numpy(), mu.numpy(), sigma.numpy(), y.numpy()
+    for i in range(b):  # sum over components of weight x product of 1-D normal densities
+        p = sum(
+            w[i, j]
+            * math.prod(
+                math.exp(-0.5 * ((t[i, d] - m[i, j, d]) / s[i, j, d]) ** 2)
+                / (s[i, j, d] * math.sqrt(2 * math.pi))
+                for d in range(2)
+            )
+            for j in range(k)
+        )
+        assert nll[i] == pytest.approx(-math.log(p), rel=1e-9, abs=1e-9)
+    assert (sigma >= 0.05).all()
+    # far from every mean, probabilities underflow but the log-space NLL stays finite
+    assert torch.isfinite(mixture_nll(log_w, mu, torch.full_like(sigma, 0.01), y + 1e3)).all()
+
+
+@pytest.mark.parametrize(
+    "algo,action_type,fields",
+    [
+        ("bc", "continuous", {}),
+        ("bc", "discrete", {}),
+        ("mdn-bc", "continuous", {}),
+        ("mdn-bc", "discrete", {}),
+        ("gan", "continuous", {}),
+        ("gan", "continuous", {"variant": "wgan-gp"}),
+    ],
+)
+def test_offline_policy_reloads_and_acts_identically(
+    expert: ExpertDataset, tmp_path: Path, algo: str, action_type: str, fields: dict
+) -> None:
+    trainer = _trainer(algo, _data(expert, action_type=action_type), epochs=1, hidden=(32,), **fields)
+    trainer.fit(lambda: None)
+    assert trainer.progress == 1
+    trainer.policy.save(tmp_path)
+    back = load_policy(tmp_path)
+    assert type(back) is type(trainer.policy) and back.env_kwargs["action_type"] == action_type
+    obs = expert.obs[:64]
+    a, b = trainer.policy.act(obs), back.act(obs)
+    np.testing.assert_array_equal(a, b)
+    single = back.act(obs[0])
+    if action_type == "continuous":
+        assert a.shape == (64, 2) and a.dtype == np.float32 and np.abs(a).max() <= 1.0
+        assert single.shape == (2,)
+    else:
+        assert a.shape == (64,) and a.dtype == np.int64 and a.max() < ActionSpec("discrete").n_discrete
+        assert single.shape == ()
+    np.testing.assert_allclose(single, a[0], atol=1e-6)  # batched matmuls round differently
+    back.act(obs, deterministic=False)  # the stochastic path runs too
+
+
+@pytest.fixture(scope="module")
+def expert_300s(tmp_path_factory: pytest.TempPathFactory) -> ExpertDataset:
+    """A 300 s recording (about 20k pairs): the 40 s fixture is too small to beat a constant on held-out
+    vehicles, whose few seconds each are mostly steady driving."""
+    from hdsumo.converters.highd import load_recording
+    from hdsumo.converters.scenario import convert_recording
+    from hdsumo.synth import synthesize_recording
+
+    root = tmp_path_factory.mktemp("highd300")
+    synthesize_recording(1, root / "data", duration=300.0)
+    convert_recording(load_recording(root, 1), root / "nets")
+    return build_dataset(["track_01"], root=root / "nets")
+
+
+def test_bc_and_mdn_fit_held_out_better_than_constant(expert_300s: ExpertDataset) -> None:
+    train, held = split_by_vehicle(expert_300s, 0.3, seed=0)
+    constant = train.actions.mean(axis=0)
+    bc = _trainer("bc", _data(train), epochs=5, batch_size=256)
+    bc.fit(lambda: None)
+    assert action_errors(bc.policy, held, constant)["mse_ratio"] < 0.85
+
+    mdn = _trainer("mdn-bc", _data(train), epochs=5, batch_size=256)
+    mdn.fit(lambda: None)
+    errors = action_errors(mdn.policy, held, constant)
+    assert errors["rmse_lon"] < 0.95 * errors["baseline_rmse_lon"]
+    # the likelihood baseline of a constant action: one Gaussian fitted to the training actions
+    y, y_train = mdn.targets(held.actions), mdn.targets(train.actions)
+    mu, sd = y_train.mean(axis=0), y_train.std(axis=0)
+    nll_const = (0.5 * ((y - mu) / sd) ** 2 + np.log(sd) + 0.5 * np.log(2 * np.pi)).sum(axis=1).mean()
+    assert mdn.validate(held)["nll"] < nll_const - 0.3
+
+
+def test_mdn_captures_bimodal_actions_that_bc_averages() -> None:
+    # one state feature decides nothing; half the experts steer left, half right (a lane change either way)
+    rng = np.random.default_rng(0)
+    n = 4000
+    obs = rng.normal(size=(n, 46)).astype(np.float32)
+    side = rng.choice([-1.0, 1.0], size=n)
+    actions = np.stack([rng.normal(0, 0.1, n), side * 0.9 + rng.normal(0, 0.05, n)], axis=1).astype(
+        np.float32
+    )
+    zeros = np.zeros(n)
+    ds = ExpertDataset(
+        obs, actions, zeros == 0, zeros.astype(np.int16), np.arange(n, dtype=np.int32),
+        zeros.astype(np.int32), obs.mean(0), obs.std(0),
+    )  # fmt: skip
+    bc = _trainer("bc", _data(ds), epochs=15, batch_size=256, hidden=(64,))
+    bc.fit(lambda: None)
+    mdn = _trainer("mdn-bc", _data(ds), epochs=15, batch_size=256, hidden=(64,))
+    mdn.fit(lambda: None)
+    test = rng.normal(size=(500, 46)).astype(np.float32)
+    lat_bc = bc.policy.act(test)[:, 1] * 1.5
+    lat_mode = mdn.policy.act(test)[:, 1] * 1.5
+    lat_sample = mdn.policy.act(test, mode="sample")[:, 1] * 1.5
+    assert np.abs(lat_bc).mean() < 0.35  # the average of -0.9 and +0.9
+    assert np.abs(np.abs(lat_mode) - 0.9).mean() < 0.2  # one of the two modes, never in between
+    assert 0.3 < (lat_sample > 0).mean() < 0.7 and np.abs(np.abs(lat_sample) - 0.9).mean() < 0.25
+
+
+def _discriminator_probs(trainer, ds: ExpertDataset, actions: np.ndarray) -> float:
+    pairs = trainer.pairs(trainer.data.normaliser(ds.obs), actions)
+    with torch.no_grad():
+        return float(torch.sigmoid(trainer.discriminator(torch.from_numpy(pairs))).mean())
+
+
+GAIL_TINY = {
+    "timesteps": 256,
+    "n_envs": 1,
+    "n_steps": 128,
+    "batch_size": 64,
+    "n_epochs": 2,
+    "hidden": (32,),
+    "disc_hidden": (32,),
+    "bc_epochs": 1,
+}
+
+
+def test_gail_discriminator_separates_expert_from_random(expert: ExpertDataset, nets: Path, tmp_path) -> None:
+    trainer = _trainer("gail", _data(expert, nets), **GAIL_TINY, disc_updates=150, disc_lr=3e-3)
+    try:
+        trainer.fit(lambda: None)
+    finally:
+        trainer.close()
+    assert trainer.progress >= 256
+    spec = trainer.data.action_spec
+    rng = np.random.default_rng(1)
+    p_expert = _discriminator_probs(trainer, expert, spec.to_env(expert.actions))
+    p_random = _discriminator_probs(trainer, expert, rng.uniform(-1, 1, size=(len(expert), 2)))
+    assert p_expert > p_random + 0.2, (p_expert, p_random)
+    trainer.policy.save(tmp_path)
+    back = load_policy(tmp_path)
+    np.testing.assert_array_equal(back.act(expert.obs[:32]), trainer.policy.act(expert.obs[:32]))
+
+
+def test_air_gail_adds_collision_negatives(expert: ExpertDataset, nets: Path) -> None:
+    trainer = _trainer("air-gail", _data(expert, nets, action_type="discrete"), augment_horizon=3)
+    obs = trainer.data.normaliser(expert.obs[:2])
+    infos = [{"collision": False}, {"collision": True}]
+    base = super(type(trainer), trainer).reward(obs, np.array([0, 1]), infos)
+    np.testing.assert_allclose(trainer.reward(obs, np.array([0, 1]), infos), base - [0.0, 1.0], rtol=1e-6)
+    for step in range(4):  # env 1 collides at its 4th step: its last 3 pairs become negatives
+        done = np.array([False, step == 3])
+        trainer.observe_transitions(obs, np.array([0, step]), done, infos if step == 3 else [{}, {}])
+    assert len(trainer.collision_pairs) == 3 and trainer.failures == 1
+    neg, weight = trainer.negatives(np.zeros((30, obs.shape[1] + 2), dtype=np.float32))
+    assert len(neg) == 40 and len(weight) == 40  # a quarter of the label-0 pairs from the buffer
+
+    # in the environment: a wide initial policy leaves the road within a few hundred decisions
+    tiny = GAIL_TINY | {"bc_epochs": 0, "log_std_init": 0.5}
+    trainer = _trainer("air-gail", _data(expert, nets), **tiny)
+    try:
+        trainer.fit(lambda: None)
+    finally:
+        trainer.close()
+    assert trainer.failures > 0 and len(trainer.collision_pairs) > 0
+    state = trainer.state_dict()
+    again = _trainer("air-gail", _data(expert, nets), **tiny)
+    again.load_state_dict(state)
+    assert len(again.collision_pairs) == len(trainer.collision_pairs)

@@ -1,0 +1,104 @@
+"""``hdsumo train`` end to end, as a user runs it: a subprocess with a tiny budget on the fixture data."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from conftest import first_recording_with
+from hdsumo.agents.common import load_policy
+
+
+@pytest.fixture(scope="module")
+def root(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A scenario root of this module's own (train converts the recordings into it)."""
+    return tmp_path_factory.mktemp("train_nets")
+
+
+def _train(highd_dir: Path, root: Path, out: Path, *args: str, **popen) -> list[str]:
+    return [
+        sys.executable, "-m", "hdsumo", "train", "--highd-dir", str(highd_dir), "--scenario-root", str(root),
+        "--train-recordings", "7", "--val-recordings", str(first_recording_with(2)), "--out", str(out),
+        "--val-episodes", "1", *args,
+    ]  # fmt: skip
+
+
+def _run(cmd: list[str]) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        cmd, capture_output=True, text=True, timeout=240, env=os.environ | {"OMP_NUM_THREADS": "1"}
+    )
+
+
+def test_bc_run_folder_resume_and_refusals(highd_dir: Path, root: Path, tmp_path: Path) -> None:
+    out = tmp_path / "bc"
+    res = _run(_train(highd_dir, root, out, "--algo", "bc", "--epochs", "2"))
+    assert res.returncode == 0, res.stderr
+    assert "epoch 2:" in res.stderr and "held-out rmse" in res.stdout
+    for name in ("config.json", "policy.json", "weights.pt", "trainer_state.pt", "validation.json"):
+        assert (out / name).is_file(), name
+    assert any((out / "tb").glob("events.out.tfevents.*"))
+    summary = json.loads((out / "validation.json").read_text())
+    assert summary["progress"] == {"epochs": 2} and summary["closed_loop"]["episodes"] == 1
+    policy = load_policy(out)
+    assert policy.act(np.zeros(46, dtype=np.float32)).shape == (2,)
+
+    res = _run(_train(highd_dir, root, out, "--algo", "bc", "--epochs", "3", "--resume"))
+    assert res.returncode == 0, res.stderr
+    assert "resuming at 2/3 epochs" in res.stderr
+    assert json.loads((out / "validation.json").read_text())["progress"] == {"epochs": 3}
+
+    res = _run(_train(highd_dir, root, out, "--algo", "bc", "--epochs", "1"))
+    assert res.returncode == 2 and "already holds a run" in res.stderr
+    res = _run(_train(highd_dir, root, tmp_path / "x", "--algo", "bc", "--timesteps", "10"))
+    assert res.returncode == 2 and "--epochs" in res.stderr and "Traceback" not in res.stderr
+    res = _run(_train(highd_dir, root, tmp_path / "x", "--algo", "dagger"))
+    assert res.returncode == 2 and "unknown algo" in res.stderr
+
+
+def test_gail_two_workers(highd_dir: Path, root: Path, tmp_path: Path) -> None:
+    config = tmp_path / "tiny.json"
+    tiny = {
+        "n_steps": 64,
+        "batch_size": 64,
+        "n_epochs": 1,
+        "hidden": [32],
+        "disc_hidden": [32],
+        "bc_epochs": 1,
+    }
+    config.write_text(json.dumps({"algo": tiny}))
+    out = tmp_path / "gail"
+    cmd = _train(highd_dir, root, out, "--algo", "gail", "--timesteps", "256", "--workers", "2")
+    res = _run([*cmd, "--config", str(config)])
+    assert res.returncode == 0, res.stderr
+    assert "timestep 256:" in res.stderr and "ep_collision" in res.stderr
+    saved = json.loads((out / "config.json").read_text())
+    assert saved["algo"]["n_envs"] == 2 and saved["algo"]["n_steps"] == 64
+    assert (out / "ppo.zip").is_file() and load_policy(out).algo == "gail"
+
+
+def test_ctrl_c_leaves_a_loadable_checkpoint(highd_dir: Path, root: Path, tmp_path: Path) -> None:
+    out = tmp_path / "mdn"
+    cmd = _train(highd_dir, root, out, "--algo", "mdn-bc", "--epochs", "100000")
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 120
+        while not (out / "trainer_state.pt").is_file() and time.monotonic() < deadline:
+            time.sleep(0.2)
+        assert proc.poll() is None, proc.communicate()[1]
+        proc.send_signal(signal.SIGINT)
+        _, stderr = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 130, stderr
+    assert "--resume" in stderr
+    policy = load_policy(out)
+    assert policy.algo == "mdn-bc" and np.isfinite(policy.act(np.zeros((3, 46), dtype=np.float32))).all()
