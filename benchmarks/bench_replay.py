@@ -94,7 +94,7 @@ def env_steps_per_second(scenario: Scenario, steps: int, workers: int) -> tuple[
 
 def peak_memory_mb(scenario: Scenario, steps: int) -> float:
     code = f"""
-import resource, numpy as np
+import numpy as np
 from hdsumo.env import HighDEnv
 env = HighDEnv(scenarios=({scenario.folder.name!r},), scenario_root={str(scenario.folder.parent)!r})
 env.reset(seed=0)
@@ -103,7 +103,8 @@ for i in range({steps}):
     if t or tr:
         env.reset()
 env.close()
-print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)
+# VmHWM, not ru_maxrss: the latter carries over the (much larger) parent's peak through fork and exec
+print(next(int(line.split()[1]) for line in open("/proc/self/status") if line.startswith("VmHWM")) / 1024)
 """
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     return float(out.stdout.strip().splitlines()[-1])

@@ -1,6 +1,7 @@
 """Training throughput and wall time of the drivers at their default sizes.
 
     python benchmarks/bench_train.py [--recordings 1-15] [--epochs N] [--gail-timesteps N] [--skip-offline]
+                                     [--algos bc,mdn-bc,gan] [--root DIR]
 
 Offline learners (bc, mdn-bc, gan): dataset building seconds, then samples/s and wall time of ``--epochs``
 epochs (default: each algorithm's default budget) on the given built-in recordings. GAIL: env steps/s on 1
@@ -29,6 +30,7 @@ def main() -> None:
     parser.add_argument("--epochs", type=int, default=None, help="default: each algorithm's default")
     parser.add_argument("--gail-timesteps", type=int, default=8192)
     parser.add_argument("--skip-offline", action="store_true")
+    parser.add_argument("--algos", default="bc,mdn-bc,gan", help="offline learners to time, comma-separated")
     args = parser.parse_args()
     torch.set_num_threads(2)
     ids = parse_recording_spec(args.recordings)
@@ -40,7 +42,7 @@ def main() -> None:
     data = TrainingData(ds, None, Normaliser.from_dataset(ds), ActionSpec(), env_config_for(cfg, ids))
     if not args.skip_offline:
         print(f"{'algo':>8} {'epochs':>7} {'samples/s':>10} {'train s':>8} {'+ data s':>9}")
-        for algo in ("bc", "mdn-bc", "gan"):
+        for algo in args.algos.split(","):
             cls = get_trainer(algo)
             config = cls.config_class(**({} if args.epochs is None else {"epochs": args.epochs}))
             trainer = cls(config, data, RunLogger(), seed=0)
