@@ -32,7 +32,7 @@ MODES = ("mode", "sample", "low_noise")
 
 @dataclass(frozen=True)
 class MDNConfig:
-    epochs: int = 20  # passes over the expert pairs
+    epochs: int = 12  # passes over the expert pairs: 15 full-size recordings (1.8M pairs) in ~2.5 min
     components: int = 5  # K
     hidden: tuple[int, ...] = (256, 256)
     activation: str = "relu"
