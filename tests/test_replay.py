@@ -114,3 +114,31 @@ def test_cli_replay(nets: Path, tmp_path: Path) -> None:
         check=False,
     )
     assert proc.returncode == 2 and "no such scenario" in proc.stderr
+
+
+def test_released_vehicle_drives_on_and_leaves_normally(nets: Path) -> None:
+    scenario = load_scenario("track_07", nets)
+    with Replay(scenario) as replay:
+        replay.start(scenario.num_frames // 3)
+        replay.step()
+        states = replay.read_states()
+        on_lane = states.lane >= 0
+        vid = int(states.ids[on_lane][np.argmax(states.x[on_lane])])  # any vehicle on a lane will do
+        k = list(states.ids).index(vid)
+        replay.release(vid, desired_speed=float(states.speed[k]))
+        previous = (states.x[k], states.y[k], states.speed[k])
+        frames = 0
+        while frames < 10_000:
+            replay.step()
+            frames += 1
+            if vid not in replay.released:
+                break
+            now = replay.read_states(released_only=True)
+            x, y, v = now.x[0], now.y[0], now.speed[0]
+            # no jump: it moves by its speed times the step, and keeps its lateral position
+            assert abs(np.hypot(x - previous[0], y - previous[1]) - v * scenario.step_length) < 0.05
+            assert abs(y - previous[1]) < 1e-6 and abs(v - previous[2]) < 9.0 * scenario.step_length + 1e-9
+            previous = (x, y, v)
+        assert vid not in replay.released and frames > 10  # it drove to the end of its edge and arrived
+        assert str(vid) not in replay.sim.api.vehicle.getIDList()
+        assert replay.stats.teleports == 0
