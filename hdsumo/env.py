@@ -166,38 +166,33 @@ def _load(config: EnvConfig, name: str) -> _Loaded:
     sc = load_scenario(name, config.scenario_root)
     traj = sc.trajectories
     info = sc.info["lanes"]
-    roads = {}
+    direction = traj["direction"].to_numpy()
+    cols = {c: traj[c].to_numpy() for c in ("x", "y", "angle", "length")}
+    roads: dict[int, Road] = {}
+    road_state = np.zeros((len(traj), 3))  # each row in its own carriageway's road frame
     for d in (1, 2):
-        lanes = info[f"dir{d}"]
-        rows = traj[traj["direction"] == d]
-        road0 = Road.from_markings(d, np.array(lanes["markings_image_y"]), 0.0, 0.0)
-        s, _, _ = road0.to_road(rows["x"], rows["y"], rows["angle"], rows["length"])
-        lo, hi = (float(s.min()), float(s.max())) if len(rows) else (0.0, 0.0)
-        roads[d] = replace(road0, s_begin=lo, s_end=hi)
-    road_state = np.zeros((len(traj), 3))
-    for d, road in roads.items():
-        on = traj["direction"].to_numpy() == d
-        rows = traj[on]
-        road_state[on] = np.stack(road.to_road(rows["x"], rows["y"], rows["angle"], rows["length"]), axis=1)
+        on = direction == d
+        road = Road.from_markings(d, np.array(info[f"dir{d}"]["markings_image_y"]), 0.0, 0.0)
+        road_state[on] = np.stack(road.to_road(*(cols[c][on] for c in ("x", "y", "angle", "length"))), axis=1)
+        s = road_state[on, 0]
+        roads[d] = replace(road, s_begin=float(s.min()), s_end=float(s.max())) if len(s) else road
     by_id = traj.groupby("id", sort=True)
     first_row = by_id["frame"].idxmin().to_dict()
     last_frame = by_id["frame"].max().to_dict()
-    first, last = traj.loc[list(first_row.values())], traj.loc[by_id["frame"].idxmax().to_numpy()]
-    eligible = []
-    for (_, a), (_, b) in zip(first.iterrows(), last.iterrows(), strict=True):
-        road = roads[int(a["direction"])]
-        s0 = road.to_road(a["x"], a["y"], a["angle"], a["length"])[0]
-        s1 = road.to_road(b["x"], b["y"], b["angle"], b["length"])[0]
-        if str(a["class"]) in config.ego_classes and (s1 - s0) >= config.min_ego_coverage * (
-            road.s_end - road.s_begin
-        ):
-            eligible.append(int(a["id"]))
+    first = np.fromiter(first_row.values(), dtype=np.int64)
+    last = by_id["frame"].idxmax().to_numpy()
+    span = np.array([roads[1].s_end - roads[1].s_begin, roads[2].s_end - roads[2].s_begin])[
+        direction[first] - 1
+    ]
+    covered = road_state[last, 0] - road_state[first, 0] >= config.min_ego_coverage * span
+    of_class = traj["class"].astype(str).to_numpy()[first]
+    eligible = traj["id"].to_numpy()[first][covered & np.isin(of_class, config.ego_classes)]
     return _Loaded(
         sc,
         roads,
         {int(k): int(v) for k, v in first_row.items()},
         {int(k): int(v) for k, v in last_frame.items()},
-        np.array(sorted(eligible)),
+        np.sort(eligible.astype(np.int64)),
         road_state,
         {int(k): v for k, v in by_id.indices.items()},
         {int(k): float(v) for k, v in by_id["speed"].max().items()},
