@@ -482,12 +482,16 @@ class HighDEnv(gym.Env):
         ``cut_in_gap`` to the follower there. Otherwise the other vehicle drove into the ego.
         """
         c = self.config
-        # Cheap bound first: only boxes whose circumscribed circles meet need the exact test.
-        reach = (np.hypot(others.length, others.width) + np.hypot(e.length, e.width)) / 2
-        near = np.flatnonzero(np.hypot(others.s - e.s, others.d - e.d) < reach)
+        # Cheap bound first: only boxes whose axis-aligned hulls in the road frame overlap need the exact
+        # test (the circumscribed circles would also pass every car alongside in the next lane).
+        psi = float(np.arctan2(e.v_lat, max(e.v_lon, 1e-6)))
+        c_e, s_e = abs(np.cos(psi)), abs(np.sin(psi))
+        c_o, s_o = np.abs(np.cos(others.psi)), np.abs(np.sin(others.psi))
+        reach_s = (e.length * c_e + e.width * s_e + others.length * c_o + others.width * s_o) / 2
+        reach_d = (e.length * s_e + e.width * c_e + others.length * s_o + others.width * c_o) / 2
+        near = np.flatnonzero((np.abs(others.s - e.s) < reach_s) & (np.abs(others.d - e.d) < reach_d))
         if len(near) == 0:
             return 0, None
-        psi = float(np.arctan2(e.v_lat, max(e.v_lon, 1e-6)))
         hit = obb_overlap(
             (e.s, e.d, psi, e.length, e.width),
             (others.s[near], others.d[near], others.psi[near], others.length[near], others.width[near]),
