@@ -59,15 +59,13 @@ class BCPolicy(TorchPolicy):
 class BCTrainer(OfflineTrainer):
     algo = "bc"
     config_class = BCConfig
+    policy_class = BCPolicy
 
     def __init__(self, config: BCConfig, data, logger, seed: int = 0) -> None:
         super().__init__(config, data, logger, seed)
         self.optimizer = torch.optim.Adam(
             self.policy.net.parameters(), lr=config.lr, weight_decay=config.weight_decay
         )
-
-    def make_policy(self) -> BCPolicy:
-        return BCPolicy(self.policy_config(), self.data.normaliser, self.data.action_spec)
 
     def targets(self, acc: np.ndarray) -> np.ndarray:
         if self.data.action_spec.action_type == "discrete":

@@ -220,7 +220,7 @@ class GAILTrainer(Trainer):
     algo = "gail"
     config_class = GAILConfig
     budget_field = "timesteps"
-    policy_class: type[GAILPolicy] = GAILPolicy
+    policy_class = GAILPolicy
 
     def __init__(self, config: GAILConfig, data, logger, seed: int = 0) -> None:
         super().__init__(config, data, logger, seed)
@@ -238,9 +238,6 @@ class GAILTrainer(Trainer):
         self.wrapper: DiscriminatorReward | None = None
         self.progress_at_start = 0
         self._ppo_state: Path | None = None
-
-    def make_policy(self) -> GAILPolicy:
-        return self.policy_class(self.policy_config(), self.data.normaliser, self.data.action_spec)
 
     # ------------------------------------------------------------------ hooks (AIR-GAIL overrides these)
 

@@ -92,6 +92,7 @@ class GANPolicy(TorchPolicy):
 class GANTrainer(OfflineTrainer):
     algo = "gan"
     config_class = GANConfig
+    policy_class = GANPolicy
 
     def __init__(self, config: GANConfig, data, logger, seed: int = 0) -> None:
         super().__init__(config, data, logger, seed)
@@ -101,9 +102,6 @@ class GANTrainer(OfflineTrainer):
             self.discriminator.parameters(), lr=config.lr, betas=config.betas
         )
         self._batches = 0
-
-    def make_policy(self) -> GANPolicy:
-        return GANPolicy(self.policy_config(), self.data.normaliser, self.data.action_spec)
 
     def policy_config(self) -> dict[str, Any]:
         y = super().targets(self.data.train.actions)

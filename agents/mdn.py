@@ -117,15 +117,13 @@ class MDNPolicy(TorchPolicy):
 class MDNTrainer(OfflineTrainer):
     algo = "mdn-bc"
     config_class = MDNConfig
+    policy_class = MDNPolicy
 
     def __init__(self, config: MDNConfig, data, logger, seed: int = 0) -> None:
         super().__init__(config, data, logger, seed)
         self.optimizer = torch.optim.Adam(
             self.policy.net.parameters(), lr=config.lr, weight_decay=config.weight_decay
         )
-
-    def make_policy(self) -> MDNPolicy:
-        return MDNPolicy(self.policy_config(), self.data.normaliser, self.data.action_spec)
 
     def update(self, obs: torch.Tensor, target: torch.Tensor) -> dict[str, float]:
         loss = mixture_nll(*self.policy.mixture(obs), target).mean()

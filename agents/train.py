@@ -102,6 +102,7 @@ class Trainer(ABC):
     Attributes:
         algo: the ``--algo`` name (also the policy's).
         config_class: the algorithm's frozen config dataclass.
+        policy_class: the :class:`TorchPolicy` it trains.
         budget_field: the config field with the total budget (``epochs`` or ``timesteps``).
         action_types: the env action variants the algorithm trains for.
         progress: budget spent so far (epochs or environment steps).
@@ -109,6 +110,7 @@ class Trainer(ABC):
 
     algo: ClassVar[str] = ""
     config_class: ClassVar[type]
+    policy_class: ClassVar[type[TorchPolicy]]
     budget_field: ClassVar[str] = "epochs"
     action_types: ClassVar[tuple[str, ...]] = ("continuous", "discrete")
 
@@ -135,8 +137,8 @@ class Trainer(ABC):
             "seed": self.seed,
         }
 
-    @abstractmethod
-    def make_policy(self) -> TorchPolicy: ...
+    def make_policy(self) -> TorchPolicy:
+        return self.policy_class(self.policy_config(), self.data.normaliser, self.data.action_spec)
 
     @abstractmethod
     def fit(self, checkpoint: Callable[[], None]) -> None:

@@ -514,7 +514,7 @@ class HighDEnv(gym.Env):
             raise RuntimeError("the episode has ended (or never started): call reset() first")
         acc = self.accelerations(action)
         obs, rewards, terms, truncs, infos = self._guarded_advance({self._ego.sumo_id: acc})
-        self._done = True if self._ego.done else False
+        self._done = self._ego.done
         sid = self._ego.sumo_id
         return obs[sid], rewards[sid], terms[sid], truncs[sid], infos[sid]
 
