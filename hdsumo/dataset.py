@@ -18,7 +18,7 @@ import numpy as np
 
 import hdsumo
 from hdsumo.converters.scenario import Scenario, load_scenario
-from hdsumo.geometry import Road
+from hdsumo.geometry import road_of
 from hdsumo.observation import ObservationConfig, Snapshot, feature_names, observe
 
 
@@ -96,11 +96,6 @@ class ExpertDataset:
         cfg = meta["config"]
         config = DatasetConfig(cfg["frames_per_action"], ObservationConfig(**cfg["observation"]))
         return cls(**arrays, config=config)
-
-
-def road_of(scenario: Scenario, direction: int, s_range: tuple[float, float] = (0.0, 0.0)) -> Road:
-    lanes = scenario.info["lanes"][f"dir{direction}"]
-    return Road.from_markings(direction, np.array(lanes["markings_image_y"]), *s_range)
 
 
 def scenario_pairs(scenario: Scenario, config: DatasetConfig) -> dict[str, np.ndarray]:

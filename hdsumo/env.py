@@ -34,7 +34,7 @@ import numpy as np
 from gymnasium import spaces
 
 from hdsumo.converters.scenario import Scenario, load_scenario
-from hdsumo.geometry import Road, obb_overlap
+from hdsumo.geometry import Road, obb_overlap, road_of
 from hdsumo.observation import OBS_DIM, ObservationConfig, Snapshot, observe
 from hdsumo.replay import Replay
 from hdsumo.simulation import SumoError
@@ -165,14 +165,13 @@ class _Others:
 def _load(config: EnvConfig, name: str) -> _Loaded:
     sc = load_scenario(name, config.scenario_root)
     traj = sc.trajectories
-    info = sc.info["lanes"]
     direction = traj["direction"].to_numpy()
     cols = {c: traj[c].to_numpy() for c in ("x", "y", "angle", "length")}
     roads: dict[int, Road] = {}
     road_state = np.zeros((len(traj), 3))  # each row in its own carriageway's road frame
     for d in (1, 2):
         on = direction == d
-        road = Road.from_markings(d, np.array(info[f"dir{d}"]["markings_image_y"]), 0.0, 0.0)
+        road = road_of(sc, d)
         road_state[on] = np.stack(road.to_road(*(cols[c][on] for c in ("x", "y", "angle", "length"))), axis=1)
         s = road_state[on, 0]
         roads[d] = replace(road, s_begin=float(s.min()), s_end=float(s.max())) if len(s) else road

@@ -313,7 +313,7 @@ def recorded_pairs(
     The dataset computes every vehicle's observations, about 10 s for a full-size recording; an evaluation
     needs a few dozen egos', so only the frames where they decide are observed.
     """
-    from hdsumo.dataset import road_of
+    from hdsumo.geometry import road_of
     from hdsumo.observation import OBS_DIM, ObservationConfig, Snapshot, observe
 
     traj, k = scenario.trajectories, frames_per_action
@@ -351,8 +351,8 @@ def recorded_pairs(
 def _human_data(recording: str, scenario_root: str, egos: Iterable[int]) -> dict[str, Any]:
     """The recorded drivers of a recording as the environment's ego would see them, for ``egos``."""
     from hdsumo.converters.scenario import load_scenario
-    from hdsumo.dataset import road_of
     from hdsumo.env import EnvConfig
+    from hdsumo.geometry import road_of
 
     if recording not in _STATE.human:
         sc = load_scenario(recording, scenario_root)

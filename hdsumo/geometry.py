@@ -10,8 +10,12 @@ from __future__ import annotations
 from bisect import bisect_right
 from dataclasses import dataclass
 from functools import cached_property
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from hdsumo.converters.scenario import Scenario
 
 
 @dataclass(frozen=True)
@@ -90,6 +94,12 @@ class Road:
         x = cx + np.cos(heading) * np.asarray(length) / 2
         y = cy + np.sin(heading) * np.asarray(length) / 2
         return x, y, np.mod(90.0 - np.degrees(heading), 360.0)
+
+
+def road_of(scenario: Scenario, direction: int, s_range: tuple[float, float] = (0.0, 0.0)) -> Road:
+    """A scenario's carriageway of one direction, from the markings in its ``scenario.json``."""
+    lanes = scenario.info["lanes"][f"dir{direction}"]
+    return Road.from_markings(direction, np.array(lanes["markings_image_y"]), *s_range)
 
 
 def box_corners(s, d, psi, length, width) -> np.ndarray:
