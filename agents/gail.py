@@ -37,12 +37,13 @@ from stable_baselines3 import PPO
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.logger import Logger, TensorBoardOutputFormat
 from stable_baselines3.common.policies import ActorCriticPolicy
-from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv, VecEnvWrapper
+from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 from torch import nn
 
 from hdsumo.agents.common import ACTIVATIONS, TorchPolicy, mlp, register_policy, save_torch
 from hdsumo.agents.train import STATE_FILE, Trainer, register_trainer
 from hdsumo.env import EnvConfig, HighDEnv
+from hdsumo.vec_env import SumoVecEnv
 
 PPO_FILE = "ppo.zip"
 
@@ -314,11 +315,10 @@ class GAILTrainer(Trainer):
         policy.set_training_mode(False)
 
     def make_venv(self) -> VecEnv:
-        """``n_envs`` environments: in this process for 1, else one forkserver worker (own libsumo) each."""
-        fns = [functools.partial(_make_env, self.data.env_config) for _ in range(self.config.n_envs)]
-        if len(fns) == 1:
-            return DummyVecEnv(fns)
-        return SubprocVecEnv(fns, start_method="forkserver")
+        """``n_envs`` environments: the first in this process, the others in forkserver workers."""
+        return SumoVecEnv(
+            [functools.partial(_make_env, self.data.env_config) for _ in range(self.config.n_envs)]
+        )
 
     def fit(self, checkpoint) -> None:
         c = self.config

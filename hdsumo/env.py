@@ -26,6 +26,7 @@ Reward (default, imitation learners replace it): ``progress_weight`` x metres dr
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field, replace
 from typing import Any
 
@@ -99,8 +100,10 @@ class _Loaded:
     last_frame: dict[int, int]
     eligible: np.ndarray  # ids an ego may be sampled from
     road_state: np.ndarray  # (rows, 3): s, d, psi of every trajectory row in its carriageway's road frame
+    others_table: np.ndarray  # (rows, 9): every trajectory row as an _Others.table row
     rows_of: dict[int, np.ndarray]  # vehicle id -> its trajectory rows, by frame
     max_speed: dict[int, float]  # vehicle id -> its fastest recorded speed [m/s]
+    max_length: float  # [m] of the longest vehicle
 
 
 @dataclass
@@ -134,7 +137,7 @@ class _Ego:
 
     def as_others(self) -> _Others:
         psi = float(np.arctan2(self.v_lat, max(self.v_lon, 1e-6)))
-        return _Others(
+        return _Others.of(
             *(
                 np.array([v])
                 for v in (self.id, self.s, self.d, psi, self.v_lon, self.v_lat, self.length, self.width)
@@ -142,24 +145,44 @@ class _Ego:
         )
 
 
+def _half_extents(psi: np.ndarray, length: np.ndarray, width: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Half extents along s and d [m] of boxes turned by psi [rad] (half sides of their road-frame hulls)."""
+    c, n = np.abs(np.cos(psi)), np.abs(np.sin(psi))
+    return (length * c + width * n) / 2, (length * n + width * c) / 2
+
+
+# Columns of _Others.table, in order.
+_OTHERS_COLUMNS = ("s", "d", "psi", "v_lon", "v_lat", "length", "width", "reach_s", "reach_d")
+
+
 @dataclass(frozen=True)
 class _Others:
-    """Vehicles around the ego in its road frame; arrays of shape (N,) (s, d, length, width [m],
-    psi [rad], v_lon, v_lat [m/s])."""
+    """Vehicles around the ego in its road frame: ``ids`` (N,) and ``table`` (N, 9) with the columns of
+    :data:`_OTHERS_COLUMNS` (s, d, length, width, reach_s, reach_d [m], psi [rad], v_lon, v_lat [m/s]);
+    reach_s/reach_d are the half sides of each box's road-frame hull."""
 
     ids: np.ndarray
-    s: np.ndarray
-    d: np.ndarray
-    psi: np.ndarray
-    v_lon: np.ndarray
-    v_lat: np.ndarray
-    length: np.ndarray
-    width: np.ndarray
+    table: np.ndarray
+
+    @classmethod
+    def of(cls, ids, s, d, psi, v_lon, v_lat, length, width) -> _Others:
+        reach_s, reach_d = _half_extents(psi, length, width)
+        return cls(
+            np.asarray(ids), np.stack([s, d, psi, v_lon, v_lat, length, width, reach_s, reach_d], axis=1)
+        )
 
     def concat(self, other: _Others) -> _Others:
-        return _Others(
-            *(np.concatenate([getattr(self, f), getattr(other, f)]) for f in self.__dataclass_fields__)
-        )
+        return _Others(np.concatenate([self.ids, other.ids]), np.concatenate([self.table, other.table]))
+
+    s = property(lambda self: self.table[:, 0])
+    d = property(lambda self: self.table[:, 1])
+    psi = property(lambda self: self.table[:, 2])
+    v_lon = property(lambda self: self.table[:, 3])
+    v_lat = property(lambda self: self.table[:, 4])
+    length = property(lambda self: self.table[:, 5])
+    width = property(lambda self: self.table[:, 6])
+    reach_s = property(lambda self: self.table[:, 7])
+    reach_d = property(lambda self: self.table[:, 8])
 
 
 def _load(config: EnvConfig, name: str) -> _Loaded:
@@ -186,6 +209,11 @@ def _load(config: EnvConfig, name: str) -> _Loaded:
     covered = road_state[last, 0] - road_state[first, 0] >= config.min_ego_coverage * span
     of_class = traj["class"].astype(str).to_numpy()[first]
     eligible = traj["id"].to_numpy()[first][covered & np.isin(of_class, config.ego_classes)]
+    speed, psi = traj["speed"].to_numpy(), road_state[:, 2]
+    others = _Others.of(
+        traj["id"].to_numpy(), road_state[:, 0], road_state[:, 1], psi, speed * np.cos(psi),
+        speed * np.sin(psi), cols["length"], traj["width"].to_numpy(),
+    )  # fmt: skip
     return _Loaded(
         sc,
         roads,
@@ -193,8 +221,10 @@ def _load(config: EnvConfig, name: str) -> _Loaded:
         {int(k): int(v) for k, v in last_frame.items()},
         np.sort(eligible.astype(np.int64)),
         road_state,
+        others.table,
         {int(k): v for k, v in by_id.indices.items()},
         {int(k): float(v) for k, v in by_id["speed"].max().items()},
+        float(cols["length"].max()) if len(traj) else 0.0,
     )
 
 
@@ -330,6 +360,7 @@ class HighDEnv(gym.Env):
             self._add_to_sumo(e)
         for e in self._egos:
             self._place(e)
+        self._follow_egos()
         self._replay.step()
         self._handed_over: set[int] = set()
         self._shown = {e.sumo_id: self._others(e) for e in self._egos}
@@ -375,18 +406,30 @@ class HighDEnv(gym.Env):
         vehicle.setLaneChangeMode(e.sumo_id, 0)
         vehicle.setColor(e.sumo_id, (220, 30, 30, 255))
 
+    def _follow_egos(self) -> None:
+        """Keep in SUMO only the replayed vehicles an active ego can sense or touch in the next frame.
+
+        A vehicle is sensed when its bumper-to-bumper gap is within the sensing range, so when its centre
+        is within the range plus half the two lengths of the ego's; the window adds the longest vehicle's
+        length to the range. Moving the others as well would cost SUMO time and change nothing the ego sees.
+        """
+        s = [e.s for e in self._active()]
+        if not s:
+            return
+        loaded = self._loaded[self._current]
+        reach = self.config.observation.sensing_range + loaded.max_length + 1.0
+        self._replay.restrict(loaded.road_state[:, 0], min(s) - reach, max(s) + reach)
+
     def _ego_pose(self, e: _Ego) -> tuple[float, float, float]:
         """An ego's SUMO front bumper (x, y) [m] and angle [deg]; its heading follows its velocity."""
-        psi = float(np.arctan2(e.v_lat, max(e.v_lon, 1e-6)))
-        x, y, angle = e.road.to_sumo(e.s, e.d, psi, e.length)
-        return float(x), float(y), float(angle)
+        return e.road.pose_to_sumo(e.s, e.d, math.atan2(e.v_lat, max(e.v_lon, 1e-6)), e.length)
 
     def _place(self, e: _Ego) -> None:
         x, y, angle = self._ego_pose(e)
         lane = max(e.road.lane_index(e.d), 0)
         vehicle = self._replay.sim.api.vehicle
         vehicle.moveToXY(e.sumo_id, f"dir{e.road.direction}", lane, x, y, angle, keepRoute=2)
-        vehicle.setSpeed(e.sumo_id, float(np.hypot(e.v_lon, e.v_lat)))
+        vehicle.setSpeed(e.sumo_id, math.hypot(e.v_lon, e.v_lat))
 
     def _hold_on_recorded_state(self, e: _Ego) -> None:
         """Move an ego to its recorded state of the frame about to be shown."""
@@ -424,25 +467,13 @@ class HighDEnv(gym.Env):
         other egos are where the agent drove them.
         """
         rows = self._replay.last_rows
-        cols = self._replay.columns
-        state = self._loaded[self._current].road_state[rows]
-        speed = cols["speed"][rows]
-        others = _Others(
-            ids=cols["id"][rows],
-            s=state[:, 0],
-            d=state[:, 1],
-            psi=state[:, 2],
-            v_lon=speed * np.cos(state[:, 2]),
-            v_lat=speed * np.sin(state[:, 2]),
-            length=cols["length"][rows],
-            width=cols["width"][rows],
-        )
+        others = _Others(self._replay.columns["id"][rows], self._loaded[self._current].others_table[rows])
         if self._replay.released:
             st = self._replay.read_states(released_only=True)
             length, width = self._replay.sizes(st.ids)
             s, d, psi = e.road.to_road(st.x, st.y, st.angle, length)
             v_lon, v_lat = st.speed * np.cos(psi), st.speed * np.sin(psi)
-            others = others.concat(_Others(st.ids, s, d, psi, v_lon, v_lat, length, width))
+            others = others.concat(_Others.of(st.ids, s, d, psi, v_lon, v_lat, length, width))
         for o in self._active():
             if o is not e:
                 others = others.concat(o.as_others())
@@ -483,12 +514,13 @@ class HighDEnv(gym.Env):
         c = self.config
         # Cheap bound first: only boxes whose axis-aligned hulls in the road frame overlap need the exact
         # test (the circumscribed circles would also pass every car alongside in the next lane).
-        psi = float(np.arctan2(e.v_lat, max(e.v_lon, 1e-6)))
-        c_e, s_e = abs(np.cos(psi)), abs(np.sin(psi))
-        c_o, s_o = np.abs(np.cos(others.psi)), np.abs(np.sin(others.psi))
-        reach_s = (e.length * c_e + e.width * s_e + others.length * c_o + others.width * s_o) / 2
-        reach_d = (e.length * s_e + e.width * c_e + others.length * s_o + others.width * c_o) / 2
-        near = np.flatnonzero((np.abs(others.s - e.s) < reach_s) & (np.abs(others.d - e.d) < reach_d))
+        psi = math.atan2(e.v_lat, max(e.v_lon, 1e-6))
+        c_e, s_e = abs(math.cos(psi)), abs(math.sin(psi))
+        reach_s, reach_d = (e.length * c_e + e.width * s_e) / 2, (e.length * s_e + e.width * c_e) / 2
+        t = others.table
+        near = np.flatnonzero(
+            (np.abs(t[:, 0] - e.s) < t[:, 7] + reach_s) & (np.abs(t[:, 1] - e.d) < t[:, 8] + reach_d)
+        )
         if len(near) == 0:
             return 0, None
         hit = obb_overlap(
@@ -566,6 +598,7 @@ class HighDEnv(gym.Env):
                     e.v_lon = max(e.v_lon + a_lon * dt, 0.0)
                     e.v_lat += a_lat * dt
                 self._place(e)
+            self._follow_egos()
             self._replay.step()
             sumo_hits = {
                 v

@@ -7,6 +7,7 @@ Positions are vehicle centres. SUMO's frame: front-bumper centre (x, y) and navi
 
 from __future__ import annotations
 
+import math
 from bisect import bisect_right
 from dataclasses import dataclass
 from functools import cached_property
@@ -94,6 +95,14 @@ class Road:
         x = cx + np.cos(heading) * np.asarray(length) / 2
         y = cy + np.sin(heading) * np.asarray(length) / 2
         return x, y, np.mod(90.0 - np.degrees(heading), 360.0)
+
+    def pose_to_sumo(self, s: float, d: float, psi: float, length: float) -> tuple[float, float, float]:
+        """:meth:`to_sumo` of one vehicle, without numpy's per-call overhead (the ego's, every frame)."""
+        heading = (0.0 if self.direction == 2 else math.pi) + psi
+        sign = self._sign
+        x = sign * s + math.cos(heading) * length / 2
+        y = self.y_right + sign * d + math.sin(heading) * length / 2
+        return x, y, (90.0 - math.degrees(heading)) % 360.0
 
 
 def road_of(scenario: Scenario, direction: int, s_range: tuple[float, float] = (0.0, 0.0)) -> Road:

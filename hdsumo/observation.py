@@ -124,25 +124,24 @@ def observe(snap: Snapshot, ego: np.ndarray, road: Road, config: ObservationConf
     rng = config.sensing_range
     # lane of each vehicle; one off the carriageway counts in the nearest lane
     lane = np.clip(np.searchsorted(road.lane_edges, snap.d, side="right") - 1, 0, road.num_lanes - 1)
-    e_s, e_len = snap.s[ego, None], snap.length[ego, None]
-    ds = snap.s[None, :] - e_s  # (E, N)
-    half = (e_len + snap.length[None, :]) / 2
+    ds = snap.s[None, :] - snap.s[ego, None]  # (E, N)
+    dist = np.abs(ds)
+    half = (snap.length[ego, None] + snap.length[None, :]) / 2
     rel_lane = lane[None, :] - lane[ego, None]
+    alongside = dist < half
+    ahead = ds > 0
+    # The slot of every other vehicle (E, N), in NEIGHBOURS order; -1 outside the three lanes or range:
+    # own lane 0 ahead / 1 behind; left lane 2 ahead / 3 alongside / 4 behind; right lane 5 / 6 / 7.
+    position = np.where(alongside, 1, np.where(ahead, 0, 2))
+    slot = np.where(rel_lane == 0, np.where(ahead, 0, 1), np.where(rel_lane == 1, 2, 5) + position)
     other = np.arange(len(snap))[None, :] != ego[:, None]
-    near = other & (np.abs(ds) <= rng + half)
-    alongside = np.abs(ds) < half
-    ahead, behind = (ds > 0) & ~alongside, (ds < 0) & ~alongside
-    gap_ahead, gap_behind = ds - half, -ds - half
-    same, left, right = rel_lane == 0, rel_lane == 1, rel_lane == -1
-    # The eight slots at once, shape (8, E, N): candidates, the key each slot minimises, and the gap.
-    in_lane = np.stack([same, same, left, left, left, right, right, right])
-    side = np.stack([ds > 0, ds <= 0, ahead, alongside, behind, ahead, alongside, behind])
-    masks = near[None] & in_lane & side
-    keys = np.stack([ds, -ds, ds, np.abs(ds), -ds, ds, np.abs(ds), -ds])
-    gaps = np.stack([gap_ahead, gap_behind, gap_ahead, ds, gap_behind, gap_ahead, ds, gap_behind])
-    j = np.argmin(np.where(masks, keys, np.inf), axis=2)  # (8, E)
+    slot = np.where(other & (np.abs(rel_lane) <= 1) & (dist <= rng + half), slot, -1)
+    # Bumper to bumper ahead and behind; the signed centre offset for a vehicle alongside in the next lane.
+    gap_of = np.where((rel_lane != 0) & alongside, ds, np.where(ahead, ds - half, -ds - half))
+    masks = slot[None] == np.arange(len(NEIGHBOURS))[:, None, None]  # (8, E, N)
+    j = np.argmin(np.where(masks, dist[None], np.inf), axis=2)  # (8, E): the nearest of each slot
     present = np.take_along_axis(masks, j[..., None], axis=2)[..., 0]
-    gap = np.take_along_axis(gaps, j[..., None], axis=2)[..., 0]
+    gap = np.take_along_axis(gap_of, j.T, axis=1).T  # (8, E)
     features = np.stack(
         [
             present,

@@ -109,6 +109,7 @@ class Replay:
         )
         self._vtype = dict(zip(ids, first["class"].astype(str).tolist(), strict=True))
         self.last_rows = np.zeros(0, dtype=np.int64)
+        self._window: tuple[np.ndarray, float, float] | None = None
 
     def _sumo_args(self, extra: list[str]) -> list[str]:
         return [
@@ -204,7 +205,24 @@ class Replay:
             rows = rows[self.columns["direction"][sl] == self.directions[0]]
         for vid in self.exclude | self.released:
             rows = rows[self.columns["id"][rows] != vid]
+        if self._window is not None:
+            along, lo, hi = self._window
+            at = along[rows]
+            rows = rows[(at >= lo) & (at <= hi)]
         return rows
+
+    def restrict(self, along: np.ndarray | None, lo: float = -np.inf, hi: float = np.inf) -> None:
+        """Replay, from the next step on, only the rows whose coordinate ``along[row]`` lies in [lo, hi].
+
+        Vehicles that leave the window leave SUMO; vehicles that enter it are added where their logs put
+        them. An environment keeps the window around its ego, so that SUMO only moves the vehicles the ego
+        can sense or touch. ``along=None`` replays every row again.
+
+        Args:
+            along: a coordinate of every trajectory row, shape (rows,) (e.g. s in the road frame [m]).
+            lo, hi: the window's bounds, in the same unit.
+        """
+        self._window = None if along is None else (along, lo, hi)
 
     def step(self) -> None:
         """Advance SUMO by one frame with every replayed vehicle at its recorded state."""

@@ -66,6 +66,9 @@ def test_road_frame_roundtrip_both_directions() -> None:
         s, d, psi = np.array([10.0, 200.0]), np.array([1.0, 5.0]), np.array([0.02, -0.05])
         x, y, angle = road.to_sumo(s, d, psi, np.array([4.5, 15.0]))
         np.testing.assert_allclose(road.to_road(x, y, angle, np.array([4.5, 15.0])), (s, d, psi), atol=1e-9)
+        for k, length in enumerate((4.5, 15.0)):  # the one-vehicle fast path agrees with the vectorised one
+            one = road.pose_to_sumo(float(s[k]), float(d[k]), float(psi[k]), length)
+            np.testing.assert_allclose(one, (x[k], y[k], angle[k]), atol=1e-9)
         # d grows to the left of travel, and lane 0 is the rightmost lane
         assert road.lane_of(np.array([1.0, 5.0])).tolist() == [0, 1]
         assert (angle[0] < 180) == (direction == 2)
