@@ -3,14 +3,16 @@ the replayed traffic, plus the recorded (human) drivers of the same egos.
 
 Work runs on a local process pool (one libsumo per worker process, started with ``forkserver``) or on a Ray
 cluster; each task is one recording and a few egos of one group of policies that share an environment
-configuration, so that a worker rarely restarts SUMO. Every task writes its episodes to one Parquet part
-file (atomically: a temporary file renamed into place), so a crashed worker loses only its own task and a
-rerun of the same command skips every finished (policy, recording, ego) key.
+configuration, so that a worker rarely restarts SUMO. Each finished episode is appended at once to its
+task's journal (one JSON line, flushed), and a finished task turns its journal into one Parquet part file
+(atomically: a temporary file renamed into place), so a crashed worker loses only the episode it was
+driving and a rerun of the same command skips every finished (policy, recording, ego) key.
 
 Results folder::
 
     manifest.json                 policies (label, folder, algo, env settings), recordings, egos, seed
-    episodes/part-*.parquet       one row per episode (see :func:`_record`)
+    episodes/part-*.parquet       one row per episode (see :func:`_record`), one file per finished task
+    episodes/journal-*.jsonl      the episodes of a task that was cut short (read like the parts)
     summary.csv                   one row per policy (and Human): :data:`hdsumo.metrics.AGGREGATES`
     summary_by_recording.csv      the same per (policy, recording)
 
@@ -24,6 +26,7 @@ import hashlib
 import importlib
 import json
 import os
+import queue
 import sys
 import time
 import zlib
@@ -182,6 +185,14 @@ class _TaskResult:
     failed: int
     km: float
     first_error: str | None = None
+    reported: bool = False  # its episodes were already counted one by one (see _WorkerState.tick)
+
+
+@dataclass(frozen=True)
+class _Tick:
+    """Episodes finished in a worker, reported before its task ends (progress only)."""
+
+    episodes: int
 
 
 class _WorkerState:
@@ -193,11 +204,25 @@ class _WorkerState:
         self.env_key: str | None = None
         self.policies: dict[str, Any] = {}
         self.human: dict[str, Any] = {}
+        self.ticks: Any = None  # a pool worker's progress queue to the parent
+        self.on_episode: Callable[[], None] | None = None  # progress callback when tasks run in the caller
+
+    def tick(self) -> bool:
+        """Report one finished episode to whoever shows progress; whether anyone listens."""
+        if self.ticks is not None:
+            self.ticks.put(1)
+        elif self.on_episode is not None:
+            self.on_episode()
+        else:
+            return False
+        return True
 
     def close(self) -> None:
         if self.env is not None:
             self.env.close()
+        ticks = self.ticks
         self.__init__()
+        self.ticks = ticks
 
 
 _STATE = _WorkerState()
@@ -428,7 +453,10 @@ def _run_task(task: _Task) -> _TaskResult:
     humans = [ego for label, ego in task.episodes if label == HUMAN]
     if humans:  # all at once: egos deciding at the same frame share its snapshot
         _human_data(task.recording, task.scenario_root, humans)
-    rows, failed, km, first_error = [], 0, 0.0, None
+    rows, failed, km, first_error, reported = [], 0, 0.0, None, True
+    journal = _part_path(Path(task.out_dir), task, "journal-", ".jsonl")
+    journal.parent.mkdir(parents=True, exist_ok=True)
+    log = journal.open("a")
     for label, ego in task.episodes:
         seed = stable_seed(task.seed, label, task.recording, ego)
         t0 = time.perf_counter()
@@ -462,23 +490,54 @@ def _run_task(task: _Task) -> _TaskResult:
                     "error": f"{type(e).__name__}: {e}",
                 }
             )
-    _write_part(Path(task.out_dir), task, rows)
-    return _TaskResult(len(rows), failed, km, first_error)
+        log.write(json.dumps(rows[-1], default=_json_value) + "\n")
+        log.flush()  # on disk before it is counted: a crash from here on loses only later episodes
+        reported = _STATE.tick() and reported
+    log.close()
+    _write_part(_part_path(Path(task.out_dir), task, "part-", ".parquet"), rows)
+    journal.unlink()
+    return _TaskResult(len(rows), failed, km, first_error, reported)
 
 
-def _write_part(out_dir: Path, task: _Task, rows: list[dict[str, Any]]) -> Path:
-    parts = out_dir / PARTS_DIR
-    parts.mkdir(parents=True, exist_ok=True)
+def _json_value(value: Any) -> Any:
+    """numpy values of an episode row as JSON (arrays as lists)."""
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, np.generic):
+        return value.item()
+    raise TypeError(f"cannot write {type(value).__name__} to a journal")
+
+
+def _part_path(out_dir: Path, task: _Task, prefix: str, suffix: str) -> Path:
     digest = hashlib.sha1(repr(task.episodes).encode()).hexdigest()[:10]
     labels = "-".join(sorted({label for label, _ in task.episodes}))
     safe = "".join(c if c.isalnum() or c in "-_" else "_" for c in labels)[:60]
-    path = parts / f"part-{task.recording}-{safe}-{digest}.parquet"
+    return out_dir / PARTS_DIR / f"{prefix}{task.recording}-{safe}-{digest}{suffix}"
+
+
+def _write_part(path: Path, rows: list[dict[str, Any]]) -> None:
     # through pandas: a failed episode's row lacks the metric columns, which become nulls
     table = pa.Table.from_pandas(pd.DataFrame(rows), preserve_index=False)
-    tmp = parts / f".{path.name}.{os.getpid()}.tmp"
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     pq.write_table(table, tmp)
     tmp.replace(path)
-    return path
+
+
+def _read_journal(path: Path) -> pa.Table | None:
+    """The episodes of a task's journal; a line cut short by a crash is ignored."""
+    rows = []
+    for line in path.read_text().splitlines():
+        try:
+            rows.append(json.loads(line))
+        except json.JSONDecodeError:
+            break
+    if not rows:
+        return None
+    df = pd.DataFrame(rows)
+    for col in df.columns:  # JSON lists back to arrays, as in the parts
+        if df[col].map(lambda v: isinstance(v, list)).any():
+            df[col] = df[col].map(lambda v: np.asarray(v, dtype=float) if isinstance(v, list) else v)
+    return pa.Table.from_pandas(df, preserve_index=False)
 
 
 # ------------------------------------------------------------------------------------------ backends
@@ -493,24 +552,40 @@ def _map_inline(fn: Callable, items: list) -> Iterator:
         yield fn(item)
 
 
-def _init_pool_worker() -> None:
+def _init_pool_worker(ticks: Any) -> None:
     # One thread per worker: a policy acts on one observation at a time, and W workers share W cores
     # (Ray sets the same for tasks of one CPU). Set before torch is first imported in this process.
     os.environ["OMP_NUM_THREADS"] = "1"
     os.environ["MKL_NUM_THREADS"] = "1"
+    _STATE.ticks = ticks
+
+
+def _drain(ticks: Any) -> int:
+    n = 0
+    while True:
+        try:
+            n += ticks.get_nowait()
+        except queue.Empty:
+            return n
 
 
 @contextmanager
 def _local_pool(workers: int) -> Iterator[Mapper]:
     # forkserver: a fresh interpreter per worker, never a fork of a process that may hold libsumo.
     ctx = get_context("forkserver")
-    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_init_pool_worker) as pool:
+    ticks = ctx.Queue()
+    with ProcessPoolExecutor(
+        max_workers=workers, mp_context=ctx, initializer=_init_pool_worker, initargs=(ticks,)
+    ) as pool:
 
         def map_(fn: Callable, items: list) -> Iterator:
             pending = {pool.submit(fn, item) for item in items}
             try:
                 while pending:
-                    done, pending = wait(pending, return_when=FIRST_COMPLETED)
+                    done, pending = wait(pending, timeout=0.25, return_when=FIRST_COMPLETED)
+                    n = _drain(ticks)
+                    if n:
+                        yield _Tick(n)
                     for f in done:
                         yield f.result()
             except BrokenProcessPool:
@@ -569,6 +644,7 @@ def _backend(config: EvalConfig) -> Iterator[Mapper]:
             yield _map_inline
         finally:
             _STATE.close()  # one libsumo per process: leave none open in the caller's process
+            _STATE.on_episode = None
 
 
 # ------------------------------------------------------------------------------------------ results
@@ -576,10 +652,12 @@ def _backend(config: EvalConfig) -> Iterator[Mapper]:
 
 def load_episodes(out_dir: Path | str, *, include_errors: bool = False) -> pd.DataFrame:
     """Every episode row of a results folder, one per key (an ok row beats a failed try), sorted by key."""
-    parts = sorted((Path(out_dir) / PARTS_DIR).glob("part-*.parquet"))
-    if not parts:
+    folder = Path(out_dir) / PARTS_DIR
+    tables = [pq.read_table(p) for p in sorted(folder.glob("part-*.parquet"))]
+    tables += [t for t in map(_read_journal, sorted(folder.glob("journal-*.jsonl"))) if t is not None]
+    if not tables:
         return pd.DataFrame(columns=[*KEY, "status"])
-    df = pa.concat_tables([pq.read_table(p) for p in parts], promote_options="default").to_pandas()
+    df = pa.concat_tables(tables, promote_options="permissive").to_pandas()
     df["_ok"] = df["status"] == "ok"
     df = df.sort_values([*KEY, "_ok"]).drop_duplicates(list(KEY), keep="last").drop(columns="_ok")
     if not include_errors:
@@ -711,13 +789,26 @@ def _evaluate(config, out_dir, specs, manifest, map_: Mapper, on_progress, t_sta
     ran = failed = 0
     km = 0.0
     first_error = None
+    shown = [0]  # episodes the progress callback has been told of
+
+    def show(n: int) -> None:
+        if on_progress is not None and n > 0:
+            shown[0] += n
+            on_progress(n, total)
+
+    if map_ is _map_inline:  # tasks run here: count each episode as it ends
+        _STATE.on_episode = lambda: show(1)
     for result in map_(_run_task, tasks):
+        if isinstance(result, _Tick):  # episodes a pool worker has finished
+            show(result.episodes)
+            continue
         ran += result.episodes
         failed += result.failed
         km += result.km
         first_error = first_error or result.first_error
-        if on_progress is not None:
-            on_progress(result.episodes, total)
+        if not result.reported:  # Ray tasks report when they end
+            show(result.episodes)
+    show(ran - shown[0])  # ticks still queued when the last task returned
 
     episodes = load_episodes(out_dir)
     if len(episodes):

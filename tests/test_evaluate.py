@@ -8,6 +8,7 @@ import this module to have them registered.
 
 from __future__ import annotations
 
+import os
 import shutil
 from pathlib import Path
 
@@ -45,6 +46,26 @@ class HardBrake(Policy):
 
     def _load_weights(self, directory: Path) -> None:
         pass
+
+
+@register_policy
+class CrashingBrake(HardBrake):
+    """:class:`HardBrake` whose worker process dies in its ``crash_at``-th episode while the file
+    ``config["marker"]`` exists (the file is removed first, so that a rerun goes through)."""
+
+    algo = "test-crashing-brake"
+    crash_at = 3
+    episodes = 0
+
+    def seed(self, seed: int) -> None:
+        CrashingBrake.episodes += 1
+
+    def _act(self, obs: np.ndarray, deterministic: bool) -> np.ndarray:
+        marker = Path(self.config["marker"])
+        if CrashingBrake.episodes == self.crash_at and marker.exists():
+            marker.unlink()
+            os._exit(3)
+        return super()._act(obs, deterministic)
 
 
 @register_policy
@@ -170,25 +191,42 @@ def test_two_workers_give_the_same_episodes(
 def test_an_interrupted_run_resumes(
     nets: Path, policies: dict[str, Path], reference: pd.DataFrame, tmp_path: Path
 ) -> None:
-    config = _config(nets, [policies["replay"], policies["brake"]], batch_size=1)
+    config = _config(nets, [policies["replay"], policies["brake"]])  # tasks of 8 episodes: 4 egos x 2
     out = tmp_path / "resumed"
     done = []
 
     def interrupt(n: int, total: int) -> None:
         done.append(n)
-        if len(done) == 3:
+        if len(done) == 7:  # the Human task's 4 episodes, then 3 of the first policy task
             raise KeyboardInterrupt
 
     with pytest.raises(KeyboardInterrupt):
         evaluate(config, out, on_progress=interrupt)
     first = len(load_episodes(out))
-    assert 0 < first < 3 * EGOS
+    assert done == [1] * 7 and first == 7, "every finished episode is on disk, none of the task's others"
     result = evaluate(config, out)
     assert result.skipped == first and result.ran == 3 * EGOS - first
     pd.testing.assert_frame_equal(_stable(result.episodes), _stable(reference))
     # and nothing is left to do
     again = evaluate(config, out)
     assert again.ran == 0 and again.skipped == 3 * EGOS
+
+
+def test_a_crashed_worker_loses_only_its_episode(nets: Path, tmp_path: Path) -> None:
+    marker = tmp_path / "crash-armed"
+    marker.touch()
+    crash = CrashingBrake({"marker": str(marker)}, _identity(), ActionSpec()).save(tmp_path / "crash")
+    config = _config(nets, [crash], egos_per_recording=8, workers=2)  # one task of 8 episodes
+    out = tmp_path / "crashed"
+    with pytest.raises(EvaluationError, match="worker process died"):
+        evaluate(config, out)
+    assert not marker.exists()
+    saved = load_episodes(out)
+    assert (saved["policy"] == "crash").sum() == CrashingBrake.crash_at - 1
+    result = evaluate(config, out)  # the rerun skips what was saved and finishes the rest
+    assert result.ran == 8 - (CrashingBrake.crash_at - 1) + (8 - (saved["policy"] == HUMAN).sum())
+    clean = evaluate(config, tmp_path / "clean")  # marker gone: an uninterrupted run
+    pd.testing.assert_frame_equal(_stable(result.episodes), _stable(clean.episodes))
 
 
 def test_resume_refuses_other_settings(nets: Path, policies: dict[str, Path], tmp_path: Path) -> None:
