@@ -8,8 +8,9 @@ Prints:
   >= 20x faster than traci);
 - bare SUMO stepping of the same vehicles from the routes file, no moveToXY (the floor; target: replay
   within 2x of it);
-- environment steps per second with a random policy on a dense recording, one process and SubprocVecEnv over
-  2 workers (targets: >= 1,000 steps/s, >= 1.6x that with 2 workers), and reset time;
+- environment steps per second with a random policy on a dense recording, one process and over 2 workers
+  with hdsumo's SumoVecEnv and SB3's SubprocVecEnv (targets: >= 1,000 steps/s, >= 1.6x that with 2
+  workers), and reset time;
 - peak memory of one environment process on the full-size recording (target <= 500 MB).
 """
 
@@ -59,37 +60,45 @@ def _make_env(root: str, name: str):
     return make
 
 
-def env_steps_per_second(scenario: Scenario, steps: int, workers: int) -> tuple[float, float]:
-    """(steps/s, mean reset ms) with uniform random actions."""
-    root, name = str(scenario.folder.parent), scenario.folder.name
-    rng = np.random.default_rng(0)
-    if workers == 1:
-        env = _make_env(root, name)()
-        env.reset(seed=0)
-        t_reset, resets, done_steps = 0.0, 0, 0
-        t0 = time.perf_counter()
-        while done_steps < steps:
-            _, _, term, trunc, _ = env.step(rng.uniform(-0.2, 0.2, 2).astype(np.float32))
-            done_steps += 1
-            if term or trunc:
-                r0 = time.perf_counter()
-                env.reset()
-                t_reset += time.perf_counter() - r0
-                resets += 1
-        elapsed = time.perf_counter() - t0
-        env.close()
-        return done_steps / elapsed, 1000 * t_reset / max(resets, 1)
-    from stable_baselines3.common.vec_env import SubprocVecEnv
+def env_steps_per_second(scenario: Scenario, steps: int, workers: int, vec: str) -> float:
+    """Steps/s with uniform random actions, through an SB3 vector env: ``vec`` is
+    ``"dummy"`` (in this process), ``"subproc"`` (SB3's SubprocVecEnv) or ``"sumo"`` (hdsumo's SumoVecEnv:
+    env 0 in this process). Resets happen inside (auto-reset), as in training."""
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
-    vec = SubprocVecEnv([_make_env(root, name)] * workers, start_method="forkserver")
-    vec.seed(0)
-    vec.reset()
+    from hdsumo.vec_env import SumoVecEnv
+
+    root, name = str(scenario.folder.parent), scenario.folder.name
+    fns = [_make_env(root, name)] * workers
+    if vec == "dummy":
+        venv = DummyVecEnv(fns)
+    elif vec == "subproc":
+        venv = SubprocVecEnv(fns, start_method="forkserver")
+    else:
+        venv = SumoVecEnv(fns)
+    rng = np.random.default_rng(0)
+    venv.seed(0)
+    venv.reset()
+    for _ in range(100):  # warm-up: first scenario load, first episodes
+        venv.step(rng.uniform(-0.2, 0.2, (workers, 2)).astype(np.float32))
     t0 = time.perf_counter()
     for _ in range(steps // workers):
-        vec.step(rng.uniform(-0.2, 0.2, (workers, 2)).astype(np.float32))
+        venv.step(rng.uniform(-0.2, 0.2, (workers, 2)).astype(np.float32))
     elapsed = time.perf_counter() - t0
-    vec.close()
-    return (steps // workers) * workers / elapsed, float("nan")
+    venv.close()
+    return (steps // workers) * workers / elapsed
+
+
+def reset_ms(scenario: Scenario, resets: int = 200) -> float:
+    """Mean wall time of a reset (a jump to another ego's first frame) [ms]."""
+    env = _make_env(str(scenario.folder.parent), scenario.folder.name)()
+    env.reset(seed=0)
+    t0 = time.perf_counter()
+    for _ in range(resets):
+        env.reset()
+    elapsed = time.perf_counter() - t0
+    env.close()
+    return 1000 * elapsed / resets
 
 
 def peak_memory_mb(scenario: Scenario, steps: int) -> float:
@@ -138,12 +147,14 @@ def main() -> None:
         f"traci {tra:.2f} s "
         f"({frames / fps / tra:.0f}x); libsumo is {tra / lib:.1f}x faster"
     )
-    one, reset_ms = env_steps_per_second(dense, args.env_steps, 1)
-    two, _ = env_steps_per_second(dense, args.env_steps, 2)
+    one = env_steps_per_second(dense, args.env_steps, 1, "dummy")
+    sub = env_steps_per_second(dense, args.env_steps, 2, "subproc")
+    two = env_steps_per_second(dense, args.env_steps, 2, "sumo")
     print(
         f"env on dense, random policy, frames_per_action=5: 1 process {one:.0f} steps/s "
-        f"(reset {reset_ms:.1f} ms); "
-        f"2 workers {two:.0f} steps/s = {two / one:.2f}x"
+        f"(reset {reset_ms(dense):.1f} ms); 2 workers: hdsumo SumoVecEnv {two:.0f} steps/s = "
+        f"{two / one:.2f}x, "
+        f"SB3 SubprocVecEnv {sub:.0f} steps/s = {sub / one:.2f}x"
     )
     print(f"peak memory of one env process on the typical recording: {peak_memory_mb(typical, 2000):.0f} MB")
 

@@ -569,6 +569,25 @@ def _drain(ticks: Any) -> int:
             return n
 
 
+def _affinity(item: Any) -> str:
+    """The recording a work item reads (tasks and preparation items), '' when there is none."""
+    if isinstance(item, _Task):
+        return item.recording
+    return str(item[0]) if isinstance(item, tuple) and item else ""
+
+
+def _next(todo: dict[str, list], after: str | None, busy: set[str]) -> str | None:
+    """Which recording's work a worker that just finished ``after`` takes next: more of the same (it has
+    the recording loaded), else the recording with the most work left that no other worker is on (loading
+    a recording costs a worker about half a second), else the one with the most work left."""
+    if not todo:
+        return None
+    if after in todo:
+        return after
+    free = [k for k in todo if k not in busy]
+    return max(free or list(todo), key=lambda k: len(todo[k]))
+
+
 @contextmanager
 def _local_pool(workers: int) -> Iterator[Mapper]:
     # forkserver: a fresh interpreter per worker, never a fork of a process that may hold libsumo.
@@ -579,21 +598,39 @@ def _local_pool(workers: int) -> Iterator[Mapper]:
     ) as pool:
 
         def map_(fn: Callable, items: list) -> Iterator:
-            pending = {pool.submit(fn, item) for item in items}
+            # At most one task per worker in flight, so that the worker that finished a task is the one
+            # that takes the next: it gets another of the same recording while there is one (see _next).
+            todo: dict[str, list] = {}
+            for item in items:
+                todo.setdefault(_affinity(item), []).append(item)
+            running: dict[Any, str] = {}
+
+            def submit(after: str | None) -> None:
+                key = _next(todo, after, set(running.values()))
+                if key is not None:
+                    running[pool.submit(fn, todo[key].pop(0))] = key
+                    if not todo[key]:
+                        del todo[key]
+
+            for _ in range(workers):
+                submit(None)
             try:
-                while pending:
-                    done, pending = wait(pending, timeout=0.25, return_when=FIRST_COMPLETED)
+                while running:
+                    done, _ = wait(running, timeout=0.25, return_when=FIRST_COMPLETED)
                     n = _drain(ticks)
                     if n:
                         yield _Tick(n)
                     for f in done:
-                        yield f.result()
+                        key = running.pop(f)
+                        result = f.result()
+                        submit(key)
+                        yield result
             except BrokenProcessPool:
                 raise EvaluationError(
                     "a worker process died (finished episodes are saved: rerun the same command to resume)"
                 ) from None
             finally:
-                for f in pending:
+                for f in running:
                     f.cancel()
 
         yield map_

@@ -309,3 +309,13 @@ def test_several_egos_at_once(nets: Path, policies: dict[str, Path], tmp_path: P
     eps = result.episodes[result.episodes["policy"] == "replay"]
     assert result.failed == 0 and len(eps) == EGOS
     assert (eps["steps"] > 0).all() and np.isfinite(eps["speed_mean"]).all()
+
+
+def test_a_worker_keeps_to_its_recording() -> None:
+    from hdsumo.evaluate import _next
+
+    todo = {"track_01": [1, 2], "track_02": [3], "track_03": [4, 5, 6]}
+    assert _next(todo, "track_01", busy={"track_03"}) == "track_01"  # more of what it has loaded
+    assert _next(todo, "track_09", busy={"track_03"}) == "track_01"  # the largest one nobody is on
+    assert _next(todo, None, busy=set(todo)) == "track_03"  # everything taken: the most work left
+    assert _next({}, "track_01", busy=set()) is None
