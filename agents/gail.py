@@ -51,8 +51,7 @@ PPO_FILE = "ppo.zip"
 @dataclass(frozen=True)
 class GAILConfig:
     timesteps: int = 300_000  # environment decisions (0.2 s each), all workers together
-    # environment workers (1: in this process). On 2 cores, 2 workers and the learner oversubscribe:
-    # 1 worker measured 418 env steps/s, 2 workers 291 (benchmarks/bench_train.py).
+    # environment workers (the first in this process, see hdsumo.vec_env.SumoVecEnv)
     n_envs: int = 1
     hidden: tuple[int, ...] = (128, 128)  # PPO actor and critic
     activation: str = "tanh"
@@ -222,6 +221,9 @@ class GAILTrainer(Trainer):
     config_class = GAILConfig
     budget_field = "timesteps"
     policy_class = GAILPolicy
+    # PPO acts on one observation per step beside SUMO: a second torch thread only waits for a core that
+    # SUMO holds (a 128-unit layer measured 40 us on one thread, 4 ms on two with the other core busy).
+    threads = 1
 
     def __init__(self, config: GAILConfig, data, logger, seed: int = 0) -> None:
         super().__init__(config, data, logger, seed)

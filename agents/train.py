@@ -61,7 +61,7 @@ class TrainConfig:
     frames_per_action: int = 5  # [frames] decision interval, as the env's
     seed: int = 0
     val_episodes: int = 10  # closed-loop episodes on the held-out recordings (0: none)
-    threads: int = 2  # torch intra-op threads (the target machine has 2 cores)
+    threads: int | None = None  # torch intra-op threads; None: the learner's own (Trainer.threads)
 
     def __post_init__(self) -> None:
         for name in ("train_recordings", "val_recordings"):
@@ -71,7 +71,7 @@ class TrainConfig:
         if overlap := set(self.train_recordings) & set(self.val_recordings):
             raise ValueError(f"validation recordings {sorted(overlap)} are also training recordings")
         ActionSpec(self.action_type)  # validates the name
-        if self.frames_per_action < 1 or self.val_episodes < 0 or self.threads < 1:
+        if self.frames_per_action < 1 or self.val_episodes < 0 or (self.threads or 1) < 1:
             raise ValueError("frames_per_action and threads must be >= 1, val_episodes >= 0")
 
 
@@ -105,6 +105,7 @@ class Trainer(ABC):
         policy_class: the :class:`TorchPolicy` it trains.
         budget_field: the config field with the total budget (``epochs`` or ``timesteps``).
         action_types: the env action variants the algorithm trains for.
+        threads: torch intra-op threads it trains with by default.
         progress: budget spent so far (epochs or environment steps).
     """
 
@@ -113,6 +114,7 @@ class Trainer(ABC):
     policy_class: ClassVar[type[TorchPolicy]]
     budget_field: ClassVar[str] = "epochs"
     action_types: ClassVar[tuple[str, ...]] = ("continuous", "discrete")
+    threads: ClassVar[int] = 2  # minibatches of hundreds of pairs: both cores of the target machine help
 
     def __init__(self, config: Any, data: TrainingData, logger: RunLogger, seed: int = 0) -> None:
         if data.action_spec.action_type not in self.action_types:
@@ -237,13 +239,15 @@ class OfflineTrainer(Trainer):
             t0 = time.perf_counter()
             self.policy.net.train()
             totals: dict[str, float] = {}
+            counts: dict[str, int] = {}  # samples per loss: not every loss comes every step (gan: g_loss)
             for idx in minibatches(n, batch, self.rng):
                 for k, v in self.update(self.obs[idx], self.target[idx]).items():
                     totals[k] = totals.get(k, 0.0) + v * len(idx)
+                    counts[k] = counts.get(k, 0) + len(idx)
             self.policy.net.eval()
             self.progress += 1
             seconds = time.perf_counter() - t0
-            metrics = {f"train/{k}": v / n for k, v in totals.items()}
+            metrics = {f"train/{k}": v / counts[k] for k, v in totals.items()}
             metrics["time/samples_per_s"] = n / seconds
             if self.val is not None:
                 with torch.no_grad():
@@ -394,7 +398,7 @@ def run_training(
         raise FileExistsError(f"{out} already holds a run: pass --resume, or choose another --out")
     trainer_cls = get_trainer(cfg.algo)
     algo_cfg = make_config(trainer_cls.config_class, algo_fields | algo_overrides)
-    torch.set_num_threads(cfg.threads)
+    torch.set_num_threads(cfg.threads or trainer_cls.threads)
 
     t0 = time.perf_counter()
     status(f"building expert data from recordings {_spec(cfg.train_recordings)} ...")

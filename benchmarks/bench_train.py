@@ -32,7 +32,6 @@ def main() -> None:
     parser.add_argument("--skip-offline", action="store_true")
     parser.add_argument("--algos", default="bc,mdn-bc,gan", help="offline learners to time, comma-separated")
     args = parser.parse_args()
-    torch.set_num_threads(2)
     ids = parse_recording_spec(args.recordings)
     t0 = time.perf_counter()
     ds = load_expert_data(ids, root=args.root)
@@ -44,6 +43,7 @@ def main() -> None:
         print(f"{'algo':>8} {'epochs':>7} {'samples/s':>10} {'train s':>8} {'+ data s':>9}")
         for algo in args.algos.split(","):
             cls = get_trainer(algo)
+            torch.set_num_threads(cls.threads)  # as `hdsumo train` does
             config = cls.config_class(**({} if args.epochs is None else {"epochs": args.epochs}))
             trainer = cls(config, data, RunLogger(), seed=0)
             t0 = time.perf_counter()
@@ -54,6 +54,7 @@ def main() -> None:
     print(f"{'gail':>8} {'workers':>7} {'steps/s':>10} {'wall s':>8} {'outside env':>12}")
     for n_envs in (1, 2):
         cls = get_trainer("gail")
+        torch.set_num_threads(cls.threads)
         metrics: dict[str, float] = {}
         logger = RunLogger(listener=lambda step, m, into=metrics: into.update(m))
         trainer = cls(cls.config_class(timesteps=args.gail_timesteps, n_envs=n_envs), data, logger, seed=0)
