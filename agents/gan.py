@@ -4,8 +4,17 @@ Both train on the expert pairs only (no environment): D tells expert actions fro
 same states, G learns to fool it. Two variants:
 
 - ``"gan"``: non-saturating GAN (Goodfellow et al. 2014), binary cross-entropy on D's logits.
-- ``"wgan-gp"``: Wasserstein critic with gradient penalty (Gulrajani et al. 2017), ``n_critic`` critic
-  steps per generator step; steadier on these low-dimensional actions.
+- ``"wgan-gp"``: Wasserstein critic with gradient penalty (Gulrajani et al. 2017): a critic with no output
+  activation and LayerNorm (no batch norm: the penalty is per sample), loss E[D(s, G(s, z))] - E[D(s, a)]
+  + lambda (||grad_a D(s, a_hat)|| - 1)^2 at random interpolates a_hat of the expert and the generated
+  action for the same s; ``n_critic`` = 5 critic steps per generator step, generator loss
+  -E[D(s, G(s, z))], Adam betas (0, 0.9). The logged ``w_dist`` (E[D(s, a)] - E[D(s, G(s, z))]) is the
+  critic's estimate of the Wasserstein distance: it rises while the critic learns, then shrinks as G
+  catches up.
+
+Both variants train the discriminator ten times faster than the generator (``disc_lr``, two time scales as
+in Heusel et al. 2017): at equal rates the critic lags, and G runs away along its stale gradient (measured:
+the generated actions leave the expert's range and the critic dies, ``d_loss`` stuck at lambda).
 
 Both networks see actions standardised with the expert's statistics: recorded accelerations are small
 (std about 0.05 in ``acc / max_acc`` units), and unscaled the two action inputs are drowned by the 46
@@ -16,6 +25,7 @@ Action variants: continuous; discrete by snapping the generated acceleration to 
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -24,7 +34,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from hdsumo.agents.common import TorchPolicy, mlp, register_policy
+from hdsumo.agents.common import ACTIVATIONS, TorchPolicy, mlp, register_policy
 from hdsumo.agents.train import OfflineTrainer, register_trainer
 
 VARIANTS = ("gan", "wgan-gp")
@@ -33,6 +43,7 @@ VARIANTS = ("gan", "wgan-gp")
 @dataclass(frozen=True)
 class GANConfig:
     epochs: int = 10  # passes over the expert pairs (an epoch costs about 4 BC epochs: two networks)
+    # one critic step per minibatch, a generator step every n_critic-th: wgan-gp takes 5x fewer G steps
     variant: str = "gan"  # "gan" | "wgan-gp"
     noise_dim: int = 8  # dimension of z
     hidden: tuple[int, ...] = (256, 256)  # generator
@@ -40,7 +51,7 @@ class GANConfig:
     activation: str = "relu"
     lr: float = 1e-4  # generator
     disc_lr: float = 1e-3  # a faster critic: a lagging one lets G run away along its gradient
-    betas: tuple[float, float] = (0.5, 0.9)  # Adam's, as in the WGAN-GP paper
+    betas: tuple[float, ...] = ()  # Adam's (both networks); (): (0.0, 0.9) for wgan-gp, (0.5, 0.9) for gan
     batch_size: int = 256
     n_critic: int = 0  # discriminator steps per generator step; 0: 5 for wgan-gp, 1 for gan
     gp_weight: float = 10.0  # lambda of the gradient penalty (wgan-gp)
@@ -51,7 +62,12 @@ class GANConfig:
             raise ValueError(f"variant must be one of {VARIANTS}, got {self.variant!r}")
         object.__setattr__(self, "hidden", tuple(int(h) for h in self.hidden))
         object.__setattr__(self, "disc_hidden", tuple(int(h) for h in self.disc_hidden))
-        object.__setattr__(self, "betas", tuple(float(b) for b in self.betas))
+        betas = tuple(float(b) for b in self.betas) or (
+            (0.0, 0.9) if self.variant == "wgan-gp" else (0.5, 0.9)
+        )
+        if len(betas) != 2 or not all(0.0 <= b < 1.0 for b in betas):
+            raise ValueError(f"betas must be two numbers in [0, 1), got {self.betas!r}")
+        object.__setattr__(self, "betas", betas)
         if self.n_critic == 0:
             object.__setattr__(self, "n_critic", 5 if self.variant == "wgan-gp" else 1)
         if self.noise_dim < 1 or self.n_critic < 1 or self.gp_weight < 0:
@@ -88,6 +104,30 @@ class GANPolicy(TorchPolicy):
         return self.action_spec.to_env(y * self.action_spec.scale)
 
 
+def discriminator(in_dim: int, hidden: Sequence[int], activation: str, layer_norm: bool) -> nn.Sequential:
+    """D(s, a) on the concatenated pair -> one logit (gan) or critic value (wgan-gp), no output activation.
+
+    ``layer_norm`` puts a LayerNorm before each hidden activation: the WGAN-GP critic's normalisation (its
+    penalty is per sample, which batch norm would break); without it the network is :func:`mlp`'s.
+    """
+    if not layer_norm:
+        return mlp(in_dim, hidden, 1, activation)
+    if activation not in ACTIVATIONS:
+        raise ValueError(f"activation must be one of {sorted(ACTIVATIONS)}, got {activation!r}")
+    layers: list[nn.Module] = []
+    for width in hidden:
+        layers += [nn.Linear(in_dim, int(width)), nn.LayerNorm(int(width)), ACTIVATIONS[activation]()]
+        in_dim = int(width)
+    return nn.Sequential(*layers, nn.Linear(in_dim, 1))
+
+
+def _bce(d_real: torch.Tensor, d_fake: torch.Tensor) -> torch.Tensor:
+    """The GAN discriminator's loss on its logits: expert pairs labelled 1, generated ones 0."""
+    return F.binary_cross_entropy_with_logits(
+        d_real, torch.ones_like(d_real)
+    ) + F.binary_cross_entropy_with_logits(d_fake, torch.zeros_like(d_fake))
+
+
 @register_trainer
 class GANTrainer(OfflineTrainer):
     algo = "gan"
@@ -96,10 +136,15 @@ class GANTrainer(OfflineTrainer):
 
     def __init__(self, config: GANConfig, data, logger, seed: int = 0) -> None:
         super().__init__(config, data, logger, seed)
-        self.discriminator = mlp(self.obs.shape[1] + 2, config.disc_hidden, 1, config.activation)
+        self.discriminator = discriminator(
+            self.obs.shape[1] + 2,
+            config.disc_hidden,
+            config.activation,
+            layer_norm=config.variant == "wgan-gp",
+        )
         self.optimizer = torch.optim.Adam(self.policy.net.parameters(), lr=config.lr, betas=config.betas)
         self.disc_optimizer = torch.optim.Adam(
-            self.discriminator.parameters(), lr=config.lr, betas=config.betas
+            self.discriminator.parameters(), lr=config.disc_lr, betas=config.betas
         )
         self._batches = 0
 
@@ -144,23 +189,34 @@ class GANTrainer(OfflineTrainer):
         (grad,) = torch.autograd.grad(self._d(obs, a_hat).sum(), a_hat, create_graph=True)
         return ((grad.norm(dim=1) - 1.0) ** 2).mean()
 
+    def _critic_loss(
+        self, obs: torch.Tensor, real: torch.Tensor, fake: torch.Tensor
+    ) -> tuple[torch.Tensor, dict[str, float]]:
+        """The discriminator's loss on (s, expert) against (s, generated) pairs, and what to log."""
+        d_real, d_fake = self._d(obs, real), self._d(obs, fake)
+        if self.config.variant == "wgan-gp":
+            w_dist = d_real.mean() - d_fake.mean()  # the critic's estimate of the Wasserstein-1 distance
+            gp = self._gradient_penalty(obs, real, fake)
+            loss = self.config.gp_weight * gp - w_dist
+            return loss, {"d_loss": loss.item(), "w_dist": w_dist.item(), "gp": gp.item()}
+        loss = _bce(d_real, d_fake)
+        return loss, {"d_loss": loss.item()}
+
     def update(self, obs: torch.Tensor, target: torch.Tensor) -> dict[str, float]:
+        """One critic step on this minibatch; every ``n_critic``-th call, a generator step too."""
         c = self.config
         with torch.no_grad():
             fake = self._fake(obs)
-        d_real, d_fake = self._d(obs, target), self._d(obs, fake)
-        if c.variant == "wgan-gp":
-            d_loss = d_fake.mean() - d_real.mean() + c.gp_weight * self._gradient_penalty(obs, target, fake)
-        else:
-            d_loss = F.binary_cross_entropy_with_logits(
-                d_real, torch.ones_like(d_real)
-            ) + F.binary_cross_entropy_with_logits(d_fake, torch.zeros_like(d_fake))
+        d_loss, metrics = self._critic_loss(obs, target, fake)
         self.step(self.disc_optimizer, d_loss, self.discriminator.parameters())
-        metrics = {"d_loss": d_loss.item()}
 
         self._batches += 1
         if self._batches % c.n_critic == 0:
-            d_gen = self._d(obs, self._fake(obs))
+            self.discriminator.requires_grad_(False)  # gradients flow through D to G, not into D
+            try:
+                d_gen = self._d(obs, self._fake(obs))
+            finally:
+                self.discriminator.requires_grad_(True)
             if c.variant == "wgan-gp":
                 g_loss = -d_gen.mean()
             else:
@@ -168,3 +224,17 @@ class GANTrainer(OfflineTrainer):
             self.step(self.optimizer, g_loss, self.policy.net.parameters())
             metrics["g_loss"] = g_loss.item()
         return metrics
+
+    def losses(self, obs: torch.Tensor, target: torch.Tensor) -> dict[str, float]:
+        """Held-out: the discriminator's loss terms (GP left out: it needs gradients), and the mean absolute
+        error of G(s, 0) in continuous action units (``acc / max_acc``)."""
+        noise = torch.Generator().manual_seed(self.seed)  # the same z every epoch; training's RNG untouched
+        z = torch.randn(len(obs), self.config.noise_dim, generator=noise)
+        d_real, d_fake = self._d(obs, target), self._d(obs, self.policy.generate(obs, z))
+        if self.config.variant == "wgan-gp":
+            out = {"w_dist": float(d_real.mean() - d_fake.mean())}
+        else:
+            out = {"d_loss": float(_bce(d_real, d_fake))}
+        mode = self.policy.generate(obs, torch.zeros(len(obs), self.config.noise_dim))
+        std = torch.tensor(self.policy.config["action_std"], dtype=mode.dtype)
+        return out | {"action_mae": float(((mode - target).abs() * std).mean())}

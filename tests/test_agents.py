@@ -149,6 +149,15 @@ def test_bc_and_mdn_fit_held_out_better_than_constant(expert_300s: ExpertDataset
     assert mdn.validate(held)["nll"] < nll_const - 0.3
 
 
+def _pairs(obs: np.ndarray, actions: np.ndarray) -> ExpertDataset:
+    """Synthetic expert pairs: one episode of one vehicle, normalised with their own statistics."""
+    n, zeros = len(obs), np.zeros(len(obs))
+    return ExpertDataset(
+        obs, actions, zeros == 0, zeros.astype(np.int16), np.arange(n, dtype=np.int32),
+        zeros.astype(np.int32), obs.mean(0), obs.std(0),
+    )  # fmt: skip
+
+
 def test_mdn_captures_bimodal_actions_that_bc_averages() -> None:
     # one state feature decides nothing; half the experts steer left, half right (a lane change either way)
     rng = np.random.default_rng(0)
@@ -158,11 +167,7 @@ def test_mdn_captures_bimodal_actions_that_bc_averages() -> None:
     actions = np.stack([rng.normal(0, 0.1, n), side * 0.9 + rng.normal(0, 0.05, n)], axis=1).astype(
         np.float32
     )
-    zeros = np.zeros(n)
-    ds = ExpertDataset(
-        obs, actions, zeros == 0, zeros.astype(np.int16), np.arange(n, dtype=np.int32),
-        zeros.astype(np.int32), obs.mean(0), obs.std(0),
-    )  # fmt: skip
+    ds = _pairs(obs, actions)
     bc = _trainer("bc", _data(ds), epochs=15, batch_size=256, hidden=(64,))
     bc.fit(lambda: None)
     mdn = _trainer("mdn-bc", _data(ds), epochs=15, batch_size=256, hidden=(64,))
@@ -174,6 +179,40 @@ def test_mdn_captures_bimodal_actions_that_bc_averages() -> None:
     assert np.abs(lat_bc).mean() < 0.35  # the average of -0.9 and +0.9
     assert np.abs(np.abs(lat_mode) - 0.9).mean() < 0.2  # one of the two modes, never in between
     assert 0.3 < (lat_sample > 0).mean() < 0.7 and np.abs(np.abs(lat_sample) - 0.9).mean() < 0.25
+
+
+def test_wgan_gp_generator_approaches_the_expert() -> None:
+    # a smooth action of three of the 46 features plus a little noise; the rest is distraction
+    rng = np.random.default_rng(0)
+
+    def pairs(n: int) -> tuple[np.ndarray, np.ndarray]:
+        obs = rng.normal(size=(n, 46)).astype(np.float32)
+        lon = 0.5 * np.tanh(obs[:, 0] + 0.5 * obs[:, 1]) + rng.normal(0, 0.02, n)
+        lat = 0.3 * np.sin(obs[:, 2]) + rng.normal(0, 0.02, n)
+        return obs, (np.stack([lon, lat], axis=1) * ActionSpec().scale).astype(np.float32)
+
+    train, (test_obs, test_acc) = _pairs(*pairs(3000)), pairs(1000)
+    logged: list[dict[str, float]] = []
+    cls = get_trainer("gan")
+    config = cls.config_class(
+        variant="wgan-gp", epochs=50, hidden=(64, 64), disc_hidden=(64, 64), batch_size=128, lr=1e-3,
+        disc_lr=3e-3,
+    )  # fmt: skip
+    trainer = cls(config, _data(train), RunLogger(listener=lambda _, m: logged.append(m)), seed=0)
+    # the critic learns faster than the generator (two time scales): with equal rates G outruns it
+    assert [o.param_groups[0]["lr"] for o in (trainer.optimizer, trainer.disc_optimizer)] == [1e-3, 3e-3]
+    trainer.fit(lambda: None)  # about 230 generator steps, 5 critic steps each
+
+    expert = test_acc / ActionSpec().scale
+    mae = np.abs(trainer.policy.act(test_obs) - expert).mean()
+    baseline = np.abs(train.actions.mean(axis=0) / ActionSpec().scale - expert).mean()
+    assert mae < 0.6 * baseline, (mae, baseline)  # measured 0.33-0.44 over six seeds
+    # the critic's Wasserstein estimate rises while it learns, then shrinks as the generator catches up
+    w = np.array([m["train/w_dist"] for m in logged])
+    assert w.max() > 0.5 and w[-10:].mean() < 0.5 * w.max(), w.round(3)
+    assert max(m["train/gp"] for m in logged[5:]) < 0.2  # the critic stays near 1-Lipschitz
+    samples = trainer.policy.act(test_obs, deterministic=False)  # z ~ N(0, I): near the expert too
+    assert np.abs(samples - expert).mean() < 0.8 * baseline
 
 
 def _discriminator_probs(trainer, ds: ExpertDataset, actions: np.ndarray) -> float:
