@@ -104,6 +104,7 @@ class _Loaded:
     rows_of: dict[int, np.ndarray]  # vehicle id -> its trajectory rows, by frame
     max_speed: dict[int, float]  # vehicle id -> its fastest recorded speed [m/s]
     max_length: float  # [m] of the longest vehicle
+    replay: Replay | None = None  # its replay engine, made at its first episode
 
 
 @dataclass
@@ -377,12 +378,13 @@ class HighDEnv(gym.Env):
         ):
             if self._replay is not None:
                 self._replay.close()
-            # The episode records collisions itself; SUMO's warnings (emergency braking of handed-over
-            # vehicles, its own collision notes) would only flood the console of a batch evaluation.
-            self._replay = Replay(
-                loaded.scenario, directions=(direction,), exclude=ego_ids, sumo_args=["--no-warnings", "true"]
-            )
+            if loaded.replay is None:  # kept per scenario: switching back only restarts SUMO
+                # The episode records collisions itself; SUMO's warnings (emergency braking of handed-over
+                # vehicles, its own collision notes) would only flood the console of a batch evaluation.
+                loaded.replay = Replay(loaded.scenario, sumo_args=["--no-warnings", "true"])
+            self._replay = loaded.replay
             self._replay.start(frame)
+            self._replay.jump(frame, directions=(direction,), exclude=ego_ids)
             self._current = name
         else:
             vehicle = self._replay.sim.api.vehicle

@@ -21,7 +21,8 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
-from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv
+from stable_baselines3.common.env_util import is_wrapped
+from stable_baselines3.common.vec_env import SubprocVecEnv, VecEnv
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvIndices, VecEnvObs, VecEnvStepReturn
 
 
@@ -41,26 +42,24 @@ class SumoVecEnv(VecEnv):
         self.remote = (
             SubprocVecEnv(list(env_fns[1:]), start_method=start_method) if len(env_fns) > 1 else None
         )
-        self.local = DummyVecEnv([env_fns[0]])
-        super().__init__(len(env_fns), self.local.observation_space, self.local.action_space)
-
-    def _parts(self, indices: VecEnvIndices) -> tuple[list[int], list[int]]:
-        """Split vector indices into the local one ([0] or []) and worker indices (0-based in the workers)."""
-        chosen = list(self._get_indices(indices))
-        return [0] if 0 in chosen else [], [i - 1 for i in chosen if i > 0]
+        self.env = env_fns[0]()
+        super().__init__(len(env_fns), self.env.observation_space, self.env.action_space)
+        self._actions: np.ndarray | None = None
 
     def reset(self) -> VecEnvObs:
-        self.local._seeds, self.local._options = self._seeds[:1], self._options[:1]
-        obs = [self.local.reset()]
-        infos = list(self.local.reset_infos)
-        if self.remote is not None:
-            self.remote._seeds, self.remote._options = self._seeds[1:], self._options[1:]
-            obs.append(self.remote.reset())
-            infos += list(self.remote.reset_infos)
-        self.reset_infos = infos
+        options = {"options": self._options[0]} if self._options[0] else {}
+        obs, info = self.env.reset(seed=self._seeds[0], **options)
+        if self.remote is None:
+            self.reset_infos = [info]
+            self._reset_seeds()
+            self._reset_options()
+            return np.asarray(obs)[None]
+        self.remote._seeds, self.remote._options = self._seeds[1:], self._options[1:]
+        r_obs = self.remote.reset()
+        self.reset_infos = [info, *self.remote.reset_infos]
         self._reset_seeds()
         self._reset_options()
-        return np.concatenate(obs)
+        return np.concatenate([np.asarray(obs)[None], r_obs])
 
     def step_async(self, actions: np.ndarray) -> None:
         self._actions = np.asarray(actions)
@@ -68,49 +67,69 @@ class SumoVecEnv(VecEnv):
             self.remote.step_async(self._actions[1:])
 
     def step_wait(self) -> VecEnvStepReturn:
-        self.local.step_async(self._actions[:1])
-        obs, rewards, dones, infos = self.local.step_wait()  # the workers step theirs meanwhile
-        self.reset_infos = list(self.local.reset_infos)
+        # Environment 0 steps here while the workers step theirs. Its info is fresh every step, so unlike
+        # DummyVecEnv's it needs no deep copy (a tenth of a step for hdsumo's info).
+        obs, reward, terminated, truncated, info = self.env.step(self._actions[0])
+        done = terminated or truncated
+        info["TimeLimit.truncated"] = truncated and not terminated
+        reset_info: dict[str, Any] = {}
+        if done:
+            info["terminal_observation"] = obs
+            obs, reset_info = self.env.reset()
+        local = (np.asarray(obs)[None], np.array([reward], dtype=np.float32), np.array([done]), [info])
         if self.remote is None:
-            return obs, rewards, dones, infos
+            self.reset_infos = [reset_info]
+            return local
         r_obs, r_rewards, r_dones, r_infos = self.remote.step_wait()
-        self.reset_infos += list(self.remote.reset_infos)
+        self.reset_infos = [reset_info, *self.remote.reset_infos]
         return (
-            np.concatenate([obs, r_obs]),
-            np.concatenate([rewards, r_rewards]),
-            np.concatenate([dones, r_dones]),
-            [*infos, *r_infos],
+            np.concatenate([local[0], r_obs]),
+            np.concatenate([local[1], r_rewards]),
+            np.concatenate([local[2], r_dones]),
+            [info, *r_infos],
         )
 
     def close(self) -> None:
-        self.local.close()
+        self.env.close()
         if self.remote is not None:
             self.remote.close()
 
-    def _gather(self, method: str, indices: VecEnvIndices, *args: Any, **kwargs: Any) -> list[Any]:
-        local, remote = self._parts(indices)
-        out: list[Any] = []
-        for part, chosen in ((self.local, local), (self.remote, remote)):
-            if chosen:
-                out += getattr(part, method)(*args, indices=chosen, **kwargs) or []
+    def _gather(self, local: Callable[[], Any], method: str, indices: VecEnvIndices, *args: Any) -> list[Any]:
+        """``local()`` for environment 0 and the workers' ``method(*args, indices=...)`` for the others."""
+        chosen = list(self._get_indices(indices))
+        out = [local()] if 0 in chosen else []
+        workers = [i - 1 for i in chosen if i > 0]
+        if workers:
+            out += getattr(self.remote, method)(*args, indices=workers) or []
         return out
 
     def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
-        return self._gather("get_attr", indices, attr_name)
+        return self._gather(lambda: self.env.get_wrapper_attr(attr_name), "get_attr", indices, attr_name)
 
     def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
-        self._gather("set_attr", indices, attr_name, value)
+        self._gather(lambda: setattr(self.env, attr_name, value), "set_attr", indices, attr_name, value)
 
     def env_method(
         self, method_name: str, *method_args: Any, indices: VecEnvIndices = None, **method_kwargs: Any
     ) -> list[Any]:
-        return self._gather("env_method", indices, method_name, *method_args, **method_kwargs)
+        chosen = list(self._get_indices(indices))
+        out = [self.env.get_wrapper_attr(method_name)(*method_args, **method_kwargs)] if 0 in chosen else []
+        workers = [i - 1 for i in chosen if i > 0]
+        if workers:
+            out += self.remote.env_method(method_name, *method_args, indices=workers, **method_kwargs)
+        return out
 
     def env_is_wrapped(self, wrapper_class: type[gym.Wrapper], indices: VecEnvIndices = None) -> list[bool]:
-        return self._gather("env_is_wrapped", indices, wrapper_class)
+        return self._gather(
+            lambda: is_wrapped(self.env, wrapper_class), "env_is_wrapped", indices, wrapper_class
+        )
 
     def has_attr(self, attr_name: str) -> bool:
-        return self.local.has_attr(attr_name)
+        try:
+            self.env.get_wrapper_attr(attr_name)
+        except AttributeError:
+            return False
+        return True
 
     def get_images(self) -> Sequence[np.ndarray | None]:
         return []
