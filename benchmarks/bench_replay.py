@@ -61,21 +61,16 @@ def _make_env(root: str, name: str):
 
 
 def env_steps_per_second(scenario: Scenario, steps: int, workers: int, vec: str) -> float:
-    """Steps/s with uniform random actions, through an SB3 vector env: ``vec`` is
-    ``"dummy"`` (in this process), ``"subproc"`` (SB3's SubprocVecEnv) or ``"sumo"`` (hdsumo's SumoVecEnv:
-    env 0 in this process). Resets happen inside (auto-reset), as in training."""
-    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+    """Steps/s with uniform random actions, through a vector env: ``vec`` is ``"sumo"`` (hdsumo's
+    SumoVecEnv; with one environment, the env stepped in this process) or ``"subproc"`` (SB3's
+    SubprocVecEnv). Resets happen inside (auto-reset), as in training."""
+    from stable_baselines3.common.vec_env import SubprocVecEnv
 
     from hdsumo.vec_env import SumoVecEnv
 
     root, name = str(scenario.folder.parent), scenario.folder.name
     fns = [_make_env(root, name)] * workers
-    if vec == "dummy":
-        venv = DummyVecEnv(fns)
-    elif vec == "subproc":
-        venv = SubprocVecEnv(fns, start_method="forkserver")
-    else:
-        venv = SumoVecEnv(fns)
+    venv = SubprocVecEnv(fns, start_method="forkserver") if vec == "subproc" else SumoVecEnv(fns)
     rng = np.random.default_rng(0)
     venv.seed(0)
     venv.reset()
@@ -125,6 +120,7 @@ def main() -> None:
         "--traci-seconds", type=float, default=60.0, help="recording seconds for the traci race"
     )
     parser.add_argument("--env-steps", type=int, default=5000)
+    parser.add_argument("--rounds", type=int, default=3, help="interleaved rounds of the env figures")
     args = parser.parse_args()
     typical = full_size_scenario(dense=False)
     dense = full_size_scenario(dense=True)
@@ -147,15 +143,19 @@ def main() -> None:
         f"traci {tra:.2f} s "
         f"({frames / fps / tra:.0f}x); libsumo is {tra / lib:.1f}x faster"
     )
-    one = env_steps_per_second(dense, args.env_steps, 1, "dummy")
-    sub = env_steps_per_second(dense, args.env_steps, 2, "subproc")
-    two = env_steps_per_second(dense, args.env_steps, 2, "sumo")
+    # Interleaved rounds, medians: this VM's speed drifts by tens of percent over minutes.
+    runs: dict[str, list[float]] = {"one": [], "sumo": [], "subproc": []}
+    for _ in range(args.rounds):
+        runs["one"].append(env_steps_per_second(dense, args.env_steps, 1, "sumo"))
+        runs["sumo"].append(env_steps_per_second(dense, args.env_steps, 2, "sumo"))
+        runs["subproc"].append(env_steps_per_second(dense, args.env_steps, 2, "subproc"))
+    one, two, sub = (float(np.median(runs[k])) for k in ("one", "sumo", "subproc"))
     print(
-        f"env on dense, random policy, frames_per_action=5: 1 process {one:.0f} steps/s "
-        f"(reset {reset_ms(dense):.1f} ms); 2 workers: hdsumo SumoVecEnv {two:.0f} steps/s = "
-        f"{two / one:.2f}x, "
-        f"SB3 SubprocVecEnv {sub:.0f} steps/s = {sub / one:.2f}x"
+        f"env on dense, random policy, frames_per_action=5, median of {args.rounds} rounds: 1 process "
+        f"{one:.0f} steps/s (reset {reset_ms(dense):.1f} ms); 2 workers: hdsumo SumoVecEnv {two:.0f} "
+        f"steps/s = {two / one:.2f}x, SB3 SubprocVecEnv {sub:.0f} steps/s = {sub / one:.2f}x"
     )
+    print("  rounds: " + "; ".join(f"{k} " + ", ".join(f"{v:.0f}" for v in vals) for k, vals in runs.items()))
     print(f"peak memory of one env process on the typical recording: {peak_memory_mb(typical, 2000):.0f} MB")
 
 

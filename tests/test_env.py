@@ -203,6 +203,13 @@ def test_sumo_vector_env_matches_separate_environments(nets) -> None:
     vec = SumoVecEnv([make, make, make])
     try:
         assert vec.get_attr("config")[2].scenarios == ("track_07",)
+        vec.reset()
+        bad = actions.copy()
+        bad[2] = np.nan  # a worker's env refuses it: raised here, naming the env, and the pipes stay in step
+        with pytest.raises(
+            RuntimeError, match=r"environment 2 \(worker process\): ValueError: action must be finite"
+        ):
+            vec.step(bad)
         assert [len(e) > 0 for e in vec.env_method("eligible_egos", "track_07")] == [True] * 3
         vec.seed(5)
         trace = [vec.reset()]
