@@ -30,7 +30,7 @@ import queue
 import sys
 import time
 import zlib
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Callable, Collection, Iterable, Iterator
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from contextlib import contextmanager
@@ -186,6 +186,7 @@ class _TaskResult:
     km: float
     first_error: str | None = None
     reported: bool = False  # its episodes were already counted one by one (see _WorkerState.tick)
+    worker: int = field(default_factory=os.getpid)  # the process that ran it
 
 
 @dataclass(frozen=True)
@@ -255,15 +256,16 @@ def _env(scenario_root: str, env_kwargs: str, egos_at_once: int = 1):
     return _STATE.env
 
 
-def _prepare_recording(args: tuple[int, str, str | None, str]) -> tuple[str, list[int]]:
+def _prepare_recording(args: tuple[int, str, str | None, str]) -> tuple[str, list[int], int]:
     """Convert a recording if needed and list its eligible egos (no SUMO started), with the environment
-    of the first policy group, which then keeps the scenario loaded for its episodes."""
+    of the first policy group, which then keeps the scenario loaded for its episodes. Returns the
+    recording's name, its eligible egos and this worker's process id."""
     from hdsumo.converters.scenario import ensure_scenarios
 
     rid, root, highd_dir, env_kwargs = args
     ensure_scenarios([rid], highd_dir, root)
     name = recording_name(rid)
-    return name, [int(e) for e in _env(root, env_kwargs).eligible_egos(name)]
+    return name, [int(e) for e in _env(root, env_kwargs).eligible_egos(name)], os.getpid()
 
 
 def _drive(env: Any, policy: Any, recording: str, ego: int, seed: int, deterministic: bool):
@@ -573,19 +575,30 @@ def _affinity(item: Any) -> str:
     """The recording a work item reads (tasks and preparation items), '' when there is none."""
     if isinstance(item, _Task):
         return item.recording
-    return str(item[0]) if isinstance(item, tuple) and item else ""
+    return recording_name(item[0]) if isinstance(item, tuple) and item else ""
 
 
-def _next(todo: dict[str, list], after: str | None, busy: set[str]) -> str | None:
+def _worker_of(result: Any) -> int | None:
+    """The process id a work item's result came from (tasks and preparations say it)."""
+    if isinstance(result, _TaskResult):
+        return result.worker
+    return result[2] if isinstance(result, tuple) and len(result) == 3 else None
+
+
+def _next(
+    todo: dict[str, list], after: str | None, busy: set[str], loaded: Collection[str] = ()
+) -> str | None:
     """Which recording's work a worker that just finished ``after`` takes next: more of the same (it has
-    the recording loaded), else the recording with the most work left that no other worker is on (loading
-    a recording costs a worker about half a second), else the one with the most work left."""
+    the recording loaded), else one it has loaded before that no other worker is on, else the recording
+    with the most work left that no other worker is on (loading a recording costs a worker about half a
+    second), else the one with the most work left."""
     if not todo:
         return None
     if after in todo:
         return after
     free = [k for k in todo if k not in busy]
-    return max(free or list(todo), key=lambda k: len(todo[k]))
+    known = [k for k in free if k in loaded]
+    return max(known or free or list(todo), key=lambda k: len(todo[k]))
 
 
 @contextmanager
@@ -596,6 +609,7 @@ def _local_pool(workers: int) -> Iterator[Mapper]:
     with ProcessPoolExecutor(
         max_workers=workers, mp_context=ctx, initializer=_init_pool_worker, initargs=(ticks,)
     ) as pool:
+        loaded: dict[int | None, set[str]] = {}  # worker process -> recordings it has worked on
 
         def map_(fn: Callable, items: list) -> Iterator:
             # At most one task per worker in flight, so that the worker that finished a task is the one
@@ -605,8 +619,8 @@ def _local_pool(workers: int) -> Iterator[Mapper]:
                 todo.setdefault(_affinity(item), []).append(item)
             running: dict[Any, str] = {}
 
-            def submit(after: str | None) -> None:
-                key = _next(todo, after, set(running.values()))
+            def submit(after: str | None, worker: int | None = None) -> None:
+                key = _next(todo, after, set(running.values()), loaded.get(worker, ()))
                 if key is not None:
                     running[pool.submit(fn, todo[key].pop(0))] = key
                     if not todo[key]:
@@ -623,7 +637,9 @@ def _local_pool(workers: int) -> Iterator[Mapper]:
                     for f in done:
                         key = running.pop(f)
                         result = f.result()
-                        submit(key)
+                        worker = _worker_of(result)
+                        loaded.setdefault(worker, set()).add(key)
+                        submit(key, worker)
                         yield result
             except BrokenProcessPool:
                 raise EvaluationError(
@@ -785,7 +801,7 @@ def _evaluate(config, out_dir, specs, manifest, map_: Mapper, on_progress, t_sta
     first_group = _env_key(specs[0], config) if specs else "{}"
     prep = [(r, config.scenario_root, config.highd_dir, first_group) for r in config.recordings]
     egos: dict[str, list[int]] = {}
-    for name, eligible in map_(_prepare_recording, prep):
+    for name, eligible, _ in map_(_prepare_recording, prep):
         egos[name] = select_egos(np.array(eligible), config.egos_per_recording, config.seed, name)
         if name in manifest["egos"] and manifest["egos"][name] != egos[name]:
             raise EvaluationError(f"{out_dir}: the egos of {name} differ from the earlier run's")

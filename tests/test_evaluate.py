@@ -318,4 +318,5 @@ def test_a_worker_keeps_to_its_recording() -> None:
     assert _next(todo, "track_01", busy={"track_03"}) == "track_01"  # more of what it has loaded
     assert _next(todo, "track_09", busy={"track_03"}) == "track_01"  # the largest one nobody is on
     assert _next(todo, None, busy=set(todo)) == "track_03"  # everything taken: the most work left
+    assert _next(todo, "track_09", busy={"track_03"}, loaded={"track_02"}) == "track_02"  # loaded before
     assert _next({}, "track_01", busy=set()) is None
