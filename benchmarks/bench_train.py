@@ -1,13 +1,13 @@
 """Training throughput and wall time of the drivers at their default sizes.
 
     python benchmarks/bench_train.py [--recordings 1-15] [--epochs N] [--gail-timesteps N] [--skip-offline]
-                                     [--algos bc,mdn-bc,gan] [--root DIR]
+                                     [--algos bc,mdn-bc,gan] [--root DIR] [--threads T]
 
 Offline learners (bc, mdn-bc, gan): dataset building seconds, then samples/s and wall time of ``--epochs``
 epochs (default: each algorithm's default budget) on the given built-in recordings. GAIL: env steps/s on 1
 and 2 workers and the share of the PPO loop's time spent outside environment stepping, over
-``--gail-timesteps`` decisions. Targets: mdn-bc's default training on 15 recordings <= 5 min on 2 cores,
-dataset building included; GAIL's time outside env stepping <= 30 %.
+``--gail-timesteps`` decisions (0: skip GAIL). Targets: mdn-bc's default training on 15 recordings <= 5 min
+on 2 cores, dataset building included; GAIL's time outside env stepping <= 30 %.
 """
 
 from __future__ import annotations
@@ -31,6 +31,7 @@ def main() -> None:
     parser.add_argument("--gail-timesteps", type=int, default=8192)
     parser.add_argument("--skip-offline", action="store_true")
     parser.add_argument("--algos", default="bc,mdn-bc,gan", help="offline learners to time, comma-separated")
+    parser.add_argument("--threads", type=int, default=None, help="torch threads (default: the learner's)")
     args = parser.parse_args()
     ids = parse_recording_spec(args.recordings)
     t0 = time.perf_counter()
@@ -43,7 +44,7 @@ def main() -> None:
         print(f"{'algo':>8} {'epochs':>7} {'samples/s':>10} {'train s':>8} {'+ data s':>9}")
         for algo in args.algos.split(","):
             cls = get_trainer(algo)
-            torch.set_num_threads(cls.threads)  # as `hdsumo train` does
+            torch.set_num_threads(args.threads or cls.threads)  # as `hdsumo train` does
             config = cls.config_class(**({} if args.epochs is None else {"epochs": args.epochs}))
             trainer = cls(config, data, RunLogger(), seed=0)
             t0 = time.perf_counter()
@@ -52,9 +53,9 @@ def main() -> None:
             print(f"{algo:>8} {config.epochs:>7} {len(ds) * config.epochs / wall:>10.0f} {wall:>8.1f} "
                   f"{wall + build:>9.1f}")  # fmt: skip
     print(f"{'gail':>8} {'workers':>7} {'steps/s':>10} {'wall s':>8} {'outside env':>12}")
-    for n_envs in (1, 2):
+    for n_envs in (1, 2) if args.gail_timesteps else ():
         cls = get_trainer("gail")
-        torch.set_num_threads(cls.threads)
+        torch.set_num_threads(args.threads or cls.threads)
         metrics: dict[str, float] = {}
         logger = RunLogger(listener=lambda step, m, into=metrics: into.update(m))
         trainer = cls(cls.config_class(timesteps=args.gail_timesteps, n_envs=n_envs), data, logger, seed=0)
