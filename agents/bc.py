@@ -61,12 +61,6 @@ class BCTrainer(OfflineTrainer):
     config_class = BCConfig
     policy_class = BCPolicy
 
-    def __init__(self, config: BCConfig, data, logger, seed: int = 0) -> None:
-        super().__init__(config, data, logger, seed)
-        self.optimizer = torch.optim.Adam(
-            self.policy.net.parameters(), lr=config.lr, weight_decay=config.weight_decay
-        )
-
     def targets(self, acc: np.ndarray) -> np.ndarray:
         if self.data.action_spec.action_type == "discrete":
             return self.data.action_spec.to_env(acc)  # (M,) grid indices

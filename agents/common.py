@@ -173,12 +173,17 @@ POLICIES: dict[str, type[Policy]] = {}
 """``--algo`` name -> Policy class, filled by :func:`register_policy`."""
 
 
+def add_to_registry(registry: dict[str, Any], cls: Any, kind: str) -> Any:
+    """Put ``cls`` into ``registry`` under its ``algo`` name, refusing an empty or taken one; returns it."""
+    if not cls.algo or cls.algo in registry:
+        raise ValueError(f"{kind} algo name {cls.algo!r} is empty or registered twice")
+    registry[cls.algo] = cls
+    return cls
+
+
 def register_policy(cls: type[Policy]) -> type[Policy]:
     """Class decorator adding a policy to :data:`POLICIES` under its ``algo`` name (refusing duplicates)."""
-    if not cls.algo or cls.algo in POLICIES:
-        raise ValueError(f"policy algo name {cls.algo!r} is empty or registered twice")
-    POLICIES[cls.algo] = cls
-    return cls
+    return add_to_registry(POLICIES, cls, "policy")
 
 
 def load_policy(directory: Path | str) -> Policy:

@@ -142,11 +142,14 @@ class GANTrainer(OfflineTrainer):
             config.activation,
             layer_norm=config.variant == "wgan-gp",
         )
-        self.optimizer = torch.optim.Adam(self.policy.net.parameters(), lr=config.lr, betas=config.betas)
         self.disc_optimizer = torch.optim.Adam(
             self.discriminator.parameters(), lr=config.disc_lr, betas=config.betas
         )
         self._batches = 0
+
+    def make_optimizer(self) -> torch.optim.Optimizer:
+        c = self.config  # the generator's: no weight decay, the variant's betas
+        return torch.optim.Adam(self.policy.net.parameters(), lr=c.lr, betas=c.betas)
 
     def policy_config(self) -> dict[str, Any]:
         y = super().targets(self.data.train.actions)

@@ -119,12 +119,6 @@ class MDNTrainer(OfflineTrainer):
     config_class = MDNConfig
     policy_class = MDNPolicy
 
-    def __init__(self, config: MDNConfig, data, logger, seed: int = 0) -> None:
-        super().__init__(config, data, logger, seed)
-        self.optimizer = torch.optim.Adam(
-            self.policy.net.parameters(), lr=config.lr, weight_decay=config.weight_decay
-        )
-
     def update(self, obs: torch.Tensor, target: torch.Tensor) -> dict[str, float]:
         loss = mixture_nll(*self.policy.mixture(obs), target).mean()
         self.step(self.optimizer, loss, self.policy.net.parameters())

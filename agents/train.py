@@ -33,6 +33,7 @@ from hdsumo.agents.common import (
     Normaliser,
     RunLogger,
     TorchPolicy,
+    add_to_registry,
     load_expert_data,
     load_torch,
     minibatches,
@@ -174,10 +175,7 @@ TRAINERS: dict[str, type[Trainer]] = {}
 
 def register_trainer(cls: type[Trainer]) -> type[Trainer]:
     """Class decorator adding a trainer to :data:`TRAINERS` under its ``algo`` name (refusing duplicates)."""
-    if not cls.algo or cls.algo in TRAINERS:
-        raise ValueError(f"trainer algo name {cls.algo!r} is empty or registered twice")
-    TRAINERS[cls.algo] = cls
-    return cls
+    return add_to_registry(TRAINERS, cls, "trainer")
 
 
 def get_trainer(algo: str) -> type[Trainer]:
@@ -203,8 +201,9 @@ class OfflineTrainer(Trainer):
     """Epoch loop over the expert pairs, shared by bc, mdn-bc and gan.
 
     Subclasses implement :meth:`update` (one minibatch step) and may change :meth:`targets` (what the
-    network fits, default the continuous action ``clip(acc / scale, -1, 1)``) and :meth:`losses` (held-out
-    losses logged each epoch). The config needs ``epochs`` and ``batch_size``.
+    network fits, default the continuous action ``clip(acc / scale, -1, 1)``), :meth:`losses` (held-out
+    losses logged each epoch) and :meth:`make_optimizer` (the policy network's, ``self.optimizer``). The
+    config needs ``epochs`` and ``batch_size``.
     """
 
     budget_field = "epochs"
@@ -212,6 +211,7 @@ class OfflineTrainer(Trainer):
     def __init__(self, config: Any, data: TrainingData, logger: RunLogger, seed: int = 0) -> None:
         super().__init__(config, data, logger, seed)
         self.rng = np.random.default_rng(seed)
+        self.optimizer = self.make_optimizer()
         self.obs = torch.from_numpy(data.normaliser(data.train.obs))
         self.target = torch.from_numpy(self.targets(data.train.actions))
         self.val = None
@@ -220,6 +220,11 @@ class OfflineTrainer(Trainer):
                 torch.from_numpy(data.normaliser(data.val.obs)),
                 torch.from_numpy(self.targets(data.val.actions)),
             )
+
+    def make_optimizer(self) -> torch.optim.Optimizer:
+        """The policy network's optimiser: Adam at ``config.lr`` with ``config.weight_decay``."""
+        c = self.config
+        return torch.optim.Adam(self.policy.net.parameters(), lr=c.lr, weight_decay=c.weight_decay)
 
     def targets(self, acc: np.ndarray) -> np.ndarray:
         """Expert accelerations (M, 2) [m/s^2] -> the network's targets, default (M, 2) in [-1, 1]."""
