@@ -256,16 +256,22 @@ def _env(scenario_root: str, env_kwargs: str, egos_at_once: int = 1):
     return _STATE.env
 
 
-def _prepare_recording(args: tuple[int, str, str | None, str]) -> tuple[str, list[int], int]:
+@dataclass(frozen=True)
+class _Prepared:
+    recording: str
+    eligible: list[int]  # its eligible egos
+    worker: int = field(default_factory=os.getpid)  # the process that loaded it
+
+
+def _prepare_recording(args: tuple[int, str, str | None, str]) -> _Prepared:
     """Convert a recording if needed and list its eligible egos (no SUMO started), with the environment
-    of the first policy group, which then keeps the scenario loaded for its episodes. Returns the
-    recording's name, its eligible egos and this worker's process id."""
+    of the first policy group, which then keeps the scenario loaded for its episodes."""
     from hdsumo.converters.scenario import ensure_scenarios
 
     rid, root, highd_dir, env_kwargs = args
     ensure_scenarios([rid], highd_dir, root)
     name = recording_name(rid)
-    return name, [int(e) for e in _env(root, env_kwargs).eligible_egos(name)], os.getpid()
+    return _Prepared(name, [int(e) for e in _env(root, env_kwargs).eligible_egos(name)])
 
 
 def _drive(env: Any, policy: Any, recording: str, ego: int, seed: int, deterministic: bool):
@@ -578,13 +584,6 @@ def _affinity(item: Any) -> str:
     return recording_name(item[0]) if isinstance(item, tuple) and item else ""
 
 
-def _worker_of(result: Any) -> int | None:
-    """The process id a work item's result came from (tasks and preparations say it)."""
-    if isinstance(result, _TaskResult):
-        return result.worker
-    return result[2] if isinstance(result, tuple) and len(result) == 3 else None
-
-
 def _next(
     todo: dict[str, list], after: str | None, busy: set[str], loaded: Collection[str] = ()
 ) -> str | None:
@@ -637,7 +636,7 @@ def _local_pool(workers: int) -> Iterator[Mapper]:
                     for f in done:
                         key = running.pop(f)
                         result = f.result()
-                        worker = _worker_of(result)
+                        worker = getattr(result, "worker", None)  # tasks and preparations say it
                         loaded.setdefault(worker, set()).add(key)
                         submit(key, worker)
                         yield result
@@ -801,8 +800,9 @@ def _evaluate(config, out_dir, specs, manifest, map_: Mapper, on_progress, t_sta
     first_group = _env_key(specs[0], config) if specs else "{}"
     prep = [(r, config.scenario_root, config.highd_dir, first_group) for r in config.recordings]
     egos: dict[str, list[int]] = {}
-    for name, eligible, _ in map_(_prepare_recording, prep):
-        egos[name] = select_egos(np.array(eligible), config.egos_per_recording, config.seed, name)
+    for prepared in map_(_prepare_recording, prep):
+        name = prepared.recording
+        egos[name] = select_egos(np.array(prepared.eligible), config.egos_per_recording, config.seed, name)
         if name in manifest["egos"] and manifest["egos"][name] != egos[name]:
             raise EvaluationError(f"{out_dir}: the egos of {name} differ from the earlier run's")
         manifest["egos"][name] = egos[name]
