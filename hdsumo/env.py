@@ -136,8 +136,13 @@ class _Ego:
             )
         )
 
+    @property
+    def psi(self) -> float:
+        """Heading relative to the road [rad]: it follows the velocity (straight ahead when stopped)."""
+        return math.atan2(self.v_lat, max(self.v_lon, 1e-6))
+
     def as_others(self) -> _Others:
-        psi = float(np.arctan2(self.v_lat, max(self.v_lon, 1e-6)))
+        psi = self.psi
         return _Others.of(
             *(
                 np.array([v])
@@ -424,7 +429,7 @@ class HighDEnv(gym.Env):
 
     def _ego_pose(self, e: _Ego) -> tuple[float, float, float]:
         """An ego's SUMO front bumper (x, y) [m] and angle [deg]; its heading follows its velocity."""
-        return e.road.pose_to_sumo(e.s, e.d, math.atan2(e.v_lat, max(e.v_lon, 1e-6)), e.length)
+        return e.road.pose_to_sumo(e.s, e.d, e.psi, e.length)
 
     def _place(self, e: _Ego) -> None:
         x, y, angle = self._ego_pose(e)
@@ -516,7 +521,8 @@ class HighDEnv(gym.Env):
         c = self.config
         # Cheap bound first: only boxes whose axis-aligned hulls in the road frame overlap need the exact
         # test (the circumscribed circles would also pass every car alongside in the next lane).
-        psi = math.atan2(e.v_lat, max(e.v_lon, 1e-6))
+        psi = e.psi
+        # the ego's hull as _half_extents computes it, in scalar math: this runs every frame
         c_e, s_e = abs(math.cos(psi)), abs(math.sin(psi))
         reach_s, reach_d = (e.length * c_e + e.width * s_e) / 2, (e.length * s_e + e.width * c_e) / 2
         t = others.table
