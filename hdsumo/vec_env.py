@@ -147,16 +147,18 @@ class SumoVecEnv(VecEnv):
             self._conns[i].send((cmd, d))
         return self._recv(workers)
 
+    def _here_and_workers(self, here: Callable[[], Any]) -> list[Any]:
+        """``here()`` for environment 0, then every worker's answer to the command already sent to it."""
+        try:
+            mine = here()
+        finally:
+            answers = self._recv(range(len(self._conns)))  # read even if env 0 failed: pipes stay in step
+        return [mine, *answers]
+
     def reset(self) -> VecEnvObs:
         for i, conn in enumerate(self._conns):
             conn.send(("reset", (self._seeds[i + 1], self._options[i + 1])))
-        workers = range(len(self._conns))
-        results: list[Any] = []
-        try:
-            results.append(_reset(self.env, self._seeds[0], self._options[0]))
-        finally:
-            answers = self._recv(workers)  # read even if environment 0 failed: the pipes stay in step
-        results += answers
+        results = self._here_and_workers(lambda: _reset(self.env, self._seeds[0], self._options[0]))
         self.reset_infos = [r[1] for r in results]
         self._reset_seeds()
         self._reset_options()
@@ -170,13 +172,7 @@ class SumoVecEnv(VecEnv):
     def step_wait(self) -> VecEnvStepReturn:
         # Environment 0 steps here while the workers step theirs. Its info is fresh every step, so unlike
         # DummyVecEnv's it needs no deep copy (a tenth of a step for hdsumo's info).
-        workers = range(len(self._conns))
-        results: list[Any] = []
-        try:
-            results.append(_step(self.env, self._actions[0]))
-        finally:
-            answers = self._recv(workers)  # read even if environment 0 failed: the pipes stay in step
-        results += answers
+        results = self._here_and_workers(lambda: _step(self.env, self._actions[0]))
         obs, rewards, dones, infos, self.reset_infos = map(list, zip(*results, strict=True))
         return np.stack(obs), np.array(rewards, dtype=np.float32), np.array(dones), infos
 
