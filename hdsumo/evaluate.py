@@ -842,11 +842,12 @@ def _evaluate(config, out_dir, specs, manifest, map_: Mapper, on_progress, t_sta
     ran = failed = 0
     km = 0.0
     first_error = None
-    shown = [0]  # episodes the progress callback has been told of
+    shown = 0  # episodes the progress callback has been told of
 
     def show(n: int) -> None:
+        nonlocal shown
         if on_progress is not None and n > 0:
-            shown[0] += n
+            shown += n
             on_progress(n, total)
 
     if map_ is _map_inline:  # tasks run here: count each episode as it ends
@@ -861,7 +862,7 @@ def _evaluate(config, out_dir, specs, manifest, map_: Mapper, on_progress, t_sta
         first_error = first_error or result.first_error
         if not result.reported:  # Ray tasks report when they end
             show(result.episodes)
-    show(ran - shown[0])  # ticks still queued when the last task returned
+    show(ran - shown)  # ticks still queued when the last task returned
 
     episodes = load_episodes(out_dir)
     if len(episodes):
