@@ -5,10 +5,12 @@ each), all at once: the actions go out to the workers first, then environment 0 
 theirs, then their results are collected. With n environments it occupies n processes, not n + 1 with the
 learner idle between steps, and the pipe's latency is spent while this process works.
 
-Between steps a worker polls its pipe for a few milliseconds before it blocks (when the workers fit on the
-machine's cores): a process that sleeps between 1-ms steps on a small VM comes back slow, its step taking
-1.45 ms instead of 1.0 ms on this project's 2-vCPU machine, which is what kept SB3's ``SubprocVecEnv`` over
-two workers below one process there (figures in ``benchmarks/README.md``).
+Commands and answers travel through shared memory (:class:`_Channel`): the receiver of a message spins on a
+shared counter for a few milliseconds before it sleeps on a pipe (when the workers fit on the machine's
+cores). Measured on this project's 2-vCPU machine (``benchmarks/README.md``): a process that sleeps between
+1-ms steps comes back slow (its step took 1.45 ms instead of 1.0 ms), which kept SB3's ``SubprocVecEnv``
+over two workers below one process; a receiver that polls its pipe instead spins through system calls,
+which slowed the other process's step by 15-40 %; spinning on memory costs the other process nothing.
 
 Same semantics as SB3's vector environments: auto-reset on done, ``info["terminal_observation"]`` and
 ``info["TimeLimit.truncated"]``, seeds and options applied at the next :meth:`reset`. An exception in a
@@ -21,13 +23,16 @@ from __future__ import annotations
 
 import multiprocessing as mp
 import os
+import pickle
 import time
 from collections.abc import Callable, Sequence
 from multiprocessing.connection import Connection
+from multiprocessing.reduction import ForkingPickler
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
+from gymnasium import spaces
 from stable_baselines3.common.env_util import is_wrapped
 from stable_baselines3.common.vec_env import VecEnv
 from stable_baselines3.common.vec_env.base_vec_env import (
@@ -37,7 +42,128 @@ from stable_baselines3.common.vec_env.base_vec_env import (
     VecEnvStepReturn,
 )
 
-SPIN_SECONDS = 0.005  # [s] a worker polls this long for its next command before it blocks
+SPIN_SECONDS = 0.005  # [s] a receiver spins this long for its next message before it sleeps
+CHANNEL_BYTES = 1 << 16  # shared buffer of one direction; a larger message goes through the pipe
+SLOT_BYTES = 1 << 14  # shared array of a step's action, and of its observation
+
+
+class _Channel:
+    """One direction of the link between this process and a worker: a message in shared memory, announced
+    by a shared counter, so that a receiver spinning on the counter gets it without a system call.
+
+    A receiver that has spun ``spin_s`` without news marks itself asleep and blocks on the pipe; the sender
+    then rings it with an empty message. The counter and the mark change under one lock, so that a message
+    cannot slip in between the receiver's last look and its sleep. A message larger than the buffer travels
+    through the pipe itself (it also wakes a sleeper). One message is in flight at a time: the link is
+    request and answer, and a sender writes again only after it has had the answer to its last message.
+
+    Args:
+        ctx: the multiprocessing context the worker is started with (the shared objects go to it).
+    """
+
+    _SEQ, _SIZE, _ASLEEP = 0, 1, 2  # slots of the shared header
+
+    def __init__(self, ctx: Any) -> None:
+        self._buf = ctx.RawArray("B", CHANNEL_BYTES)
+        self._head = ctx.RawArray("q", 3)
+        self._lock = ctx.Lock()
+        self._seen = 0  # messages taken by the receiver (each side counts only its own direction)
+
+    def send(self, conn: Connection, obj: Any) -> None:
+        data = ForkingPickler.dumps(obj)
+        big = len(data) > CHANNEL_BYTES
+        if not big:
+            memoryview(self._buf).cast("B")[: len(data)] = data
+        head = self._head
+        with self._lock:
+            head[self._SIZE] = -1 if big else len(data)
+            head[self._SEQ] += 1
+            asleep = head[self._ASLEEP]
+        if big:
+            conn.send_bytes(data)
+        elif asleep:
+            conn.send_bytes(b"")
+
+    def recv(self, conn: Connection, spin_s: float) -> Any:
+        """The next message; raises EOFError (or OSError) if the other process is gone."""
+        head, seen = self._head, self._seen
+        deadline = time.perf_counter() + spin_s
+        while head[self._SEQ] == seen and time.perf_counter() < deadline:
+            pass
+        rung = b""
+        if head[self._SEQ] == seen:
+            with self._lock:
+                asleep = head[self._SEQ] == seen
+                head[self._ASLEEP] = int(asleep)
+            if asleep:
+                try:
+                    rung = conn.recv_bytes()  # the bell (empty) or a large message itself
+                finally:
+                    with self._lock:
+                        head[self._ASLEEP] = 0
+        self._seen = seen + 1
+        size = head[self._SIZE]
+        if size >= 0:
+            return pickle.loads(memoryview(self._buf).cast("B")[:size])
+        return pickle.loads(rung or conn.recv_bytes())
+
+
+class _Link:
+    """Both directions between this process and one worker, over one pipe (see :class:`_Channel`), and two
+    shared arrays for a step's action and observation.
+
+    A step's arrays skip pickling: an ndarray took 20-40 µs to pickle between two SUMO steps (cold caches),
+    five times the rest of the message. Each side views the slots through the spaces of its own environment
+    (the same in a vector env); a space without a fixed-size array, or too large, goes in the message.
+    """
+
+    def __init__(self, ctx: Any) -> None:
+        self.here, self.there = ctx.Pipe()
+        self.down, self.up = _Channel(ctx), _Channel(ctx)  # to the worker, from the worker
+        self._slots = ctx.RawArray("B", 2 * SLOT_BYTES)
+        self.action: np.ndarray | None = None
+        self.obs: np.ndarray | None = None
+
+    def view(self, action_space: gym.Space, observation_space: gym.Space) -> None:
+        """Set :attr:`action` and :attr:`obs`, this process's views of the slots (None: not shareable)."""
+        mem = memoryview(self._slots).cast("B")
+        self.action = _slot(mem[:SLOT_BYTES], action_space)
+        self.obs = _slot(mem[SLOT_BYTES:], observation_space)
+
+    @staticmethod
+    def put(slot: np.ndarray | None, value: Any) -> Any:
+        """Write ``value`` into ``slot`` and return None for the message if it is an array of the slot's
+        shape and dtype; else return ``value`` itself (sent as it is, to meet the same checks as ever)."""
+        if (
+            slot is None
+            or not isinstance(value, np.ndarray | np.generic)
+            or value.shape != slot.shape
+            or value.dtype != slot.dtype
+        ):
+            return value
+        slot[...] = value
+        return None
+
+    @staticmethod
+    def take(slot: np.ndarray | None, sent: Any) -> Any:
+        """What :meth:`put` sent: a copy of the slot if the message carries None."""
+        if sent is not None or slot is None:
+            return sent
+        return slot.copy() if slot.ndim else slot[()]
+
+
+def _slot(mem: memoryview, space: gym.Space) -> np.ndarray | None:
+    """An array of ``space``'s shape and dtype over ``mem``, if its values are fixed-size arrays that fit."""
+    if isinstance(space, spaces.Discrete):
+        shape, dtype = (), np.dtype(np.int64)
+    elif isinstance(space, spaces.Box):
+        shape, dtype = space.shape, space.dtype
+    else:
+        return None
+    size = int(np.prod(shape)) * dtype.itemsize
+    if size > len(mem):
+        return None
+    return np.frombuffer(mem[:size], dtype=dtype).reshape(shape)
 
 
 def _step(env: gym.Env, action: Any) -> tuple[Any, float, bool, dict, dict]:
@@ -56,11 +182,18 @@ def _reset(env: gym.Env, seed: int | None, options: dict | None) -> tuple[Any, d
     return env.reset(seed=seed, **({"options": options} if options else {}))
 
 
-def _worker(conn: Connection, parent: Connection, make: CloudpickleWrapper, spin_s: float) -> None:
-    parent.close()
+def _worker(link: _Link, make: CloudpickleWrapper, spin_s: float) -> None:
+    link.here.close()
+    conn = link.there
     env = make.var()
+    link.view(env.action_space, env.observation_space)
+
+    def step(sent: Any) -> tuple[Any, float, bool, dict, dict]:
+        obs, *rest = _step(env, link.take(link.action, sent))
+        return (link.put(link.obs, obs), *rest)
+
     commands: dict[str, Callable[[Any], Any]] = {
-        "step": lambda a: _step(env, a),
+        "step": step,
         "reset": lambda d: _reset(env, *d),
         "get_attr": env.get_wrapper_attr,
         "set_attr": lambda d: setattr(env, *d),
@@ -69,17 +202,14 @@ def _worker(conn: Connection, parent: Connection, make: CloudpickleWrapper, spin
     }
     try:
         while True:
-            deadline = time.perf_counter() + spin_s
-            while spin_s and not conn.poll(0) and time.perf_counter() < deadline:
-                pass
-            cmd, data = conn.recv()
+            cmd, data = link.down.recv(conn, spin_s)
             if cmd == "close":
                 break
             try:
-                conn.send(("ok", commands[cmd](data)))
+                link.up.send(conn, ("ok", commands[cmd](data)))
             except Exception as e:  # noqa: BLE001 - reported to the parent, which raises it
-                conn.send(("error", f"{type(e).__name__}: {e}"))
-    except (EOFError, KeyboardInterrupt):
+                link.up.send(conn, ("error", f"{type(e).__name__}: {e}"))
+    except (EOFError, OSError, KeyboardInterrupt):
         pass
     finally:
         env.close()
@@ -93,8 +223,9 @@ class SumoVecEnv(VecEnv):
         env_fns: functions that build the environments (picklable for the workers).
         start_method: multiprocessing start method of the workers (``forkserver`` keeps the parent's
             libsumo, torch threads and open files out of them).
-        spin_s: how long a worker polls for its next command before blocking [s]; default
-            :data:`SPIN_SECONDS` when every environment has a core of its own, else 0.
+        spin_s: how long a receiver (a worker waiting for its next command, this process for an answer)
+            spins before it sleeps [s]; default :data:`SPIN_SECONDS` when every environment has a core of
+            its own, else 0.
     """
 
     def __init__(
@@ -109,33 +240,36 @@ class SumoVecEnv(VecEnv):
             spin_s = SPIN_SECONDS if len(env_fns) <= (os.cpu_count() or 1) else 0.0
         # Workers first: a worker must not inherit a SUMO that this process has started.
         ctx = mp.get_context(start_method)
-        self._conns: list[Connection] = []
+        self._links: list[_Link] = []
         self._procs: list[Any] = []
         for fn in env_fns[1:]:
-            here, there = ctx.Pipe()
-            proc = ctx.Process(
-                target=_worker, args=(there, here, CloudpickleWrapper(fn), spin_s), daemon=True
-            )
+            link = _Link(ctx)
+            proc = ctx.Process(target=_worker, args=(link, CloudpickleWrapper(fn), spin_s), daemon=True)
             proc.start()
-            there.close()
-            self._conns.append(here)
+            link.there.close()
+            self._links.append(link)
             self._procs.append(proc)
         self._spin_s = spin_s
         self.env = env_fns[0]()
+        for link in self._links:
+            link.view(self.env.action_space, self.env.observation_space)
         super().__init__(len(env_fns), self.env.observation_space, self.env.action_space)
         self._actions: np.ndarray | None = None
         self._closed = False
 
+    def _send(self, i: int, cmd: str, data: Any) -> None:
+        """A command to worker i (which runs environment i + 1)."""
+        link = self._links[i]
+        link.down.send(link.here, (cmd, data))
+
     def _recv(self, workers: Sequence[int]) -> list[Any]:
-        """The answers of these workers (worker i runs environment i + 1), all read before any is raised."""
+        """The answers of these workers, all read before any is raised."""
         answers = []
         for i in workers:
-            deadline = time.perf_counter() + self._spin_s  # they are about done: do not sleep and wake
-            while self._spin_s and not self._conns[i].poll(0) and time.perf_counter() < deadline:
-                pass
-            try:
-                answers.append(self._conns[i].recv())
-            except EOFError:
+            link = self._links[i]
+            try:  # they are about done: spin rather than sleep and wake
+                answers.append(link.up.recv(link.here, self._spin_s))
+            except (EOFError, OSError):
                 answers.append(("error", "its worker process died"))
         for i, (status, payload) in zip(workers, answers, strict=True):
             if status == "error":
@@ -144,7 +278,7 @@ class SumoVecEnv(VecEnv):
 
     def _ask(self, cmd: str, data: Sequence[Any], workers: Sequence[int]) -> list[Any]:
         for i, d in zip(workers, data, strict=True):
-            self._conns[i].send((cmd, d))
+            self._send(i, cmd, d)
         return self._recv(workers)
 
     def _here_and_workers(self, here: Callable[[], Any]) -> list[Any]:
@@ -152,12 +286,12 @@ class SumoVecEnv(VecEnv):
         try:
             mine = here()
         finally:
-            answers = self._recv(range(len(self._conns)))  # read even if env 0 failed: pipes stay in step
+            answers = self._recv(range(len(self._links)))  # read even if env 0 failed: links stay in step
         return [mine, *answers]
 
     def reset(self) -> VecEnvObs:
-        for i, conn in enumerate(self._conns):
-            conn.send(("reset", (self._seeds[i + 1], self._options[i + 1])))
+        for i in range(len(self._links)):
+            self._send(i, "reset", (self._seeds[i + 1], self._options[i + 1]))
         results = self._here_and_workers(lambda: _reset(self.env, self._seeds[0], self._options[0]))
         self.reset_infos = [r[1] for r in results]
         self._reset_seeds()
@@ -166,13 +300,16 @@ class SumoVecEnv(VecEnv):
 
     def step_async(self, actions: np.ndarray) -> None:
         self._actions = np.asarray(actions)
-        for i, conn in enumerate(self._conns):
-            conn.send(("step", self._actions[i + 1]))
+        for i, link in enumerate(self._links):
+            self._send(i, "step", link.put(link.action, self._actions[i + 1]))
 
     def step_wait(self) -> VecEnvStepReturn:
         # Environment 0 steps here while the workers step theirs. Its info is fresh every step, so unlike
         # DummyVecEnv's it needs no deep copy (a tenth of a step for hdsumo's info).
-        results = self._here_and_workers(lambda: _step(self.env, self._actions[0]))
+        mine, *theirs = self._here_and_workers(lambda: _step(self.env, self._actions[0]))
+        results = [mine] + [
+            (link.take(link.obs, obs), *rest) for link, (obs, *rest) in zip(self._links, theirs, strict=True)
+        ]
         obs, rewards, dones, infos, self.reset_infos = map(list, zip(*results, strict=True))
         return np.stack(obs), np.array(rewards, dtype=np.float32), np.array(dones), infos
 
@@ -180,10 +317,10 @@ class SumoVecEnv(VecEnv):
         if self._closed:
             return
         self._closed = True
-        for conn in self._conns:
+        for i in range(len(self._links)):
             try:
-                conn.send(("close", None))
-            except (BrokenPipeError, OSError):
+                self._send(i, "close", None)
+            except OSError:
                 pass  # already gone (Ctrl-C reaches the workers too)
         for proc in self._procs:
             proc.join(timeout=10)

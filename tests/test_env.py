@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import functools
-
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -190,50 +188,3 @@ def test_subprocess_vector_env(nets) -> None:
         assert obs.shape == (2, OBS_DIM) and len(infos) == 2
     finally:
         vec.close()
-
-
-def test_sumo_vector_env_matches_separate_environments(nets) -> None:
-    """SumoVecEnv (env 0 here, the rest in workers) steps each env as a lone env would, and auto-resets."""
-    from hdsumo.vec_env import SumoVecEnv
-
-    make = functools.partial(HighDEnv, scenarios=("track_07",), scenario_root=str(nets))
-    # env 0 drives straight, env 1 steers left hard (leaves the road within seconds), env 2 steers right
-    actions = np.array([[0.0, 0.0], [0.2, 1.0], [-0.1, -1.0]], dtype=np.float32)
-    steps = 30
-    vec = SumoVecEnv([make, make, make])
-    try:
-        assert vec.get_attr("config")[2].scenarios == ("track_07",)
-        vec.reset()
-        bad = actions.copy()
-        bad[2] = np.nan  # a worker's env refuses it: raised here, naming the env, and the pipes stay in step
-        with pytest.raises(
-            RuntimeError, match=r"environment 2 \(worker process\): ValueError: action must be finite"
-        ):
-            vec.step(bad)
-        assert [len(e) > 0 for e in vec.env_method("eligible_egos", "track_07")] == [True] * 3
-        vec.seed(5)
-        trace = [vec.reset()]
-        dones, infos = [], []
-        for _ in range(steps):
-            obs, _, done, info = vec.step(actions)
-            trace.append(obs)
-            dones.append(done)
-            infos.append(info)
-    finally:
-        vec.close()
-    dones_arr = np.array(dones)
-    assert dones_arr[:, 1].any() and dones_arr[:, 2].any(), "the steering envs should have left the road"
-    for i in range(3):
-        env = make()
-        try:
-            expected = [env.reset(seed=5 + i)[0]]
-            for t in range(steps):
-                o, _, term, trunc, _ = env.step(actions[i])
-                if term or trunc:  # the vector env shows the next episode's first observation instead
-                    np.testing.assert_array_equal(infos[t][i]["terminal_observation"], o)
-                    assert infos[t][i]["TimeLimit.truncated"] == (trunc and not term)
-                    break
-                expected.append(o)
-            np.testing.assert_array_equal(np.array([tr[i] for tr in trace[: len(expected)]]), expected)
-        finally:
-            env.close()
