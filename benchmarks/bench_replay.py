@@ -121,11 +121,19 @@ def main() -> None:
     )
     parser.add_argument("--env-steps", type=int, default=5000)
     parser.add_argument("--rounds", type=int, default=3, help="interleaved rounds of the env figures")
+    parser.add_argument("--env-only", action="store_true", help="only the env figures (and memory)")
     args = parser.parse_args()
     typical = full_size_scenario(dense=False)
     dense = full_size_scenario(dense=True)
     fps = 1.0 / typical.step_length
     print(f"python {sys.version.split()[0]}; scenarios {typical.folder}, {dense.folder}")
+    if not args.env_only:
+        replay_figures(typical, dense, fps, args.traci_seconds)
+    env_figures(dense, args.env_steps, args.rounds)
+    print(f"peak memory of one env process on the typical recording: {peak_memory_mb(typical, 2000):.0f} MB")
+
+
+def replay_figures(typical: Scenario, dense: Scenario, fps: float, traci_seconds: float) -> None:
     for label, sc in (("typical", typical), ("dense", dense)):
         wall, frames = replay_seconds(sc, None, "libsumo")
         floor, _ = bare_sumo_seconds(sc)
@@ -135,28 +143,33 @@ def main() -> None:
             f"= {frames / fps / wall:6.0f}x real time; bare SUMO floor {floor:6.2f} s; replay/floor "
             f"{wall / floor:4.2f}"
         )
-    n = int(args.traci_seconds * fps)
+    n = int(traci_seconds * fps)
     lib, frames = replay_seconds(typical, n, "libsumo")
     tra, _ = replay_seconds(typical, n, "traci")
     print(
-        f"first {args.traci_seconds:g} s of typical: libsumo {lib:.2f} s ({frames / fps / lib:.0f}x), "
+        f"first {traci_seconds:g} s of typical: libsumo {lib:.2f} s ({frames / fps / lib:.0f}x), "
         f"traci {tra:.2f} s "
         f"({frames / fps / tra:.0f}x); libsumo is {tra / lib:.1f}x faster"
     )
+
+
+def env_figures(dense: Scenario, steps: int, rounds: int) -> None:
     # Interleaved rounds, medians: this VM's speed drifts by tens of percent over minutes.
     runs: dict[str, list[float]] = {"one": [], "sumo": [], "subproc": []}
-    for _ in range(args.rounds):
-        runs["one"].append(env_steps_per_second(dense, args.env_steps, 1, "sumo"))
-        runs["sumo"].append(env_steps_per_second(dense, args.env_steps, 2, "sumo"))
-        runs["subproc"].append(env_steps_per_second(dense, args.env_steps, 2, "subproc"))
+    for _ in range(rounds):
+        runs["one"].append(env_steps_per_second(dense, steps, 1, "sumo"))
+        runs["sumo"].append(env_steps_per_second(dense, steps, 2, "sumo"))
+        runs["subproc"].append(env_steps_per_second(dense, steps, 2, "subproc"))
     one, two, sub = (float(np.median(runs[k])) for k in ("one", "sumo", "subproc"))
     print(
-        f"env on dense, random policy, frames_per_action=5, median of {args.rounds} rounds: 1 process "
+        f"env on dense, random policy, frames_per_action=5, median of {rounds} rounds: 1 process "
         f"{one:.0f} steps/s (reset {reset_ms(dense):.1f} ms); 2 workers: hdsumo SumoVecEnv {two:.0f} "
         f"steps/s = {two / one:.2f}x, SB3 SubprocVecEnv {sub:.0f} steps/s = {sub / one:.2f}x"
     )
     print("  rounds: " + "; ".join(f"{k} " + ", ".join(f"{v:.0f}" for v in vals) for k, vals in runs.items()))
-    print(f"peak memory of one env process on the typical recording: {peak_memory_mb(typical, 2000):.0f} MB")
+    ratios = np.array(runs["sumo"]) / np.array(runs["one"])
+    print(f"  SumoVecEnv / 1 process within each round: {', '.join(f'{r:.2f}' for r in ratios)}; "
+          f"median {np.median(ratios):.2f}")  # fmt: skip
 
 
 if __name__ == "__main__":

@@ -27,7 +27,6 @@ import pickle
 import time
 from collections.abc import Callable, Sequence
 from multiprocessing.connection import Connection
-from multiprocessing.reduction import ForkingPickler
 from typing import Any
 
 import gymnasium as gym
@@ -70,7 +69,7 @@ class _Channel:
         self._seen = 0  # messages taken by the receiver (each side counts only its own direction)
 
     def send(self, conn: Connection, obj: Any) -> None:
-        data = ForkingPickler.dumps(obj)
+        data = pickle.dumps(obj, pickle.HIGHEST_PROTOCOL)  # not ForkingPickler: 10 µs more a message
         big = len(data) > CHANNEL_BYTES
         if not big:
             memoryview(self._buf).cast("B")[: len(data)] = data
