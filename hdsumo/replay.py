@@ -30,6 +30,10 @@ IDM_TYPES = {
     "Car": dict(accel=1.5, decel=3.0, emergencyDecel=9.0, tau=1.2, minGap=2.0, delta=4),
     "Truck": dict(accel=0.8, decel=2.5, emergencyDecel=7.0, tau=1.6, minGap=2.5, delta=4),
 }
+# [m] radius of SUMO's map matching in moveToXY (its default is 100 m): a recorded front bumper lies within
+# half a lane (< 2 m) of a lane's centre line, and searching 100 m around it cost a third of moveToXY's time
+# (lanes of both carriageways and their shapes); off the road a vehicle is still placed exactly (keepRoute=2).
+MATCH_RADIUS = 5.0
 # libsumo.constants values, spelled out so that importing this module does not import libsumo.
 _VAR_SPEED, _VAR_POSITION, _VAR_ANGLE, _VAR_LANE_INDEX = 0x40, 0x42, 0x43, 0x52
 SUBSCRIBED = (_VAR_POSITION, _VAR_ANGLE, _VAR_SPEED, _VAR_LANE_INDEX)
@@ -245,7 +249,7 @@ class Replay:
         for k, (vid, sid, edge, lane, x, y, angle, speed) in enumerate(zip(ids, *columns, strict=True)):
             if vid not in self._present:
                 self._add(vid, sid, edge, lane, speed, int(rows[k]))
-            move(sid, edge, lane, x, y, angle, 2)
+            move(sid, edge, lane, x, y, angle, 2, MATCH_RADIUS)
             set_speed(sid, speed)
         self._present = now
         self.last_rows = rows
