@@ -43,6 +43,7 @@ from stable_baselines3.common.vec_env.base_vec_env import (
 
 SPIN_SECONDS = 0.005  # [s] a receiver spins this long for its next message before it sleeps
 CHANNEL_BYTES = 1 << 16  # shared buffer of one direction; a larger message goes through the pipe
+LOCK_TIMEOUT_S = 10.0  # [s] the channel's lock is held for microseconds; longer means its holder died
 SLOT_BYTES = 1 << 14  # shared array of a step's action, and of its observation
 
 
@@ -54,7 +55,8 @@ class _Channel:
     then rings it with an empty message. The counter and the mark change under one lock, so that a message
     cannot slip in between the receiver's last look and its sleep. A message larger than the buffer travels
     through the pipe itself (it also wakes a sleeper). One message is in flight at a time: the link is
-    request and answer, and a sender writes again only after it has had the answer to its last message.
+    request and answer, and a sender writes again only after it has had the answer to its last message
+    (which is also why a waking receiver may clear its mark without the lock).
 
     Args:
         ctx: the multiprocessing context the worker is started with (the shared objects go to it).
@@ -74,14 +76,22 @@ class _Channel:
         if not big:
             memoryview(self._buf).cast("B")[: len(data)] = data
         head = self._head
-        with self._lock:
+        self._acquire()
+        try:
             head[self._SIZE] = -1 if big else len(data)
             head[self._SEQ] += 1
             asleep = head[self._ASLEEP]
+        finally:
+            self._lock.release()
         if big:
             conn.send_bytes(data)
         elif asleep:
             conn.send_bytes(b"")
+
+    def _acquire(self) -> None:
+        # A process killed while it held the lock (a microsecond's window) must not hang the other one.
+        if not self._lock.acquire(timeout=LOCK_TIMEOUT_S):
+            raise EOFError("the other process died holding the channel's lock")
 
     def recv(self, conn: Connection, spin_s: float) -> Any:
         """The next message; raises EOFError (or OSError) if the other process is gone."""
@@ -89,22 +99,26 @@ class _Channel:
         deadline = time.perf_counter() + spin_s
         while head[self._SEQ] == seen and time.perf_counter() < deadline:
             pass
-        rung = b""
-        if head[self._SEQ] == seen:
-            with self._lock:
+        payload = b""
+        while head[self._SEQ] == seen:  # nothing yet: sleep on the pipe until rung
+            self._acquire()
+            try:
                 asleep = head[self._SEQ] == seen
                 head[self._ASLEEP] = int(asleep)
+            finally:
+                self._lock.release()
             if asleep:
-                try:
-                    rung = conn.recv_bytes()  # the bell (empty) or a large message itself
-                finally:
-                    with self._lock:
-                        head[self._ASLEEP] = 0
+                payload = conn.recv_bytes()  # the bell (empty) or a large message itself
+                head[self._ASLEEP] = 0  # the sender reads it only after our answer (see above)
+                if payload:
+                    break
         self._seen = seen + 1
         size = head[self._SIZE]
         if size >= 0:
             return pickle.loads(memoryview(self._buf).cast("B")[:size])
-        return pickle.loads(rung or conn.recv_bytes())
+        while not payload:  # a large message is the pipe's next non-empty one (skip a stray bell)
+            payload = conn.recv_bytes()
+        return pickle.loads(payload)
 
 
 class _Link:
