@@ -51,7 +51,7 @@ PPO_FILE = "ppo.zip"
 @dataclass(frozen=True)
 class GAILConfig:
     timesteps: int = 300_000  # environment decisions (0.2 s each), all workers together
-    # environments (the first in this process, see hdsumo.vec_env.SumoVecEnv); 2 measured 621 env steps/s
+    # environments (the first in this process, see hdsumo.vec_env.SumoVecEnv); 2 measured 557-621 env steps/s
     # and 26 % of the loop outside env stepping, 1 measured 541 and 37 % (benchmarks/bench_train.py)
     n_envs: int = 2
     hidden: tuple[int, ...] = (128, 128)  # PPO actor and critic

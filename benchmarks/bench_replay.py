@@ -1,6 +1,6 @@
 """Replay and environment throughput on full-size recordings.
 
-    python benchmarks/bench_replay.py [--traci-seconds S] [--env-steps N]
+    python benchmarks/bench_replay.py [--traci-seconds S] [--env-steps N] [--rounds R] [--env-only]
 
 Prints:
 - replay of a full-size typical recording with libsumo: wall seconds and real-time factor; the same first
@@ -10,16 +10,20 @@ Prints:
   within 2x of it);
 - environment steps per second with a random policy on a dense recording, one process and over 2 workers
   with hdsumo's SumoVecEnv and SB3's SubprocVecEnv (targets: >= 1,000 steps/s, >= 1.6x that with 2
-  workers), and reset time;
+  workers), and reset time; and two lone environments stepping at once in their own processes, free
+  running, as the machine's ceiling for any vector env (medians of interleaved rounds, and each round's
+  ratios);
 - peak memory of one environment process on the full-size recording (target <= 500 MB).
 """
 
 from __future__ import annotations
 
 import argparse
+import multiprocessing as mp
 import subprocess
 import sys
 import time
+from typing import Any
 
 import numpy as np
 
@@ -82,6 +86,40 @@ def env_steps_per_second(scenario: Scenario, steps: int, workers: int, vec: str)
     elapsed = time.perf_counter() - t0
     venv.close()
     return (steps // workers) * workers / elapsed
+
+
+def _free_running(root: str, name: str, steps: int, seed: int, barrier: Any, out: Any) -> None:
+    env = _make_env(root, name)()
+    rng = np.random.default_rng(seed)
+    env.reset(seed=seed)
+    for k in range(100 + steps):
+        if k == 100:  # warmed up: start together
+            barrier.wait()
+            t0 = time.perf_counter()
+        _, _, terminated, truncated, _ = env.step(rng.uniform(-0.2, 0.2, 2).astype(np.float32))
+        if terminated or truncated:
+            env.reset()
+    out.put(time.perf_counter() - t0)
+    env.close()
+
+
+def free_running_steps_per_second(scenario: Scenario, steps: int, processes: int) -> float:
+    """Steps/s of ``processes`` lone environments stepping at once in their own processes, with no
+    lockstep and no messages: what the machine's cores allow, the ceiling of any vector env."""
+    ctx = mp.get_context("forkserver")
+    barrier, out = ctx.Barrier(processes), ctx.Queue()
+    root, name = str(scenario.folder.parent), scenario.folder.name
+    per = steps // processes
+    procs = [
+        ctx.Process(target=_free_running, args=(root, name, per, seed, barrier, out))
+        for seed in range(processes)
+    ]
+    for p in procs:
+        p.start()
+    slowest = max(out.get() for _ in procs)
+    for p in procs:
+        p.join()
+    return per * processes / slowest
 
 
 def reset_ms(scenario: Scenario, resets: int = 200) -> float:
@@ -155,11 +193,12 @@ def replay_figures(typical: Scenario, dense: Scenario, fps: float, traci_seconds
 
 def env_figures(dense: Scenario, steps: int, rounds: int) -> None:
     # Interleaved rounds, medians: this VM's speed drifts by tens of percent over minutes.
-    runs: dict[str, list[float]] = {"one": [], "sumo": [], "subproc": []}
+    runs: dict[str, list[float]] = {"one": [], "sumo": [], "subproc": [], "free": []}
     for _ in range(rounds):
         runs["one"].append(env_steps_per_second(dense, steps, 1, "sumo"))
         runs["sumo"].append(env_steps_per_second(dense, steps, 2, "sumo"))
         runs["subproc"].append(env_steps_per_second(dense, steps, 2, "subproc"))
+        runs["free"].append(free_running_steps_per_second(dense, steps, 2))
     one, two, sub = (float(np.median(runs[k])) for k in ("one", "sumo", "subproc"))
     print(
         f"env on dense, random policy, frames_per_action=5, median of {rounds} rounds: 1 process "
@@ -167,9 +206,12 @@ def env_figures(dense: Scenario, steps: int, rounds: int) -> None:
         f"steps/s = {two / one:.2f}x, SB3 SubprocVecEnv {sub:.0f} steps/s = {sub / one:.2f}x"
     )
     print("  rounds: " + "; ".join(f"{k} " + ", ".join(f"{v:.0f}" for v in vals) for k, vals in runs.items()))
-    ratios = np.array(runs["sumo"]) / np.array(runs["one"])
-    print(f"  SumoVecEnv / 1 process within each round: {', '.join(f'{r:.2f}' for r in ratios)}; "
-          f"median {np.median(ratios):.2f}")  # fmt: skip
+    for label, key, base in (("SumoVecEnv / 1 process", "sumo", "one"),
+                             ("2 free-running processes / 1 process", "free", "one"),
+                             ("SumoVecEnv / 2 free-running processes", "sumo", "free")):  # fmt: skip
+        ratios = np.array(runs[key]) / np.array(runs[base])
+        print(f"  {label}, within each round: {', '.join(f'{r:.2f}' for r in ratios)}; "
+              f"median {np.median(ratios):.2f}")  # fmt: skip
 
 
 if __name__ == "__main__":
