@@ -180,6 +180,14 @@ def _slot(mem: memoryview, space: gym.Space) -> np.ndarray | None:
     return np.frombuffer(mem[:size], dtype=dtype).reshape(shape)
 
 
+def _usable_cores() -> int:
+    """CPUs this process may run on (a container's or taskset's share, not the machine's count)."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        return os.cpu_count() or 1
+
+
 def _step(env: gym.Env, action: Any) -> tuple[Any, float, bool, dict, dict]:
     """One SB3-style step: auto-reset on done, the final observation kept in the info."""
     obs, reward, terminated, truncated, info = env.step(action)
@@ -251,7 +259,7 @@ class SumoVecEnv(VecEnv):
         if not env_fns:
             raise ValueError("SumoVecEnv needs at least one environment function")
         if spin_s is None:
-            spin_s = SPIN_SECONDS if len(env_fns) <= (os.cpu_count() or 1) else 0.0
+            spin_s = SPIN_SECONDS if len(env_fns) <= _usable_cores() else 0.0
         # Workers first: a worker must not inherit a SUMO that this process has started.
         ctx = mp.get_context(start_method)
         self._links: list[_Link] = []
