@@ -54,7 +54,8 @@ class _Channel:
 
     A receiver that has spun ``spin_s`` without news marks itself asleep and blocks on the pipe; the sender
     then rings it with an empty message. The counter and the mark change under one lock, so that a message
-    cannot slip in between the receiver's last look and its sleep. A message larger than the buffer travels
+    cannot slip in between the receiver's last look and its sleep, and the receiver takes the lock once
+    before it reads a message, so that it sees the message's bytes on any CPU's memory order. A message larger than the buffer travels
     through the pipe itself (it also wakes a sleeper). One message is in flight at a time: the link is
     request and answer, and a sender writes again only after it has had the answer to its last message
     (which is also why a waking receiver may clear its mark without the lock).
@@ -114,7 +115,11 @@ class _Channel:
                 if payload:
                     break
         self._seen = seen + 1
-        size = head[self._SIZE]
+        self._acquire()  # pairs with the sender's release: its buffer and size are visible past this point
+        try:
+            size = head[self._SIZE]
+        finally:
+            self._lock.release()
         if size >= 0:
             return pickle.loads(memoryview(self._buf).cast("B")[:size])
         while not payload:  # a large message is the pipe's next non-empty one (skip a stray bell)
