@@ -55,10 +55,10 @@ class _Channel:
     A receiver that has spun ``spin_s`` without news marks itself asleep and blocks on the pipe; the sender
     then rings it with an empty message. The counter and the mark change under one lock, so that a message
     cannot slip in between the receiver's last look and its sleep, and the receiver takes the lock once
-    before it reads a message, so that it sees the message's bytes on any CPU's memory order. A message larger than the buffer travels
-    through the pipe itself (it also wakes a sleeper). One message is in flight at a time: the link is
-    request and answer, and a sender writes again only after it has had the answer to its last message
-    (which is also why a waking receiver may clear its mark without the lock).
+    before it reads a message, so that it sees the message's bytes on any CPU's memory order. A message
+    larger than the buffer travels through the pipe itself (it also wakes a sleeper). One message is in
+    flight at a time: the link is request and answer, and a sender writes again only after it has had the
+    answer to its last message (which is also why a waking receiver may clear its mark without the lock).
 
     Args:
         ctx: the multiprocessing context the worker is started with (the shared objects go to it).
@@ -347,7 +347,7 @@ class SumoVecEnv(VecEnv):
         for i in range(len(self._links)):
             try:
                 self._send(i, "close", None)
-            except OSError:
+            except (OSError, EOFError):
                 pass  # already gone (Ctrl-C reaches the workers too)
         for proc in self._procs:
             proc.join(timeout=10)
