@@ -140,8 +140,10 @@ def observe(snap: Snapshot, ego: np.ndarray, road: Road, config: ObservationConf
     gap_of = np.where((rel_lane != 0) & alongside, ds, np.where(ahead, ds - half, -ds - half))
     masks = slot[None] == np.arange(len(NEIGHBOURS))[:, None, None]  # (8, E, N)
     j = np.argmin(np.where(masks, dist[None], np.inf), axis=2)  # (8, E): the nearest of each slot
-    present = np.take_along_axis(masks, j[..., None], axis=2)[..., 0]
-    gap = np.take_along_axis(gap_of, j.T, axis=1).T  # (8, E)
+    # plain fancy indexing, not take_along_axis: that one's Python-level index building cost 25 µs a step
+    each_ego = np.arange(len(ego))[None, :]
+    present = masks[np.arange(len(NEIGHBOURS))[:, None], each_ego, j]
+    gap = gap_of[each_ego, j]  # (8, E)
     features = np.stack(
         [
             present,
