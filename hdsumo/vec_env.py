@@ -6,12 +6,12 @@ theirs, then their results are collected. With n environments it occupies n proc
 learner idle between steps.
 
 Commands and answers travel through shared memory (:class:`_Channel`): the receiver of a message spins on a
-shared counter for a few milliseconds before it sleeps on a pipe (when the workers fit on the machine's
-cores). Measured on this project's 2-vCPU machine (``benchmarks/README.md``): a process that sleeps between
-1-ms steps comes back slow (its step took 1.45 ms instead of 1.0 ms), which kept SB3's ``SubprocVecEnv``
-over two workers below one process; a receiver that polls its pipe instead spins through system calls,
-which slowed the other process's step by 15-40 %; spinning on memory costs the other process nothing. A
-step's action and observation skip pickling (shared arrays, :class:`_Link`).
+shared counter for a few milliseconds before it sleeps on a pipe (when the environments fit on the CPUs
+this process may use). Measured on this project's 2-vCPU machine (``benchmarks/README.md``): a process
+that sleeps between 1-ms steps comes back slow (its step took 1.45 ms instead of 1.0 ms), which kept SB3's
+``SubprocVecEnv`` over two workers below one process; a receiver that polls its pipe instead spins through
+system calls, which slowed the other process's step by 15-40 %; spinning on memory costs the other process
+nothing. A step's action and observation skip pickling (shared arrays, :class:`_Link`).
 
 Same semantics as SB3's vector environments: auto-reset on done, ``info["terminal_observation"]`` and
 ``info["TimeLimit.truncated"]``, seeds and options applied at the next :meth:`reset`. An exception in a
