@@ -72,7 +72,11 @@ class TrainConfig:
         if overlap := set(self.train_recordings) & set(self.val_recordings):
             raise ValueError(f"validation recordings {sorted(overlap)} are also training recordings")
         ActionSpec(self.action_type)  # validates the name
-        if self.frames_per_action < 1 or self.val_episodes < 0 or (self.threads or 1) < 1:
+        if (
+            self.frames_per_action < 1
+            or self.val_episodes < 0
+            or (self.threads is not None and self.threads < 1)
+        ):
             raise ValueError("frames_per_action and threads must be >= 1, val_episodes >= 0")
 
 

@@ -18,7 +18,7 @@ from hdsumo.agents.common import (
     split_by_vehicle,
 )
 from hdsumo.agents.mdn import mixture_nll, mixture_params
-from hdsumo.agents.train import TRAINERS, TrainingData, action_errors, get_trainer
+from hdsumo.agents.train import TRAINERS, TrainConfig, TrainingData, action_errors, get_trainer
 from hdsumo.dataset import ExpertDataset, build_dataset
 from hdsumo.env import EnvConfig
 
@@ -57,6 +57,12 @@ def test_registries_hold_the_five_algorithms() -> None:
     assert set(TRAINERS) == ALGOS and ALGOS <= set(POLICIES)  # other tests may register test policies
     with pytest.raises(ValueError, match="unknown algo"):
         get_trainer("dagger")
+
+
+def test_train_config_refuses_zero_threads() -> None:
+    assert TrainConfig("bc").threads is None  # None: the learner's own default
+    with pytest.raises(ValueError, match="threads must be >= 1"):
+        TrainConfig("bc", threads=0)
 
 
 def test_mixture_nll_matches_brute_force() -> None:
