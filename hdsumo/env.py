@@ -525,9 +525,9 @@ class HighDEnv(gym.Env):
         # the ego's hull as _half_extents computes it, in scalar math: this runs every frame
         c_e, s_e = abs(math.cos(psi)), abs(math.sin(psi))
         reach_s, reach_d = (e.length * c_e + e.width * s_e) / 2, (e.length * s_e + e.width * c_e) / 2
-        t = others.table
         near = np.flatnonzero(
-            (np.abs(t[:, 0] - e.s) < t[:, 7] + reach_s) & (np.abs(t[:, 1] - e.d) < t[:, 8] + reach_d)
+            (np.abs(others.s - e.s) < others.reach_s + reach_s)
+            & (np.abs(others.d - e.d) < others.reach_d + reach_d)
         )
         if len(near) == 0:
             return 0, None
