@@ -7,7 +7,8 @@ Prints:
   ``--traci-seconds`` of it with libsumo and with traci, side by side (target: libsumo >= 200x real time,
   >= 20x faster than traci);
 - bare SUMO stepping of the same vehicles from the routes file, no moveToXY (the floor; target: replay
-  within 2x of it);
+  within 2x of it), and the replay's SUMO calls alone with every argument prepared beforehand (the least any
+  replay that calls moveToXY for each vehicle each frame can cost through libsumo);
 - environment steps per second with a random policy on a dense recording, one process and over 2 workers
   with hdsumo's SumoVecEnv and SB3's SubprocVecEnv (targets: >= 1,000 steps/s, >= 1.6x that with 2
   workers), and reset time; and two lone environments stepping at once in their own processes, free
@@ -29,12 +30,15 @@ import numpy as np
 
 from benchdata import full_size_scenario
 from hdsumo.converters.scenario import Scenario
-from hdsumo.replay import Replay
+from hdsumo.replay import MATCH_RADIUS, Replay
 from hdsumo.simulation import SumoSimulation
 
 
-def replay_seconds(scenario: Scenario, frames: int | None, backend: str) -> tuple[float, int]:
-    replay = Replay(scenario, backend=backend)
+def replay_seconds(
+    scenario: Scenario, frames: int | None, backend: str, subscribe: bool = False
+) -> tuple[float, int]:
+    """Wall seconds of a replay and its frames; without subscriptions, as ``hdsumo replay`` runs it."""
+    replay = Replay(scenario, backend=backend, subscribe=subscribe)
     replay.start(1)
     t0 = time.perf_counter()
     try:
@@ -53,6 +57,47 @@ def bare_sumo_seconds(scenario: Scenario) -> tuple[float, int]:
             sim.step()
             steps += 1
         return time.perf_counter() - t0, steps
+
+
+def sumo_calls_seconds(scenario: Scenario) -> float:
+    """The replay's SUMO calls alone: each frame's removals, insertions, ``moveToXY(keepRoute=2)`` and
+    ``setSpeed`` of every vehicle and ``simulationStep``, their arguments prepared before the clock starts
+    (from the replay's own tables). A replay that places every vehicle with moveToXY each frame cannot be
+    faster than this through libsumo."""
+    replay = Replay(scenario, subscribe=False)
+    c = replay.columns
+    frames = []
+    before: set[int] = set()
+    for frame in range(1, scenario.num_frames + 1):
+        rows = replay._rows(frame)
+        ids, sids = c["id"][rows].tolist(), replay._sid[rows].tolist()
+        gone = [str(v) for v in before - set(ids)]
+        new = [
+            (v, sid, replay._edge[r], int(c["lane"][r]), float(c["speed"][r]), r)
+            for v, sid, r in zip(ids, sids, rows.tolist(), strict=True)
+            if v not in before
+        ]
+        moves = list(zip(sids, replay._edge[rows].tolist(), c["lane"][rows].tolist(), c["x"][rows].tolist(),
+                         c["y"][rows].tolist(), c["angle"][rows].tolist(), strict=True))  # fmt: skip
+        frames.append((gone, new, moves, list(zip(sids, c["speed"][rows].tolist(), strict=True))))
+        before = set(ids)
+    replay.start(1)
+    vehicle, step = replay.sim.api.vehicle, replay.sim.api.simulationStep
+    move, set_speed = vehicle.moveToXY, vehicle.setSpeed
+    t0 = time.perf_counter()
+    for gone, new, moves, speeds in frames:
+        for sid in gone:
+            replay._remove(sid)
+        for args in new:
+            replay._add(*args)
+        for sid, edge, lane, x, y, angle in moves:
+            move(sid, edge, lane, x, y, angle, 2, MATCH_RADIUS)
+        for sid, speed in speeds:
+            set_speed(sid, speed)
+        step()
+    elapsed = time.perf_counter() - t0
+    replay.close()
+    return elapsed
 
 
 def _make_env(root: str, name: str):
@@ -174,12 +219,14 @@ def main() -> None:
 def replay_figures(typical: Scenario, dense: Scenario, fps: float, traci_seconds: float) -> None:
     for label, sc in (("typical", typical), ("dense", dense)):
         wall, frames = replay_seconds(sc, None, "libsumo")
+        subscribed, _ = replay_seconds(sc, None, "libsumo", subscribe=True)
         floor, _ = bare_sumo_seconds(sc)
+        calls = sumo_calls_seconds(sc)
         print(
             f"replay {label:8s} {sc.info['num_vehicles']:5d} vehicles {frames:6d} frames: "
-            f"libsumo {wall:6.2f} s "
-            f"= {frames / fps / wall:6.0f}x real time; bare SUMO floor {floor:6.2f} s; replay/floor "
-            f"{wall / floor:4.2f}"
+            f"libsumo {wall:6.2f} s = {frames / fps / wall:6.0f}x real time ({subscribed:.2f} s with the "
+            f"subscriptions an env reads); bare SUMO floor {floor:6.2f} s; replay/floor {wall / floor:4.2f}; "
+            f"its SUMO calls alone {calls:.2f} s = {calls / floor:4.2f}x the floor"
         )
     n = int(traci_seconds * fps)
     lib, frames = replay_seconds(typical, n, "libsumo")

@@ -79,6 +79,9 @@ class Replay:
         gui: run sumo-gui through TraCI instead of headless.
         backend: ``"libsumo"`` (default headless) or ``"traci"``.
         sumo_args: extra SUMO options (e.g. ``["--fcd-output", "fcd.xml"]``).
+        subscribe: subscribe to every vehicle's position, angle, speed and lane, which
+            :meth:`read_states` reads; a replay that only runs (``hdsumo replay``) saves a tenth of its
+            time without them.
     """
 
     def __init__(
@@ -89,8 +92,10 @@ class Replay:
         gui: bool = False,
         sumo_args: Collection[str] = (),
         backend: str | None = None,
+        subscribe: bool = True,
     ) -> None:
         self.scenario = scenario
+        self.subscribe = subscribe
         self.directions = tuple(sorted(set(directions)))
         self.exclude = {int(v) for v in exclude}
         self.sim = SumoSimulation(self._sumo_args(list(sumo_args)), gui=gui, backend=backend)
@@ -177,8 +182,7 @@ class Replay:
         alive = set(vehicle.getIDList())
         for vid in self._present | self.released:
             if str(vid) in alive:
-                vehicle.unsubscribe(str(vid))
-                vehicle.remove(str(vid))
+                self._remove(str(vid))
         self._present = set()
         self.released = set()
         if directions is not None:
@@ -239,8 +243,7 @@ class Replay:
         ids = c["id"][rows].tolist()
         now = set(ids)
         for vid in self._present - now:
-            vehicle.unsubscribe(str(vid))
-            vehicle.remove(str(vid))
+            self._remove(str(vid))
         move, set_speed = vehicle.moveToXY, vehicle.setSpeed
         # Python lists, not numpy scalars, in the per-vehicle loop: it runs 25 times per simulated second.
         columns = (self._sid[rows].tolist(), self._edge[rows].tolist(), c["lane"][rows].tolist(),
@@ -274,7 +277,14 @@ class Replay:
         vehicle.setWidth(sid, width)
         vehicle.setSpeedMode(sid, 0)
         vehicle.setLaneChangeMode(sid, 0)
-        vehicle.subscribe(sid, SUBSCRIBED)
+        if self.subscribe:
+            vehicle.subscribe(sid, SUBSCRIBED)
+
+    def _remove(self, sid: str) -> None:
+        vehicle = self.sim.api.vehicle
+        if self.subscribe:
+            vehicle.unsubscribe(sid)
+        vehicle.remove(sid)
 
     def run(self, end_frame: int | None = None) -> ReplayStats:
         """Step until ``end_frame`` (default: the recording's last frame)."""
@@ -314,6 +324,10 @@ class Replay:
 
     def read_states(self, released_only: bool = False) -> VehicleStates:
         """States as SUMO holds them now, vectorised over the present (or only the handed-over) vehicles."""
+        if not self.subscribe:
+            raise RuntimeError(
+                "read_states needs the vehicles' subscriptions: create the Replay with subscribe=True"
+            )
         results = self.sim.api.vehicle.getAllSubscriptionResults()
         ids = np.array(sorted(self.released), dtype=np.int64) if released_only else self.present
         values = [results[str(v)] for v in ids]
@@ -360,7 +374,7 @@ def replay_scenario(
     fps = 1.0 / scenario.step_length
     first = 1 if begin is None else max(1, int(round(begin * fps)) + 1)
     last = None if end is None else int(round(end * fps)) + 1
-    replay = Replay(scenario, gui=gui, sumo_args=sumo_args, backend=backend)
+    replay = Replay(scenario, gui=gui, sumo_args=sumo_args, backend=backend, subscribe=False)
     replay.start(first)
     try:
         return replay.run(last)
