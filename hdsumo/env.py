@@ -97,7 +97,9 @@ class _Loaded:
     scenario: Scenario
     roads: dict[int, Road]
     first_row: dict[int, int]  # vehicle id -> row of its first frame
+    first_frame: dict[int, int]
     last_frame: dict[int, int]
+    direction: dict[int, int]  # vehicle id -> its driving direction (1 or 2)
     eligible: np.ndarray  # ids an ego may be sampled from
     road_state: np.ndarray  # (rows, 3): s, d, psi of every trajectory row in its carriageway's road frame
     others_table: np.ndarray  # (rows, 9): every trajectory row as an _Others.table row
@@ -224,7 +226,9 @@ def _load(config: EnvConfig, name: str) -> _Loaded:
         sc,
         roads,
         {int(k): int(v) for k, v in first_row.items()},
+        {int(k): int(v) for k, v in by_id["frame"].min().items()},
         {int(k): int(v) for k, v in last_frame.items()},
+        {int(k): int(d) for k, d in zip(first_row, direction[first], strict=True)},
         np.sort(eligible.astype(np.int64)),
         road_state,
         others.table,
@@ -313,8 +317,7 @@ class HighDEnv(gym.Env):
         else:
             ego_id = int(self.np_random.choice(self._eligible(name, loaded)))
         self._hold_on_log = bool(options.get("hold_on_log", False))
-        frame0 = int(loaded.scenario.trajectories.at[loaded.first_row[ego_id], "frame"])
-        self._begin(name, loaded, frame0, [ego_id])
+        self._begin(name, loaded, loaded.first_frame[ego_id], [ego_id])
         return self._observe(self._ego), self._info(self._ego, 0, False, False, (0.0, 0.0), {})
 
     @property
@@ -335,18 +338,18 @@ class HighDEnv(gym.Env):
 
     def _begin(self, name: str, loaded: _Loaded, frame: int, ego_ids: list[int]) -> None:
         """Show ``frame`` with the given recorded vehicles handed to the agent, at their recorded states."""
-        traj = loaded.scenario.trajectories
-        direction = int(traj.at[loaded.first_row[ego_ids[0]], "direction"])
+        direction = loaded.direction[ego_ids[0]]
         road = loaded.roads[direction]
         self._dt = loaded.scenario.step_length
         self._start_replay(name, loaded, frame, direction, ego_ids)
+        columns = self._replay.columns
         self._egos = []
         for k, vid in enumerate(ego_ids):
             rows = loaded.rows_of[vid]
-            first = int(traj.at[int(rows[0]), "frame"])
-            row = traj.loc[int(rows[frame - first])]
-            s, d, psi = road.to_road(row["x"], row["y"], row["angle"], row["length"])
-            speed = float(row["speed"])
+            first = loaded.first_frame[vid]
+            row = int(rows[frame - first])
+            s, d, psi = loaded.road_state[row]
+            speed = float(columns["speed"][row])
             e = _Ego(
                 id=vid,
                 road=road,
@@ -354,8 +357,8 @@ class HighDEnv(gym.Env):
                 d=float(d),
                 v_lon=speed * float(np.cos(psi)),
                 v_lat=speed * float(np.sin(psi)),
-                length=float(row["length"]),
-                width=float(row["width"]),
+                length=float(columns["length"][row]),
+                width=float(columns["width"][row]),
                 last_frame=loaded.last_frame[vid],
                 rows=rows,
                 first_frame=first,
@@ -749,12 +752,12 @@ class HighDMultiEnv(HighDEnv):
         traj = loaded.scenario.trajectories
         if options.get("ego_ids"):
             ids = [int(v) for v in options["ego_ids"]]
-            frame = int(options.get("frame") or traj.at[loaded.first_row[ids[0]], "frame"])
             for vid in ids:
                 if vid not in loaded.rows_of:
                     raise ValueError(f"{name}: no recorded vehicle with id {vid}")
-                first = int(traj.at[loaded.first_row[vid], "frame"])
-                if not first <= frame <= loaded.last_frame[vid]:
+            frame = int(options.get("frame") or loaded.first_frame[ids[0]])
+            for vid in ids:
+                if not loaded.first_frame[vid] <= frame <= loaded.last_frame[vid]:
                     raise ValueError(f"{name}: vehicle {vid} is not recorded at frame {frame}")
         else:
             if options.get("ego_id") is not None:
@@ -763,9 +766,9 @@ class HighDMultiEnv(HighDEnv):
                     raise ValueError(f"{name}: no recorded vehicle with id {anchor}")
             else:
                 anchor = int(self.np_random.choice(self._eligible(name, loaded)))
-            frame = int(traj.at[loaded.first_row[anchor], "frame"])
+            frame = loaded.first_frame[anchor]
             at = traj.iloc[loaded.scenario.frame_slice(frame)]
-            direction = int(traj.at[loaded.first_row[anchor], "direction"])
+            direction = loaded.direction[anchor]
             last = at["id"].map(loaded.last_frame).to_numpy()
             keep = (
                 (at["direction"].to_numpy() == direction)

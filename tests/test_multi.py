@@ -71,6 +71,8 @@ def test_bad_multi_input(multi) -> None:
         multi.step({**{a: np.zeros(2) for a in obs}, "ego9": np.zeros(2)})
     with pytest.raises(ValueError, match="not recorded at frame"):
         multi.reset(options={"ego_ids": [int(multi.eligible_egos("track_07")[0])], "frame": 10**6})
+    with pytest.raises(ValueError, match="no recorded vehicle with id 999999"):
+        multi.reset(options={"ego_ids": [999999]})
 
 
 def test_registered(nets) -> None:
