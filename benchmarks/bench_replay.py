@@ -13,7 +13,7 @@ Prints:
   with hdsumo's SumoVecEnv and SB3's SubprocVecEnv (targets: >= 1,000 steps/s, >= 1.6x that with 2
   workers), and reset time; and two lone environments stepping at once in their own processes, free
   running, as the machine's ceiling for any vector env (medians of interleaved rounds, and each round's
-  ratios);
+  ratios); and what SumoVecEnv costs by itself, stepping environments that take a fixed time;
 - peak memory of one environment process on the full-size recording (target <= 500 MB).
 """
 
@@ -26,7 +26,9 @@ import sys
 import time
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
+from gymnasium import spaces
 
 from benchdata import full_size_scenario
 from hdsumo.converters.scenario import Scenario
@@ -131,6 +133,47 @@ def env_steps_per_second(scenario: Scenario, steps: int, workers: int, vec: str)
     elapsed = time.perf_counter() - t0
     venv.close()
     return (steps // workers) * workers / elapsed
+
+
+class _FixedTimeEnv(gym.Env):
+    """Steps in a fixed wall time (busy, like SUMO), with hdsumo's observation and action spaces and an
+    info dict of its size: what a vector env costs by itself, apart from the traffic's varying step times."""
+
+    observation_space = spaces.Box(-np.inf, np.inf, (46,), np.float32)
+    action_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
+
+    def __init__(self, step_s: float = 0.8e-3) -> None:
+        self.step_s = step_s
+        self.info = {f"key{i}": float(i) for i in range(20)}
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        return np.zeros(46, np.float32), {}
+
+    def step(self, action):
+        until = time.perf_counter() + self.step_s
+        while time.perf_counter() < until:
+            pass
+        return np.zeros(46, np.float32), 0.0, False, False, dict(self.info)
+
+
+def vec_env_overhead_us(steps: int = 3000, step_s: float = 0.8e-3) -> dict[int, float]:
+    """Microseconds a vector step takes beyond one fixed-time env step, for SumoVecEnv over 1 and 2 envs."""
+    from hdsumo.vec_env import SumoVecEnv
+
+    out = {}
+    for n in (1, 2):
+        venv = SumoVecEnv([_FixedTimeEnv] * n)
+        venv.reset()
+        actions = np.zeros((n, 2), np.float32)
+        for _ in range(200):
+            venv.step(actions)
+        t0 = time.perf_counter()
+        for _ in range(steps):
+            venv.step(actions)
+        out[n] = 1e6 * ((time.perf_counter() - t0) / steps - step_s)
+        venv.close()
+    return out
 
 
 def _free_running(root: str, name: str, steps: int, seed: int, barrier: Any, out: Any) -> None:
@@ -251,6 +294,11 @@ def env_figures(dense: Scenario, steps: int, rounds: int) -> None:
         f"env on dense, random policy, frames_per_action=5, median of {rounds} rounds: 1 process "
         f"{one:.0f} steps/s (reset {reset_ms(dense):.1f} ms); 2 workers: hdsumo SumoVecEnv {two:.0f} "
         f"steps/s = {two / one:.2f}x, SB3 SubprocVecEnv {sub:.0f} steps/s = {sub / one:.2f}x"
+    )
+    over = vec_env_overhead_us()
+    print(
+        f"  SumoVecEnv's own cost, with environments that step in a fixed 0.8 ms: {over[1]:.0f} µs a step "
+        f"(1 env), {over[2]:.0f} µs (2 envs, lockstep)"
     )
     print("  rounds: " + "; ".join(f"{k} " + ", ".join(f"{v:.0f}" for v in vals) for k, vals in runs.items()))
     for label, key, base in (("SumoVecEnv / 1 process", "sumo", "one"),
