@@ -36,11 +36,8 @@ from hdsumo.replay import MATCH_RADIUS, Replay
 from hdsumo.simulation import SumoSimulation
 
 
-def replay_seconds(
-    scenario: Scenario, frames: int | None, backend: str, subscribe: bool = False
-) -> tuple[float, int]:
-    """Wall seconds of a replay and its frames; without subscriptions, as ``hdsumo replay`` runs it."""
-    replay = Replay(scenario, backend=backend, subscribe=subscribe)
+def replay_seconds(scenario: Scenario, frames: int | None, backend: str) -> tuple[float, int]:
+    replay = Replay(scenario, backend=backend)
     replay.start(1)
     t0 = time.perf_counter()
     try:
@@ -66,7 +63,7 @@ def sumo_calls_seconds(scenario: Scenario) -> float:
     ``setSpeed`` of every vehicle and ``simulationStep``, their arguments prepared before the clock starts
     (from the replay's own tables). A replay that places every vehicle with moveToXY each frame cannot be
     faster than this through libsumo."""
-    replay = Replay(scenario, subscribe=False)
+    replay = Replay(scenario)
     c = replay.columns
     frames = []
     before: set[int] = set()
@@ -89,7 +86,7 @@ def sumo_calls_seconds(scenario: Scenario) -> float:
     t0 = time.perf_counter()
     for gone, new, moves, speeds in frames:
         for sid in gone:
-            replay._remove(sid)
+            vehicle.remove(sid)
         for args in new:
             replay._add(*args)
         for sid, edge, lane, x, y, angle in moves:
@@ -262,13 +259,12 @@ def main() -> None:
 def replay_figures(typical: Scenario, dense: Scenario, fps: float, traci_seconds: float) -> None:
     for label, sc in (("typical", typical), ("dense", dense)):
         wall, frames = replay_seconds(sc, None, "libsumo")
-        subscribed, _ = replay_seconds(sc, None, "libsumo", subscribe=True)
         floor, _ = bare_sumo_seconds(sc)
         calls = sumo_calls_seconds(sc)
         print(
             f"replay {label:8s} {sc.info['num_vehicles']:5d} vehicles {frames:6d} frames: "
-            f"libsumo {wall:6.2f} s = {frames / fps / wall:6.0f}x real time ({subscribed:.2f} s with the "
-            f"subscriptions an env reads); bare SUMO floor {floor:6.2f} s; replay/floor {wall / floor:4.2f}; "
+            f"libsumo {wall:6.2f} s = {frames / fps / wall:6.0f}x real time; bare SUMO floor {floor:6.2f} s; "
+            f"replay/floor {wall / floor:4.2f}; "
             f"its SUMO calls alone {calls:.2f} s = {calls / floor:4.2f}x the floor"
         )
     n = int(traci_seconds * fps)

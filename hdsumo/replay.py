@@ -34,9 +34,6 @@ IDM_TYPES = {
 # half a lane (< 2 m) of a lane's centre line, and searching 100 m around it cost a third of moveToXY's time
 # (lanes of both carriageways and their shapes); off the road a vehicle is still placed exactly (keepRoute=2).
 MATCH_RADIUS = 5.0
-# libsumo.constants values, spelled out so that importing this module does not import libsumo.
-_VAR_SPEED, _VAR_POSITION, _VAR_ANGLE, _VAR_LANE_INDEX = 0x40, 0x42, 0x43, 0x52
-SUBSCRIBED = (_VAR_POSITION, _VAR_ANGLE, _VAR_SPEED, _VAR_LANE_INDEX)
 
 
 @dataclass
@@ -79,9 +76,6 @@ class Replay:
         gui: run sumo-gui through TraCI instead of headless.
         backend: ``"libsumo"`` (default headless) or ``"traci"``.
         sumo_args: extra SUMO options (e.g. ``["--fcd-output", "fcd.xml"]``).
-        subscribe: subscribe to every vehicle's position, angle, speed and lane, which
-            :meth:`read_states` reads; a replay that only runs (``hdsumo replay``) saves a tenth of its
-            time without them.
     """
 
     def __init__(
@@ -92,10 +86,8 @@ class Replay:
         gui: bool = False,
         sumo_args: Collection[str] = (),
         backend: str | None = None,
-        subscribe: bool = True,
     ) -> None:
         self.scenario = scenario
-        self.subscribe = subscribe
         self.directions = tuple(sorted(set(directions)))
         self.exclude = {int(v) for v in exclude}
         self.sim = SumoSimulation(self._sumo_args(list(sumo_args)), gui=gui, backend=backend)
@@ -182,7 +174,7 @@ class Replay:
         alive = set(vehicle.getIDList())
         for vid in self._present | self.released:
             if str(vid) in alive:
-                self._remove(str(vid))
+                vehicle.remove(str(vid))
         self._present = set()
         self.released = set()
         if directions is not None:
@@ -243,7 +235,7 @@ class Replay:
         ids = c["id"][rows].tolist()
         now = set(ids)
         for vid in self._present - now:
-            self._remove(str(vid))
+            vehicle.remove(str(vid))
         move, set_speed = vehicle.moveToXY, vehicle.setSpeed
         # Python lists, not numpy scalars, in the per-vehicle loop: it runs 25 times per simulated second.
         columns = (self._sid[rows].tolist(), self._edge[rows].tolist(), c["lane"][rows].tolist(),
@@ -277,14 +269,6 @@ class Replay:
         vehicle.setWidth(sid, width)
         vehicle.setSpeedMode(sid, 0)
         vehicle.setLaneChangeMode(sid, 0)
-        if self.subscribe:
-            vehicle.subscribe(sid, SUBSCRIBED)
-
-    def _remove(self, sid: str) -> None:
-        vehicle = self.sim.api.vehicle
-        if self.subscribe:
-            vehicle.unsubscribe(sid)
-        vehicle.remove(sid)
 
     def run(self, end_frame: int | None = None) -> ReplayStats:
         """Step until ``end_frame`` (default: the recording's last frame)."""
@@ -323,22 +307,23 @@ class Replay:
         return np.array(sorted(self._present | self.released), dtype=np.int64)
 
     def read_states(self, released_only: bool = False) -> VehicleStates:
-        """States as SUMO holds them now, vectorised over the present (or only the handed-over) vehicles."""
-        if not self.subscribe:
-            raise RuntimeError(
-                "read_states needs the vehicles' subscriptions: create the Replay with subscribe=True"
-            )
-        results = self.sim.api.vehicle.getAllSubscriptionResults()
+        """States as SUMO holds them now, vectorised over the present (or only the handed-over) vehicles.
+
+        Read with getters when asked, not subscribed to: SUMO computes a subscription's results every step
+        for every subscribed vehicle, and an environment reads once per decision (every fifth frame), so
+        subscriptions cost it a tenth of its step (measured in ``benchmarks/README.md``).
+        """
+        vehicle = self.sim.api.vehicle
         ids = np.array(sorted(self.released), dtype=np.int64) if released_only else self.present
-        values = [results[str(v)] for v in ids]
-        pos = np.array([r[_VAR_POSITION] for r in values], dtype=float).reshape(-1, 2)
+        sids = [str(v) for v in ids.tolist()]
+        pos = np.array([vehicle.getPosition(s) for s in sids], dtype=float).reshape(-1, 2)
         return VehicleStates(
             ids=ids,
             x=pos[:, 0],
             y=pos[:, 1],
-            angle=np.array([r[_VAR_ANGLE] for r in values], dtype=float),
-            speed=np.array([r[_VAR_SPEED] for r in values], dtype=float),
-            lane=np.array([r[_VAR_LANE_INDEX] for r in values], dtype=np.int64),
+            angle=np.array([vehicle.getAngle(s) for s in sids], dtype=float),
+            speed=np.array([vehicle.getSpeed(s) for s in sids], dtype=float),
+            lane=np.array([vehicle.getLaneIndex(s) for s in sids], dtype=np.int64),
         )
 
     def sizes(self, ids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -374,7 +359,7 @@ def replay_scenario(
     fps = 1.0 / scenario.step_length
     first = 1 if begin is None else max(1, int(round(begin * fps)) + 1)
     last = None if end is None else int(round(end * fps)) + 1
-    replay = Replay(scenario, gui=gui, sumo_args=sumo_args, backend=backend, subscribe=False)
+    replay = Replay(scenario, gui=gui, sumo_args=sumo_args, backend=backend)
     replay.start(first)
     try:
         return replay.run(last)

@@ -142,20 +142,3 @@ def test_released_vehicle_drives_on_and_leaves_normally(nets: Path) -> None:
         assert vid not in replay.released and frames > 10  # it drove to the end of its edge and arrived
         assert str(vid) not in replay.sim.api.vehicle.getIDList()
         assert replay.stats.teleports == 0
-
-
-def test_replay_without_subscriptions_places_vehicles_the_same(nets: Path) -> None:
-    """What ``hdsumo replay`` runs: no subscriptions, the same placement (read back with SUMO's getters)."""
-    scenario = load_scenario("track_07", nets)
-    with Replay(scenario, subscribe=False) as replay:
-        for _ in range(100):
-            replay.step()
-        want = replay.recorded_states()
-        vehicle = replay.sim.api.vehicle
-        got = np.array([vehicle.getPosition(str(v)) for v in want.ids])
-        speed = np.array([vehicle.getSpeed(str(v)) for v in want.ids])
-        with pytest.raises(RuntimeError, match="subscribe=True"):
-            replay.read_states()
-    assert len(want.ids) > 5
-    assert np.hypot(got[:, 0] - want.x, got[:, 1] - want.y).max() < 0.01
-    assert np.abs(speed - want.speed).max() < 0.05
