@@ -22,6 +22,7 @@ Prints:
 from __future__ import annotations
 
 import argparse
+import functools
 import multiprocessing as mp
 import subprocess
 import sys
@@ -162,7 +163,7 @@ def vec_env_overhead_us(steps: int = 3000, step_s: float = 0.8e-3) -> dict[int, 
 
     out = {}
     for n in (1, 2):
-        venv = SumoVecEnv([_FixedTimeEnv] * n)
+        venv = SumoVecEnv([functools.partial(_FixedTimeEnv, step_s)] * n)
         venv.reset()
         actions = np.zeros((n, 2), np.float32)
         for _ in range(200):
