@@ -180,14 +180,14 @@ def paired_bursts(scenario: Scenario, bursts: int, steps: int) -> tuple[list[flo
     """Steps/s of one environment alone and of SumoVecEnv over 2 workers, in alternating bursts of
     ``steps`` decisions, so that both meet the same minute of this VM's drifting speed.
 
-    "Alone" is environment 0 of the same SumoVecEnv stepped directly, its worker asleep on its pipe (a
-    blocked process: the single-process case, in the very process and memory the vector env uses).
+    "Alone" is environment 0 of the same SumoVecEnv stepped as the vector env steps it (auto-reset
+    included) while its worker sleeps on its pipe: the single-process case, in the very process and memory
+    the vector env uses. Each vectorised burst starts with 20 untimed steps, which wake the worker.
     Returns each burst's (alone, vectorised) rates."""
-    from hdsumo.vec_env import SumoVecEnv
+    from hdsumo.vec_env import SumoVecEnv, _step
 
     root, name = str(scenario.folder.parent), scenario.folder.name
     venv = SumoVecEnv([_make_env(root, name)] * 2)
-    env = venv.env
     rng = np.random.default_rng(0)
     venv.seed(0)
     venv.reset()
@@ -195,16 +195,17 @@ def paired_bursts(scenario: Scenario, bursts: int, steps: int) -> tuple[list[flo
     for burst in range(bursts + 1):
         t0 = time.perf_counter()
         for _ in range(steps):
-            _, _, terminated, truncated, _ = env.step(rng.uniform(-0.2, 0.2, 2).astype(np.float32))
-            if terminated or truncated:
-                env.reset()
+            _step(venv.env, rng.uniform(-0.2, 0.2, 2).astype(np.float32))
         t1 = time.perf_counter()
-        for _ in range(steps // 2):
+        for _ in range(20):
             venv.step(rng.uniform(-0.2, 0.2, (2, 2)).astype(np.float32))
         t2 = time.perf_counter()
+        for _ in range(steps // 2):
+            venv.step(rng.uniform(-0.2, 0.2, (2, 2)).astype(np.float32))
+        t3 = time.perf_counter()
         if burst:  # the first pair warms up (scenario tables, first episodes)
             alone.append(steps / (t1 - t0))
-            vectorised.append(2 * (steps // 2) / (t2 - t1))
+            vectorised.append(2 * (steps // 2) / (t3 - t2))
     venv.close()
     return alone, vectorised
 
@@ -332,10 +333,10 @@ def env_figures(dense: Scenario, steps: int, rounds: int) -> None:
         f"  SumoVecEnv's own cost, with environments that step in a fixed 0.8 ms: {over[1]:.0f} µs a step "
         f"(1 env), {over[2]:.0f} µs (2 envs, lockstep)"
     )
-    alone, vectorised = paired_bursts(dense, bursts=20, steps=500)
+    alone, vectorised = paired_bursts(dense, bursts=20, steps=1000)
     ratios = np.array(vectorised) / np.array(alone)
     print(
-        f"  paired bursts (500 decisions alone, then 500 over 2 workers, 20 times): alone median "
+        f"  paired bursts (1,000 decisions alone, then 1,000 over 2 workers, 20 times): alone median "
         f"{np.median(alone):.0f} steps/s, SumoVecEnv {np.median(vectorised):.0f} steps/s; ratio of each pair "
         f"median {np.median(ratios):.2f}x (quartiles {np.quantile(ratios, 0.25):.2f}-"
         f"{np.quantile(ratios, 0.75):.2f}), of the totals {sum(vectorised) / sum(alone):.2f}x"
