@@ -13,9 +13,7 @@ Prints:
   with hdsumo's SumoVecEnv and SB3's SubprocVecEnv (targets: >= 1,000 steps/s, >= 1.6x that with 2
   workers), and reset time; and two lone environments stepping at once in their own processes, free
   running, as the machine's ceiling for any vector env (medians of interleaved rounds, and each round's
-  ratios); the same two rates in alternating bursts in one vector env (paired, so that both meet the same
-  minute of a drifting machine's speed); and what SumoVecEnv costs by itself, stepping environments that
-  take a fixed time;
+  ratios); and what SumoVecEnv costs by itself, stepping environments that take a fixed time;
 - peak memory of one environment process on the full-size recording (target <= 500 MB).
 """
 
@@ -176,40 +174,6 @@ def vec_env_overhead_us(steps: int = 3000, step_s: float = 0.8e-3) -> dict[int, 
     return out
 
 
-def paired_bursts(scenario: Scenario, bursts: int, steps: int) -> tuple[list[float], list[float]]:
-    """Steps/s of one environment alone and of SumoVecEnv over 2 workers, in alternating bursts of
-    ``steps`` decisions, so that both meet the same minute of this VM's drifting speed.
-
-    "Alone" is environment 0 of the same SumoVecEnv stepped as the vector env steps it (auto-reset
-    included) while its worker sleeps on its pipe: the single-process case, in the very process and memory
-    the vector env uses. Each vectorised burst starts with 20 untimed steps, which wake the worker.
-    Returns each burst's (alone, vectorised) rates."""
-    from hdsumo.vec_env import SumoVecEnv, _step
-
-    root, name = str(scenario.folder.parent), scenario.folder.name
-    venv = SumoVecEnv([_make_env(root, name)] * 2)
-    rng = np.random.default_rng(0)
-    venv.seed(0)
-    venv.reset()
-    alone, vectorised = [], []
-    for burst in range(bursts + 1):
-        t0 = time.perf_counter()
-        for _ in range(steps):
-            _step(venv.env, rng.uniform(-0.2, 0.2, 2).astype(np.float32))
-        t1 = time.perf_counter()
-        for _ in range(20):
-            venv.step(rng.uniform(-0.2, 0.2, (2, 2)).astype(np.float32))
-        t2 = time.perf_counter()
-        for _ in range(steps // 2):
-            venv.step(rng.uniform(-0.2, 0.2, (2, 2)).astype(np.float32))
-        t3 = time.perf_counter()
-        if burst:  # the first pair warms up (scenario tables, first episodes)
-            alone.append(steps / (t1 - t0))
-            vectorised.append(2 * (steps // 2) / (t3 - t2))
-    venv.close()
-    return alone, vectorised
-
-
 def _free_running(root: str, name: str, steps: int, seed: int, barrier: Any, out: Any) -> None:
     env = _make_env(root, name)()
     rng = np.random.default_rng(seed)
@@ -332,14 +296,6 @@ def env_figures(dense: Scenario, steps: int, rounds: int) -> None:
     print(
         f"  SumoVecEnv's own cost, with environments that step in a fixed 0.8 ms: {over[1]:.0f} µs a step "
         f"(1 env), {over[2]:.0f} µs (2 envs, lockstep)"
-    )
-    alone, vectorised = paired_bursts(dense, bursts=20, steps=1000)
-    ratios = np.array(vectorised) / np.array(alone)
-    print(
-        f"  paired bursts (1,000 decisions alone, then 1,000 over 2 workers, 20 times): alone median "
-        f"{np.median(alone):.0f} steps/s, SumoVecEnv {np.median(vectorised):.0f} steps/s; ratio of each pair "
-        f"median {np.median(ratios):.2f}x (quartiles {np.quantile(ratios, 0.25):.2f}-"
-        f"{np.quantile(ratios, 0.75):.2f}), of the totals {sum(vectorised) / sum(alone):.2f}x"
     )
     print("  rounds: " + "; ".join(f"{k} " + ", ".join(f"{v:.0f}" for v in vals) for k, vals in runs.items()))
     for label, key, base in (("SumoVecEnv / 1 process", "sumo", "one"),
