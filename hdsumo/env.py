@@ -97,7 +97,7 @@ class _Loaded:
     scenario: Scenario
     roads: dict[int, Road]
     first_row: dict[int, int]  # vehicle id -> row of its first frame
-    first_frame: dict[int, int]
+    first_frame: dict[int, int]  # vehicle id -> its first recorded frame
     last_frame: dict[int, int]
     direction: dict[int, int]  # vehicle id -> its driving direction (1 or 2)
     eligible: np.ndarray  # ids an ego may be sampled from
