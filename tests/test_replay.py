@@ -142,3 +142,16 @@ def test_released_vehicle_drives_on_and_leaves_normally(nets: Path) -> None:
         assert vid not in replay.released and frames > 10  # it drove to the end of its edge and arrived
         assert str(vid) not in replay.sim.api.vehicle.getIDList()
         assert replay.stats.teleports == 0
+
+
+def test_traci_backend_replays_the_same(nets: Path) -> None:
+    """sumo-gui's backend (traci over a socket), with headless sumo here: same placement and reads."""
+    scenario = load_scenario("track_07", nets)
+    with Replay(scenario, backend="traci") as replay:
+        for _ in range(50):
+            replay.step()
+        got, want = replay.read_states(), replay.recorded_states()
+    assert len(want.ids) > 5
+    np.testing.assert_array_equal(got.ids, want.ids)
+    assert np.hypot(got.x - want.x, got.y - want.y).max() < 0.01
+    assert np.abs(got.speed - want.speed).max() < 0.05
