@@ -188,3 +188,26 @@ def test_subprocess_vector_env(nets) -> None:
         assert obs.shape == (2, OBS_DIM) and len(infos) == 2
     finally:
         vec.close()
+
+
+def test_gymnasium_async_vector_env(nets, make_env) -> None:
+    """Gymnasium's AsyncVectorEnv: one libsumo per worker, each worker's episode the same as a lone env's."""
+
+    def make():
+        return HighDEnv(scenarios=("track_07",), scenario_root=str(nets))
+
+    vec = gym.vector.AsyncVectorEnv([make, make], context="forkserver")
+    try:
+        obs, infos = vec.reset(seed=[3, 4])
+        actions = np.array([[0.3, 0.0], [-0.2, 0.1]], dtype=np.float32)
+        steps = [vec.step(actions) for _ in range(5)]
+    finally:
+        vec.close()
+    assert obs.shape == (2, OBS_DIM)
+    lone = make_env()
+    for k, seed in enumerate((3, 4)):
+        first, info = lone.reset(seed=seed)
+        np.testing.assert_array_equal(first, obs[k])
+        assert info["ego_id"] == infos["ego_id"][k]
+        for vec_obs, *_ in steps:
+            np.testing.assert_array_equal(lone.step(actions[k])[0], vec_obs[k])
