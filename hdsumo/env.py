@@ -96,7 +96,6 @@ class _Loaded:
 
     scenario: Scenario
     roads: dict[int, Road]
-    first_row: dict[int, int]  # vehicle id -> row of its first frame
     first_frame: dict[int, int]  # vehicle id -> its first recorded frame
     last_frame: dict[int, int]
     direction: dict[int, int]  # vehicle id -> its driving direction (1 or 2)
@@ -225,7 +224,6 @@ def _load(config: EnvConfig, name: str) -> _Loaded:
     return _Loaded(
         sc,
         roads,
-        {int(k): int(v) for k, v in first_row.items()},
         {int(k): int(v) for k, v in by_id["frame"].min().items()},
         {int(k): int(v) for k, v in last_frame.items()},
         {int(k): int(d) for k, d in zip(first_row, direction[first], strict=True)},
@@ -312,7 +310,7 @@ class HighDEnv(gym.Env):
         name, loaded = self._pick_scenario(options)
         if "ego_id" in options and options["ego_id"] is not None:
             ego_id = int(options["ego_id"])
-            if ego_id not in loaded.first_row:
+            if ego_id not in loaded.rows_of:
                 raise ValueError(f"{name}: no recorded vehicle with id {ego_id}")
         else:
             ego_id = int(self.np_random.choice(self._eligible(name, loaded)))

@@ -74,7 +74,7 @@ def test_reset_jumps_without_restarting_sumo(make_env) -> None:
     sim = env._replay.sim
     for seed in range(1, 6):
         _, info = env.reset(seed=seed)
-        first = env._loaded["track_07"].first_row[info["ego_id"]]
+        first = env._loaded["track_07"].rows_of[info["ego_id"]][0]
         assert info["frame"] == int(env._replay.scenario.trajectories.at[first, "frame"])
         assert env._replay.sim is sim
 
