@@ -96,10 +96,43 @@ class ActionSpec:
         j = np.abs(acc[:, 1:] - np.array(self.discrete_acc_lat)[None]).argmin(axis=1)
         return (i * len(self.discrete_acc_lat) + j).astype(np.int64)
 
+    @classmethod
+    def fitted(cls, acc: np.ndarray, n_lon: int = 7, n_lat: int = 3, **fields: Any) -> ActionSpec:
+        """A discrete spec whose grid fits expert accelerations ``acc`` (M, 2) [m/s^2].
+
+        The fixed grid's 1 m/s^2 spacing snaps almost every highway label to (0, 0), so a discrete learner
+        would learn to do nothing. Each axis instead gets the levels of a Lloyd-Max quantiser of the labels
+        (1-D k-means from their quantiles: the levels that minimise the squared snapping error), plus hard
+        braking at ``-max_acc_lon``, which the labels rarely show but a closed-loop driver must have.
+        """
+        spec = cls("discrete", **fields)
+        acc = np.asarray(acc, dtype=np.float64).reshape(-1, 2)
+        lon = _lloyd_max(np.clip(acc[:, 0], -spec.max_acc_lon, spec.max_acc_lon), n_lon)
+        lat = _lloyd_max(np.clip(acc[:, 1], -spec.max_acc_lat, spec.max_acc_lat), n_lat)
+        lon = sorted({-spec.max_acc_lon, *lon})
+        return cls("discrete", **(fields | {"discrete_acc_lon": tuple(lon), "discrete_acc_lat": tuple(lat)}))
+
     def grid(self) -> np.ndarray:
         """Accelerations of the discrete actions, shape (n, 2), in index order."""
         lon, lat = np.meshgrid(self.discrete_acc_lon, self.discrete_acc_lat, indexing="ij")
         return np.stack([lon.ravel(), lat.ravel()], axis=1)
+
+
+def _lloyd_max(x: np.ndarray, n: int, iterations: int = 100) -> list[float]:
+    """``n`` ascending levels of the 1-D Lloyd-Max quantiser of ``x`` (rounded to 1 mm/s^2, duplicates
+    merged), started from the quantiles at (i + 0.5) / n."""
+    if n < 1 or len(x) == 0:
+        raise ValueError(f"a fitted grid needs n >= 1 levels and some labels (n={n}, {len(x)} labels)")
+    levels = np.quantile(x, (np.arange(n) + 0.5) / n)
+    for _ in range(iterations):
+        cell = np.searchsorted((levels[1:] + levels[:-1]) / 2, x)
+        sums = np.bincount(cell, weights=x, minlength=n)
+        counts = np.bincount(cell, minlength=n)
+        new = np.where(counts > 0, sums / np.maximum(counts, 1), levels)
+        if np.allclose(new, levels, atol=1e-6):
+            break
+        levels = np.sort(new)
+    return sorted({round(float(v), 3) for v in levels})
 
 
 class Policy(ABC):
@@ -278,6 +311,7 @@ def load_expert_data(
     highd_dir: str | Path | None = None,
     root: str | Path = "sumo_nets",
     frames_per_action: int = 5,
+    classes: Sequence[str] = ("Car",),
 ) -> ExpertDataset:
     """Expert pairs of the given recordings, converting (and, built-in, generating) missing scenarios.
 
@@ -286,12 +320,14 @@ def load_expert_data(
         highd_dir: highD folder; None: ``$HDSUMO_HIGHD_DIR``, else the built-in recordings.
         root: scenario root that holds (or receives) ``track_NN/``.
         frames_per_action: decision interval [frames], as the environment's.
+        classes: the vehicle classes whose pairs are kept (the experts; egos are cars).
     """
     from hdsumo.converters.scenario import ensure_scenarios
     from hdsumo.dataset import DatasetConfig, build_dataset
 
     scenarios = ensure_scenarios(list(recording_ids), highd_dir, root)
-    return build_dataset(scenarios, DatasetConfig(frames_per_action=frames_per_action), root)
+    config = DatasetConfig(frames_per_action=frames_per_action, classes=tuple(classes))
+    return build_dataset(scenarios, config, root)
 
 
 def split_by_vehicle(

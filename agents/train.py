@@ -39,7 +39,7 @@ from hdsumo.agents.common import (
     minibatches,
     save_torch,
 )
-from hdsumo.dataset import ExpertDataset
+from hdsumo.dataset import DatasetConfig, ExpertDataset
 from hdsumo.env import EnvConfig
 from hdsumo.observation import OBS_DIM
 
@@ -55,10 +55,12 @@ class TrainConfig:
 
     algo: str
     train_recordings: tuple[int, ...] = tuple(range(1, 16))  # highD recording ids
-    val_recordings: tuple[int, ...] = (16, 17)  # held out; () skips validation
+    val_recordings: tuple[int, ...] = (31, 32)  # held out (disjoint from evaluate's default 16-30); () skips
     highd_dir: str | None = None  # None: $HDSUMO_HIGHD_DIR, else the built-in recordings
     scenario_root: str = "sumo_nets"
     action_type: str = "continuous"  # "continuous" | "discrete" (the env's action variants)
+    discrete_grid: str = "fitted"  # discrete: a grid "fitted" to the expert labels, or the env's "fixed" one
+    expert_classes: tuple[str, ...] = ("Car",)  # whose state-action pairs are imitated (egos are cars)
     frames_per_action: int = 5  # [frames] decision interval, as the env's
     seed: int = 0
     val_episodes: int = 10  # closed-loop episodes on the held-out recordings (0: none)
@@ -67,11 +69,15 @@ class TrainConfig:
     def __post_init__(self) -> None:
         for name in ("train_recordings", "val_recordings"):
             object.__setattr__(self, name, tuple(int(r) for r in getattr(self, name)))
+        object.__setattr__(self, "expert_classes", tuple(str(c) for c in self.expert_classes))
+        if self.discrete_grid not in ("fitted", "fixed"):
+            raise ValueError(f"discrete_grid must be 'fitted' or 'fixed', got {self.discrete_grid!r}")
         if not self.train_recordings:
             raise ValueError("train_recordings must name at least one recording")
         if overlap := set(self.train_recordings) & set(self.val_recordings):
             raise ValueError(f"validation recordings {sorted(overlap)} are also training recordings")
         ActionSpec(self.action_type)  # validates the name
+        DatasetConfig(classes=self.expert_classes)  # validates the classes
         if (
             self.frames_per_action < 1
             or self.val_episodes < 0
@@ -354,16 +360,37 @@ def closed_loop(policy: TorchPolicy, env_config: EnvConfig, episodes: int, seed:
 # ---------------------------------------------------------------------------------------- runs
 
 
-def env_config_for(cfg: TrainConfig, recordings: Sequence[int]) -> EnvConfig:
-    """The environment over the given recordings' scenarios, with the run's action variant."""
+def env_config_for(
+    cfg: TrainConfig, recordings: Sequence[int], action_spec: ActionSpec | None = None
+) -> EnvConfig:
+    """The environment over the given recordings' scenarios, with the run's action variant (and the
+    ranges and grid of ``action_spec`` where given)."""
     from hdsumo.converters.scenario import scenario_dir
 
+    actions = action_spec.env_kwargs if action_spec is not None else {"action_type": cfg.action_type}
     return EnvConfig(
         scenarios=tuple(scenario_dir(Path(cfg.scenario_root), r).name for r in recordings),
         scenario_root=str(cfg.scenario_root),
-        action_type=cfg.action_type,
         frames_per_action=cfg.frames_per_action,
+        **actions,
     )
+
+
+def expert_data(cfg: TrainConfig) -> tuple[ExpertDataset, ExpertDataset | None]:
+    """The run's (training, held-out) expert pairs, converting missing scenarios."""
+
+    def build(ids: Sequence[int]) -> ExpertDataset:
+        args = (ids, cfg.highd_dir, cfg.scenario_root, cfg.frames_per_action, cfg.expert_classes)
+        return load_expert_data(*args)
+
+    return build(cfg.train_recordings), build(cfg.val_recordings) if cfg.val_recordings else None
+
+
+def action_spec_for(cfg: TrainConfig, train: ExpertDataset) -> ActionSpec:
+    """The run's action mapping: continuous, the env's fixed grid, or a grid fitted to ``train``'s labels."""
+    if cfg.action_type == "discrete" and cfg.discrete_grid == "fitted":
+        return ActionSpec.fitted(train.actions)
+    return ActionSpec(cfg.action_type)
 
 
 def read_run_config(out: Path) -> tuple[TrainConfig, dict[str, Any]]:
@@ -379,6 +406,7 @@ def run_training(
     resume: bool = False,
     listener: Callable[[int, dict[str, float]], None] | None = None,
     status: Callable[[str], None] = print,
+    expert: tuple[ExpertDataset, ExpertDataset | None] | None = None,
 ) -> dict[str, Any]:
     """Train ``cfg.algo`` into the run folder ``out`` and validate it; returns the validation summary.
 
@@ -390,6 +418,8 @@ def run_training(
         resume: continue the run saved in ``out`` from its last checkpoint.
         listener: receives every logged ``(step, metrics)`` (the CLI's progress display).
         status: receives one-line status messages.
+        expert: the (training, held-out) expert pairs, already built as ``cfg`` says (a study builds them
+            once for all its runs); None builds them here.
 
     Raises:
         FileExistsError: ``out`` holds a run and ``resume`` is False.
@@ -410,19 +440,19 @@ def run_training(
     torch.set_num_threads(cfg.threads or trainer_cls.threads)
 
     t0 = time.perf_counter()
-    status(f"building expert data from recordings {_spec(cfg.train_recordings)} ...")
-    train = load_expert_data(cfg.train_recordings, cfg.highd_dir, cfg.scenario_root, cfg.frames_per_action)
-    val = None
-    if cfg.val_recordings:
-        val = load_expert_data(cfg.val_recordings, cfg.highd_dir, cfg.scenario_root, cfg.frames_per_action)
+    if expert is None:
+        status(f"building expert data from recordings {_spec(cfg.train_recordings)} ...")
+        train, val = expert_data(cfg)
+    else:
+        train, val = expert
     data_seconds = time.perf_counter() - t0
     status(f"{len(train)} training pairs, {len(val) if val else 0} held-out pairs ({data_seconds:.1f} s)")
     data = TrainingData(
         train=train,
         val=val,
         normaliser=Normaliser.from_dataset(train),
-        action_spec=ActionSpec(cfg.action_type),
-        env_config=env_config_for(cfg, cfg.train_recordings),
+        action_spec=(spec := action_spec_for(cfg, train)),
+        env_config=env_config_for(cfg, cfg.train_recordings, spec),
         frames_per_action=cfg.frames_per_action,
     )
 
@@ -467,7 +497,7 @@ def run_training(
         if cfg.val_episodes:
             status(f"driving {cfg.val_episodes} held-out episodes ...")
             summary["closed_loop"] = closed_loop(
-                trainer.policy, env_config_for(cfg, cfg.val_recordings), cfg.val_episodes, cfg.seed
+                trainer.policy, env_config_for(cfg, cfg.val_recordings, spec), cfg.val_episodes, cfg.seed
             )
     (out / VALIDATION_FILE).write_text(json.dumps(summary, indent=2))
     return summary

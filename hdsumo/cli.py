@@ -39,6 +39,10 @@ def _fail(message: str) -> typer.Exit:
     return typer.Exit(code=2)
 
 
+def _warn(message: str) -> None:
+    err.print(f"[yellow]warning:[/] {message}", highlight=False)
+
+
 def _progress() -> Progress:
     return Progress(
         TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
@@ -248,6 +252,14 @@ def evaluate(
         "sumo_nets"
     ),
     highd_dir: HighdDir = None,
+    stochastic: Annotated[
+        bool,
+        typer.Option(
+            "--stochastic",
+            help="Sample actions from every policy's distribution (MDN-BC's mixture, GAN's z, PPO's "
+            "Gaussian) instead of acting on its mode; recorded in the results.",
+        ),
+    ] = False,
 ) -> None:
     """Drive every selected ego of every recording with every policy, headless, in the replayed traffic.
 
@@ -278,6 +290,7 @@ def evaluate(
             highd_dir=str(highd_dir) if highd_dir else None,
             traffic=traffic,
             egos_at_once=egos_at_once,
+            deterministic=not stochastic,
         )
     except ValueError as e:
         raise _fail(str(e)) from None
@@ -298,7 +311,7 @@ def evaluate(
             progress.update(task, rate=f"{done / max(time.perf_counter() - t0, 1e-9):.1f}")
 
         try:
-            result = run_evaluation(config, out_dir, on_progress)
+            result = run_evaluation(config, out_dir, on_progress, warn=_warn)
         except (EvaluationError, ScenarioError, HighDFormatError, SumoError) as e:
             progress.stop()
             raise _fail(str(e)) from None
@@ -353,7 +366,7 @@ def train(
     ] = "1-15",
     val_recordings: Annotated[
         str, typer.Option("--val-recordings", help="Held-out recordings for validation ('none': skip).")
-    ] = "16-17",
+    ] = "31-32",
     out_dir: Annotated[
         Path | None, typer.Option("--out", "-o", help="Run folder. Default: runs/ALGO.", show_default=False)
     ] = None,

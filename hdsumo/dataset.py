@@ -21,15 +21,23 @@ from hdsumo.converters.scenario import Scenario, load_scenario
 from hdsumo.geometry import road_of
 from hdsumo.observation import ObservationConfig, Snapshot, feature_names, observe
 
+VEHICLE_CLASSES = ("Car", "Truck")
+
 
 @dataclass(frozen=True)
 class DatasetConfig:
     frames_per_action: int = 5  # [frames], as the environment's
     observation: ObservationConfig = field(default_factory=ObservationConfig)
+    # Whose pairs: the observation carries no class or size, so a dataset of cars and trucks teaches a blend;
+    # the env's egos are cars. The other classes are still everyone's neighbours.
+    classes: tuple[str, ...] = ("Car",)
 
     def __post_init__(self) -> None:
         if self.frames_per_action < 1:
             raise ValueError(f"frames_per_action must be >= 1, got {self.frames_per_action}")
+        object.__setattr__(self, "classes", tuple(str(c) for c in self.classes))
+        if not self.classes or not set(self.classes) <= set(VEHICLE_CLASSES):
+            raise ValueError(f"classes must be a non-empty subset of {VEHICLE_CLASSES}, got {self.classes}")
 
 
 @dataclass
@@ -94,19 +102,37 @@ class ExpertDataset:
             arrays = {k: z[k] for k in z.files}
         meta = json.loads(path.with_suffix(".json").read_text())
         cfg = meta["config"]
-        config = DatasetConfig(cfg["frames_per_action"], ObservationConfig(**cfg["observation"]))
+        config = DatasetConfig(
+            cfg["frames_per_action"],
+            ObservationConfig(**cfg["observation"]),
+            tuple(cfg.get("classes", VEHICLE_CLASSES)),  # files written before the field held every class
+        )
         return cls(**arrays, config=config)
 
 
-def scenario_pairs(scenario: Scenario, config: DatasetConfig) -> dict[str, np.ndarray]:
-    """The raw pairs of one scenario (keys as :class:`ExpertDataset`'s per-row arrays)."""
+def scenario_pairs(
+    scenario: Scenario, config: DatasetConfig, vehicles: Iterable[int] | None = None
+) -> dict[str, np.ndarray]:
+    """The raw pairs of one scenario (keys as :class:`ExpertDataset`'s per-row arrays), in recorded order.
+
+    Args:
+        scenario: a loaded scenario.
+        config: decision interval, observation settings and the classes whose pairs are kept.
+        vehicles: only these vehicles' pairs (whatever their class; the Human baseline of a few egos
+            observes only the frames where they decide). None: every vehicle of ``config.classes``.
+    """
     k = config.frames_per_action
     traj = scenario.trajectories
+    if vehicles is None:
+        wanted = traj["class"].astype(str).isin(config.classes).to_numpy()
+    else:
+        wanted = np.isin(traj["id"].to_numpy(), np.fromiter(vehicles, dtype=np.int64))
     out: dict[str, list[np.ndarray]] = {
         n: [] for n in ("obs", "actions", "episode_starts", "vehicle", "frame")
     }
     for direction in (1, 2):
-        sub = traj[traj["direction"].to_numpy() == direction]
+        on_dir = traj["direction"].to_numpy() == direction
+        sub = traj[on_dir]
         if len(sub) == 0:
             continue
         road = road_of(scenario, direction)
@@ -135,7 +161,7 @@ def scenario_pairs(scenario: Scenario, config: DatasetConfig) -> dict[str, np.nd
         last = np.empty(len(sub), dtype=np.int64)
         first[by_vehicle] = f_sorted[start][inverse]
         last[by_vehicle] = f_sorted[start + count - 1][inverse]
-        decide = ((frame - first) % k == 0) & (frame + k <= last)
+        decide = ((frame - first) % k == 0) & (frame + k <= last) & wanted[on_dir]
         rows = np.flatnonzero(decide)
         later = by_vehicle[place[rows] + k]
         dt = k * scenario.step_length

@@ -29,6 +29,7 @@ import os
 import queue
 import sys
 import time
+import warnings
 import zlib
 from collections.abc import Callable, Collection, Iterable, Iterator
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
@@ -45,7 +46,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 import hdsumo
-from hdsumo.metrics import HUMAN, Trace, episode_record, summary_table
+from hdsumo.metrics import HUMAN, V_LAT, V_LON, Trace, episode_record, summary_table
 
 MANIFEST = "manifest.json"
 PARTS_DIR = "episodes"
@@ -71,12 +72,18 @@ class EvalConfig:
     scenario_root: str = "sumo_nets"  # scenario folders; missing built-in recordings are converted here
     highd_dir: str | None = None  # highD data for conversions (None: $HDSUMO_HIGHD_DIR, else built-in)
     batch_size: int = 8  # [egos] per task: what a crashed worker can lose
-    deterministic: bool = True  # policies act on their mode / mean
+    deterministic: bool = True  # policies act on their mode / mean (default for every policy)
+    stochastic: tuple[str, ...] = ()  # policy folders that sample their actions whatever `deterministic` says
     traffic: str = "replay"  # "replay" | "reactive" (followers in the ego's way handed over to SUMO's IDM)
     egos_at_once: int = 1  # each evaluated ego drives with up to K - 1 other policy-driven cars of its window
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "policies", tuple(str(p) for p in self.policies))
+        object.__setattr__(self, "stochastic", tuple(str(p) for p in self.stochastic))
+        if unknown := {str(Path(p).resolve()) for p in self.stochastic} - {
+            str(Path(p).resolve()) for p in self.policies
+        }:
+            raise ValueError(f"stochastic names folders that are not among the policies: {sorted(unknown)}")
         object.__setattr__(self, "recordings", tuple(sorted({int(r) for r in self.recordings})))
         if not self.recordings:
             raise ValueError("recordings must name at least one recording")
@@ -103,6 +110,8 @@ class PolicySpec:
     algo: str
     env_kwargs: dict[str, Any] = field(hash=False)
     module: str = ""  # where its class lives, imported by workers before load_policy
+    deterministic: bool = True  # acts on its mode / mean; False: samples (MDN mixture, GAN z, PPO Gaussian)
+    trained_on: tuple[int, ...] = ()  # recordings its run trained or validated on (config.json), if known
 
 
 @dataclass(frozen=True)
@@ -139,11 +148,33 @@ def select_egos(eligible: np.ndarray, n: int | None, seed: int, recording: str) 
     return sorted(int(e) for e in rng.choice(eligible, size=n, replace=False))
 
 
-def policy_specs(folders: Iterable[str]) -> list[PolicySpec]:
+def _trained_on(folder: Path) -> tuple[int, ...]:
+    """The recordings a run folder's ``config.json`` trained and validated on; () without one."""
+    path = folder / "config.json"
+    try:
+        run = json.loads(path.read_text()).get("run", {})
+        return tuple(sorted({int(r) for k in ("train_recordings", "val_recordings") for r in run.get(k, ())}))
+    except (OSError, ValueError, TypeError, AttributeError):
+        return ()
+
+
+def overlap_warnings(specs: Iterable[PolicySpec], recordings: Iterable[int]) -> list[str]:
+    """One line per policy evaluated on recordings its run trained or validated on."""
+    test = {int(r) for r in recordings}
+    lines = []
+    for s in specs:
+        if both := sorted(test & set(s.trained_on)):
+            names = ", ".join(recording_name(r) for r in both)
+            lines.append(f"policy {s.label!r} is evaluated on {names}, which its run trained or validated on")
+    return lines
+
+
+def policy_specs(folders: Iterable[str], stochastic: Collection[str] = ()) -> list[PolicySpec]:
     """Load every policy once (through :func:`hdsumo.agents.common.load_policy`), to check it and learn
-    its environment settings before any worker starts."""
+    its environment settings before any worker starts; those in ``stochastic`` (folders) sample."""
     from hdsumo.agents.common import load_policy
 
+    sampled = {str(Path(p).resolve()) for p in stochastic}
     specs: list[PolicySpec] = []
     for folder in folders:
         path = Path(folder).resolve()
@@ -155,7 +186,12 @@ def policy_specs(folders: Iterable[str]) -> list[PolicySpec]:
         except (FileNotFoundError, ValueError) as e:
             raise EvaluationError(str(e)) from None
         kwargs = {k: list(v) if isinstance(v, tuple) else v for k, v in policy.env_kwargs.items()}
-        specs.append(PolicySpec(label, str(path), policy.algo, kwargs, type(policy).__module__))
+        specs.append(
+            PolicySpec(
+                label, str(path), policy.algo, kwargs, type(policy).__module__,
+                deterministic=str(path) not in sampled, trained_on=_trained_on(path),
+            )
+        )  # fmt: skip
     return specs
 
 
@@ -173,7 +209,7 @@ class _Task:
     scenario_root: str
     egos_at_once: int
     seed: int
-    deterministic: bool
+    human_frames_per_action: int  # the recorded drivers decide at the policies' interval
     out_dir: str
     modules: tuple[str, ...]
     sys_path: tuple[str, ...]
@@ -288,6 +324,7 @@ def _drive(env: Any, policy: Any, recording: str, ego: int, seed: int, determini
     if multi:
         all_obs, obs, info = obs, obs[me], info[me]
     frame0, dt_frame = int(info["frame"]), env._dt
+    dt = env.config.frames_per_action * dt_frame
     observations, actions, errors = [], [], []
     while True:
         if multi:
@@ -298,12 +335,16 @@ def _drive(env: Any, policy: Any, recording: str, ego: int, seed: int, determini
         else:
             action = policy.act(obs, deterministic=deterministic)
         observations.append(obs)
-        actions.append(env.accelerations(action))
+        before, frame = obs, int(info["frame"])
         if multi:
             all_obs, _, terms, truncs, infos = env.step(act)
             obs, terminated, truncated, info = all_obs[me], terms[me], truncs[me], infos[me]
         else:
             obs, _, terminated, truncated, info = env.step(action)
+        # the realised acceleration, from the speeds, as the recorded drivers' is: the commanded one differs
+        # where the ego's speed is held at 0 (over the frames it drove: an episode may end mid-step)
+        held = max(int(info["frame"]) - frame, 1) * dt_frame
+        actions.append(((obs[V_LON] - before[V_LON]) / held, (obs[V_LAT] - before[V_LAT]) / held))
         rec = info["recorded_xy"]
         errors.append(float(np.hypot(*np.subtract(info["xy"], rec))) if rec is not None else np.nan)
         if terminated or truncated:
@@ -311,7 +352,7 @@ def _drive(env: Any, policy: Any, recording: str, ego: int, seed: int, determini
     trace = Trace(
         obs=np.asarray(observations, dtype=np.float64),
         actions=np.asarray(actions, dtype=np.float64),
-        dt=env.config.frames_per_action * dt_frame,
+        dt=dt,
         log_error=np.asarray(errors),
         distance=float(info["distance"]),
         lane_changes=int(info["lane_changes"]),
@@ -334,57 +375,28 @@ def _drive(env: Any, policy: Any, recording: str, ego: int, seed: int, determini
     return trace, events
 
 
-_SNAPSHOT_COLUMNS = ("id", "x", "y", "angle", "speed", "length", "width")
-
-
 def recorded_pairs(
     scenario: Any, egos: Iterable[int], frames_per_action: int
 ) -> dict[int, tuple[np.ndarray, np.ndarray]]:
-    """:func:`hdsumo.dataset.scenario_pairs` for some vehicles only: per ego, its observations (T, OBS_DIM)
-    and recorded actions (T, 2) [m/s^2] at its decision steps, the same numbers (tests check it).
+    """Per ego, its expert pairs as training sees them (:func:`hdsumo.dataset.scenario_pairs`, the one
+    builder): observations (T, OBS_DIM) and recorded actions (T, 2) [m/s^2] at its decision steps."""
+    from hdsumo.dataset import DatasetConfig, scenario_pairs
 
-    The dataset computes every vehicle's observations, about 10 s for a full-size recording; an evaluation
-    needs a few dozen egos', so only the frames where they decide are observed.
-    """
-    from hdsumo.geometry import road_of
-    from hdsumo.observation import OBS_DIM, ObservationConfig, Snapshot, observe
-
-    traj, k = scenario.trajectories, frames_per_action
-    cols = {c: traj[c].to_numpy() for c in (*_SNAPSHOT_COLUMNS, "direction", "frame")}
-    by_id = traj.groupby("id", sort=False).indices
-    roads = {d: road_of(scenario, d) for d in (1, 2)}
-    dt = k * scenario.step_length
-    out: dict[int, tuple[np.ndarray, np.ndarray]] = {}
-    wanted: dict[tuple[int, int], list[tuple[int, int]]] = {}  # (frame, direction) -> [(ego, step)]
+    egos = [int(e) for e in egos]
+    pairs = scenario_pairs(scenario, DatasetConfig(frames_per_action=frames_per_action), vehicles=egos)
+    order = np.lexsort((pairs["frame"], pairs["vehicle"]))
+    vehicle = pairs["vehicle"][order]
+    out = {}
     for ego in egos:
-        rows = np.sort(by_id[int(ego)])  # its rows in frame order, one per frame
-        frames = cols["frame"][rows]
-        d = int(cols["direction"][rows[0]])
-        steps = np.flatnonzero(((frames - frames[0]) % k == 0) & (frames + k <= frames[-1]))
-        own = Snapshot.from_sumo(roads[d], *(cols[c][rows] for c in _SNAPSHOT_COLUMNS))
-        actions = np.stack(
-            [(own.v_lon[steps + k] - own.v_lon[steps]) / dt, (own.v_lat[steps + k] - own.v_lat[steps]) / dt],
-            axis=1,
-        )
-        out[int(ego)] = (np.empty((len(steps), OBS_DIM)), actions)
-        for j, f in enumerate(frames[steps]):
-            wanted.setdefault((int(f), d), []).append((int(ego), j))
-    config = ObservationConfig()
-    for (f, d), requests in wanted.items():
-        sl = scenario.frame_slice(f)
-        sel = sl.start + np.flatnonzero(cols["direction"][sl] == d)  # the carriageway, in recorded order
-        snap = Snapshot.from_sumo(roads[d], *(cols[c][sel] for c in _SNAPSHOT_COLUMNS))
-        index = {int(v): i for i, v in enumerate(snap.ids)}
-        obs = observe(snap, np.array([index[e] for e, _ in requests]), roads[d], config)
-        for (e, j), o in zip(requests, obs, strict=True):
-            out[e][0][j] = o
+        rows = order[vehicle == ego]
+        out[ego] = (pairs["obs"][rows], pairs["actions"][rows])
     return out
 
 
-def _human_data(recording: str, scenario_root: str, egos: Iterable[int]) -> dict[str, Any]:
-    """The recorded drivers of a recording as the environment's ego would see them, for ``egos``."""
+def _human_data(recording: str, scenario_root: str, egos: Iterable[int], k: int) -> dict[str, Any]:
+    """The recorded drivers of a recording as the environment's ego would see them, for ``egos``, deciding
+    every ``k`` frames (the policies' own interval)."""
     from hdsumo.converters.scenario import load_scenario
-    from hdsumo.env import EnvConfig
     from hdsumo.geometry import road_of
 
     if recording not in _STATE.human:
@@ -394,21 +406,21 @@ def _human_data(recording: str, scenario_root: str, egos: Iterable[int]) -> dict
             "pairs": {},
             "frames": sc.trajectories.groupby("id", sort=False).indices,
             "roads": {d: road_of(sc, d) for d in (1, 2)},
-            "k": EnvConfig().frames_per_action,  # the recorded drivers decide as the default environment
         }
     h = _STATE.human[recording]
-    missing = [int(e) for e in egos if int(e) not in h["pairs"]]
+    pairs = h["pairs"].setdefault(k, {})
+    missing = [int(e) for e in egos if int(e) not in pairs]
     if missing:
-        h["pairs"].update(recorded_pairs(h["scenario"], missing, h["k"]))
+        pairs.update(recorded_pairs(h["scenario"], missing, k))
     return h
 
 
-def _human(recording: str, ego: int, scenario_root: str):
+def _human(recording: str, ego: int, scenario_root: str, k: int):
     """The recorded driver of ``ego`` as a :class:`Trace` (same decision steps as a policy's episode)."""
-    h = _human_data(recording, scenario_root, [ego])
+    h = _human_data(recording, scenario_root, [ego], k)
     traj = h["scenario"].trajectories
     rows = traj.iloc[np.sort(h["frames"][ego])]  # all of its frames, in order
-    obs, actions = h["pairs"][ego]
+    obs, actions = h["pairs"][k][ego]
     first, last = rows.iloc[0], rows.iloc[-1]
     road = h["roads"][int(first["direction"])]
     s0 = road.to_road(first["x"], first["y"], first["angle"], first["length"])[0]
@@ -417,7 +429,7 @@ def _human(recording: str, ego: int, scenario_root: str):
     trace = Trace(
         obs=obs,
         actions=actions,
-        dt=h["k"] * h["scenario"].step_length,
+        dt=k * h["scenario"].step_length,
         log_error=np.zeros(len(obs)),
         distance=float(s1 - s0),
         lane_changes=int(np.count_nonzero(np.diff(rows[lane_col].to_numpy()))),
@@ -459,8 +471,9 @@ def _run_task(task: _Task) -> _TaskResult:
     specs = {s.label: s for s in task.policies}
     env = _env(task.scenario_root, task.env_kwargs, task.egos_at_once) if specs else None
     humans = [ego for label, ego in task.episodes if label == HUMAN]
+    k_human = task.human_frames_per_action
     if humans:  # all at once: egos deciding at the same frame share its snapshot
-        _human_data(task.recording, task.scenario_root, humans)
+        _human_data(task.recording, task.scenario_root, humans, k_human)
     rows, failed, km, first_error, reported = [], 0, 0.0, None, True
     journal = _part_path(Path(task.out_dir), task, "journal-", ".jsonl")
     journal.parent.mkdir(parents=True, exist_ok=True)
@@ -470,7 +483,7 @@ def _run_task(task: _Task) -> _TaskResult:
         t0 = time.perf_counter()
         try:
             if label == HUMAN:
-                trace, events = _human(task.recording, ego, task.scenario_root)
+                trace, events = _human(task.recording, ego, task.scenario_root, k_human)
                 algo = "human"
             else:
                 spec = specs[label]
@@ -479,7 +492,7 @@ def _run_task(task: _Task) -> _TaskResult:
                 policy = _STATE.policies[label]
                 if callable(getattr(policy, "seed", None)):  # stochastic acting, repeatable per episode
                     policy.seed(seed)
-                trace, events = _drive(env, policy, task.recording, ego, seed, task.deterministic)
+                trace, events = _drive(env, policy, task.recording, ego, seed, spec.deterministic)
                 algo = spec.algo
                 km += trace.distance / 1000.0
             rows.append(
@@ -722,15 +735,28 @@ def _done_keys(out_dir: Path) -> set[tuple[str, str, int]]:
     return {(str(p), str(r), int(e)) for p, r, e in done[list(KEY)].itertuples(index=False)}
 
 
+def human_frames_per_action(specs: Iterable[PolicySpec]) -> int:
+    """The decision interval [frames] the Human baseline is scored at: the policies' own (one for all)."""
+    from hdsumo.env import EnvConfig
+
+    ks = {int(s.env_kwargs.get("frames_per_action", EnvConfig().frames_per_action)) for s in specs}
+    if len(ks) > 1:
+        raise EvaluationError(
+            f"the policies decide at different intervals ({sorted(ks)} frames), and the Human baseline is "
+            "scored at one: evaluate each interval into its own --out"
+        )
+    return ks.pop() if ks else EnvConfig().frames_per_action
+
+
 def _check_manifest(out_dir: Path, config: EvalConfig, specs: list[PolicySpec]) -> dict[str, Any]:
     """The merged manifest: a rerun may add policies or recordings, but not change what episodes mean."""
     manifest = {
         "hdsumo_version": hdsumo.__version__,
         "seed": config.seed,
         "egos_per_recording": config.egos_per_recording,
-        "deterministic": config.deterministic,
         "traffic": config.traffic,
         "egos_at_once": config.egos_at_once,
+        "human_frames_per_action": human_frames_per_action(specs),
         "scenario_root": str(Path(config.scenario_root).resolve()),
         "policies": [asdict(s) for s in specs],
         "recordings": [recording_name(r) for r in config.recordings],
@@ -740,8 +766,9 @@ def _check_manifest(out_dir: Path, config: EvalConfig, specs: list[PolicySpec]) 
     if not path.is_file():
         return manifest
     old = json.loads(path.read_text())
-    for k in ("seed", "egos_per_recording", "deterministic", "traffic", "egos_at_once"):
-        if old.get(k, {"traffic": "replay", "egos_at_once": 1}.get(k)) != manifest[k]:
+    defaults = {"traffic": "replay", "egos_at_once": 1, "human_frames_per_action": 5}  # older manifests
+    for k in ("seed", "egos_per_recording", "traffic", "egos_at_once", "human_frames_per_action"):
+        if old.get(k, defaults.get(k)) != manifest[k]:
             raise EvaluationError(
                 f"{out_dir} holds results made with {k}={old.get(k)!r}, not {manifest[k]!r}: "
                 "use another --out or the same settings"
@@ -751,6 +778,12 @@ def _check_manifest(out_dir: Path, config: EvalConfig, specs: list[PolicySpec]) 
         if s.label in known and known[s.label]["folder"] != s.folder:
             raise EvaluationError(
                 f"{out_dir} holds policy {s.label!r} from {known[s.label]['folder']}, not {s.folder}"
+            )
+        if s.label in known and known[s.label].get("deterministic", True) != s.deterministic:
+            raise EvaluationError(
+                f"{out_dir} holds policy {s.label!r} acting "
+                f"{'deterministically' if s.deterministic else 'stochastically'} before, not now: "
+                "use another --out or the same --stochastic"
             )
         known[s.label] = asdict(s)
     manifest["policies"] = list(known.values())
@@ -769,6 +802,7 @@ def evaluate(
     config: EvalConfig,
     out_dir: Path | str,
     on_progress: Callable[[int, int], None] | None = None,
+    warn: Callable[[str], None] | None = None,
 ) -> EvalResult:
     """Run (or resume) an evaluation into ``out_dir``. See the module docstring.
 
@@ -776,14 +810,18 @@ def evaluate(
         config: what to run.
         out_dir: the results folder (created; an existing one is resumed).
         on_progress: called as ``on_progress(episodes_done_now, episodes_to_run)`` after each task.
+        warn: receives warnings (a policy evaluated on recordings it was trained or validated on); default
+            :func:`warnings.warn`.
 
     Raises:
         EvaluationError: a policy does not load, the folder holds other settings, a worker died.
     """
     t_start = time.perf_counter()
     out_dir = Path(out_dir)
-    specs = policy_specs(config.policies)
+    specs = policy_specs(config.policies, config.stochastic if config.deterministic else config.policies)
     manifest = _check_manifest(out_dir, config, specs)
+    for line in overlap_warnings(specs, config.recordings):
+        (warn or warnings.warn)(line)
     out_dir.mkdir(parents=True, exist_ok=True)
 
     with _backend(config) as map_:
@@ -818,7 +856,7 @@ def _evaluate(config, out_dir, specs, manifest, map_: Mapper, on_progress, t_sta
         scenario_root=config.scenario_root,
         egos_at_once=config.egos_at_once,
         seed=config.seed,
-        deterministic=config.deterministic,
+        human_frames_per_action=manifest["human_frames_per_action"],
         out_dir=str(out_dir),
         modules=modules,
         sys_path=tuple(sys.path),

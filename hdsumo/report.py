@@ -57,35 +57,68 @@ class ReportError(ValueError):
     """A results folder is missing or holds no episodes."""
 
 
+SETTINGS = ("traffic", "egos_at_once", "seed", "egos_per_recording", "human_frames_per_action")
+"""Manifest settings that change what a policy's episodes mean (with the policy's own ``deterministic``)."""
+
+
+def _settings(manifest: dict, policy: dict | None) -> dict[str, object]:
+    out = {k: manifest.get(k) for k in SETTINGS}
+    if policy is not None:
+        out["deterministic"] = policy.get("deterministic", manifest.get("deterministic", True))
+    return out
+
+
+def _human_identity(manifest: dict) -> tuple[None, dict[str, object]]:
+    # the recorded drivers depend only on the decision interval they are scored at (older manifests: 5)
+    return None, {"human_frames_per_action": manifest.get("human_frames_per_action", 5)}
+
+
 def load_runs(folders: Iterable[Path | str]) -> tuple[pd.DataFrame, list[str]]:
     """Episodes of several results folders, and the policy labels in order (Human first).
 
-    A label used by two folders for different policy folders is suffixed with its results folder's name;
-    the Human rows of the same (recording, ego) are kept once.
+    One label in two folders is one column when it is the same policy folder evaluated with the same
+    settings (its episodes are the same); otherwise each is labelled by what differs (``mdn-bc
+    (traffic=reactive)``), or by its results folder's name when only the policy folders differ. The Human
+    rows of the same (recording, ego) are kept once while they are scored at the same decision interval.
     """
-    frames, order, seen_dirs = [], [HUMAN], {}
+    loaded = []
     for folder in map(Path, folders):
         if not (folder / MANIFEST).is_file():
             raise ReportError(f"{folder}: not a results folder (no {MANIFEST}; run `hdsumo evaluate` first)")
         manifest = json.loads((folder / MANIFEST).read_text())
-        episodes = load_episodes(folder)
+        loaded.append((folder, manifest, load_episodes(folder)))
+    # every (label, folder) an identity: the policy folder (None for Human) and its settings
+    seen: dict[str, list[tuple[str | None, dict]]] = {}
+    for _, manifest, _ in loaded:
+        for p in manifest.get("policies", []):
+            seen.setdefault(p["label"], []).append((p["folder"], _settings(manifest, p)))
+        seen.setdefault(HUMAN, []).append(_human_identity(manifest))
+
+    def label_of(label: str, folder: Path, identity: tuple[str | None, dict]) -> str:
+        variants = [v for i, v in enumerate(seen[label]) if v not in seen[label][:i]]
+        if len(variants) == 1:
+            return label
+        differ = [k for k in identity[1] if len({repr(v[1].get(k)) for v in variants}) > 1]
+        if differ:
+            return f"{label} ({', '.join(f'{k}={identity[1][k]}' for k in differ)})"
+        return label if identity == variants[0] else f"{label} ({folder.name})"
+
+    frames, order = [], [HUMAN]
+    for folder, manifest, episodes in loaded:
         if not len(episodes):
             continue
-        rename = {}
-        for p in manifest.get("policies", []):
-            label = p["label"]
-            if seen_dirs.get(label, p["folder"]) != p["folder"]:
-                rename[label] = f"{label} ({folder.name})"
-            seen_dirs.setdefault(label, p["folder"])
-        episodes["policy"] = episodes["policy"].replace(rename)
-        labels = [rename.get(p["label"], p["label"]) for p in manifest.get("policies", [])]
-        for label in [*labels, *sorted(episodes["policy"].unique())]:  # the order they were given in
+        rename = {p["label"]: label_of(p["label"], folder, (p["folder"], _settings(manifest, p)))
+                  for p in manifest.get("policies", [])}  # fmt: skip
+        rename[HUMAN] = label_of(HUMAN, folder, _human_identity(manifest))
+        episodes = episodes.assign(policy=episodes["policy"].replace(rename))
+        for label in [rename[HUMAN], *(rename[p["label"]] for p in manifest.get("policies", []))]:
             if label not in order:
                 order.append(str(label))
         frames.append(episodes)
     if not frames:
         raise ReportError("no finished episodes in " + ", ".join(map(str, folders)))
     df = pd.concat(frames, ignore_index=True)
+    # the same label is now the same policy with the same settings: its episodes are the same
     df = df.drop_duplicates(["policy", "recording", "ego_id"], keep="first").reset_index(drop=True)
     order = [p for p in order if p in set(df["policy"])]
     return df, order

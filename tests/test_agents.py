@@ -19,7 +19,7 @@ from hdsumo.agents.common import (
 )
 from hdsumo.agents.mdn import mixture_nll, mixture_params
 from hdsumo.agents.train import TRAINERS, TrainConfig, TrainingData, action_errors, get_trainer
-from hdsumo.dataset import ExpertDataset, build_dataset
+from hdsumo.dataset import DatasetConfig, ExpertDataset, build_dataset
 from hdsumo.env import EnvConfig
 
 ALGOS = {"bc", "mdn-bc", "gan", "gail", "air-gail"}
@@ -134,7 +134,9 @@ def expert_300s(tmp_path_factory: pytest.TempPathFactory) -> ExpertDataset:
     root = tmp_path_factory.mktemp("highd300")
     synthesize_recording(1, root / "data", duration=300.0)
     convert_recording(load_recording(root, 1), root / "nets")
-    return build_dataset(["track_01"], root=root / "nets")
+    # cars and trucks, as this test was calibrated on (with cars alone, 5 epochs of MDN-BC come out level
+    # with the constant's rmse_lon: the fit is what is tested here, not whose pairs)
+    return build_dataset(["track_01"], DatasetConfig(classes=("Car", "Truck")), root=root / "nets")
 
 
 def test_bc_and_mdn_fit_held_out_better_than_constant(expert_300s: ExpertDataset) -> None:

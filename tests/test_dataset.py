@@ -23,16 +23,29 @@ def test_dataset_shapes_and_boundaries(dataset: ExpertDataset, nets: Path) -> No
     sc = load_scenario("track_07", nets)
     assert dataset.obs.shape == (len(dataset), 46) and dataset.actions.shape == (len(dataset), 2)
     assert np.isfinite(dataset.obs).all() and np.isfinite(dataset.actions).all()
-    # one episode per vehicle long enough for one decision interval
-    frames = sc.trajectories.groupby("id")["frame"].agg(["min", "max"])
+    # one episode per car (the default experts) long enough for one decision interval
+    traj = sc.trajectories
+    frames = traj[traj["class"] == "Car"].groupby("id")["frame"].agg(["min", "max"])
     long_enough = int(((frames["max"] - frames["min"]) >= dataset.config.frames_per_action).sum())
     assert dataset.episode_starts.sum() == long_enough == len(np.unique(dataset.vehicle))
+    assert long_enough < traj["id"].nunique()  # the recording has trucks, which are not experts
     # decision steps are frames_per_action apart within an episode
     same = ~dataset.episode_starts[1:]
     assert np.all(np.diff(dataset.frame)[same] == dataset.config.frames_per_action)
     # recorded accelerations are highD-like
     assert np.percentile(np.abs(dataset.actions[:, 0]), 99) < 4.0
     assert np.percentile(np.abs(dataset.actions[:, 1]), 99) < 1.5
+
+
+def test_expert_classes_choose_whose_pairs(dataset: ExpertDataset, nets: Path) -> None:
+    sc = load_scenario("track_07", nets)
+    both = build_dataset([sc], DatasetConfig(classes=("Car", "Truck")))
+    trucks = build_dataset([sc], DatasetConfig(classes=("Truck",)))
+    assert len(both) == len(dataset) + len(trucks) and len(trucks) > 0
+    classes = sc.trajectories.groupby("id")["class"].first().astype(str)
+    assert set(classes[np.unique(trucks.vehicle)]) == {"Truck"}
+    with pytest.raises(ValueError, match="classes"):
+        DatasetConfig(classes=("Bus",))
 
 
 def test_save_and_load_roundtrip(dataset: ExpertDataset, tmp_path: Path) -> None:

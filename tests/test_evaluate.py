@@ -170,8 +170,14 @@ def test_hard_braking_collisions_are_counted(nets: Path, policies: dict[str, Pat
         ["collision_x", "collision_y", "collision_s"]
     ].notna().all().all()
     assert np.isnan(brake.loc[brake["collision"] == 0, "collision_time"]).all()
-    # braking at -4 m/s^2 (the action's full range) until standstill
-    assert np.allclose(np.concatenate(list(brake["samples_acc_lon"])), -4.0)
+    # braking at -4 m/s^2 (the action's full range) until standstill; the recorded acceleration is the
+    # realised one (from the speeds), so it is 0 once the ego stands, not the commanded -4
+    acc = np.concatenate(list(brake["samples_acc_lon"]))
+    speed = np.concatenate(list(brake["samples_speed"])) / 3.6  # [m/s] at the start of each step
+    dv = 4.0 * 0.2  # [m/s] one decision step (5 frames of 0.04 s) of full braking
+    assert np.allclose(acc[speed > dv + 0.01], -4.0, atol=1e-3)
+    assert np.allclose(acc[speed < 1e-6], 0.0) and (speed < 1e-6).any()
+    assert (acc >= -4.0 - 1e-3).all() and (acc <= 1e-6).all()
     summary = summary_table(result.episodes).set_index("policy")
     assert summary.loc["brake", "collisions"] == len(hits)
     assert summary.loc["brake", "collision_rate"] == pytest.approx(len(hits) / len(brake))
