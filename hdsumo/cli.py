@@ -341,6 +341,79 @@ _EVAL_COLUMNS = {  # summary column -> short header (the full table: `hdsumo rep
 
 
 @app.command()
+def experiment(
+    protocol_file: Annotated[
+        Path, typer.Argument(help="A protocol TOML file, e.g. experiments/yildirim2023.toml.")
+    ],
+    out_dir: Annotated[
+        Path | None,
+        typer.Option(
+            "--out", "-o", help="Study folder (resumed if it exists). Default: results/<name>[-quick]."
+        ),
+    ] = None,
+    quick: Annotated[
+        bool,
+        typer.Option(
+            "--quick", help="Shrink every budget (the protocol's [quick] table): minutes, not the result."
+        ),
+    ] = False,
+    workers: Annotated[
+        int | None,
+        typer.Option("--workers", "-w", help="Evaluation workers (default: the protocol's).", min=1),
+    ] = None,
+    root: Annotated[Path, typer.Option("--root", help="Folder holding the scenario folders.")] = Path(
+        "sumo_nets"
+    ),
+    highd_dir: HighdDir = None,
+) -> None:
+    """Run a whole study from a protocol file: convert, expert data, train every driver for every seed,
+    evaluate them and the Human baseline on the test recordings, and write the report (with the seed
+    paper's Table 3 and confidence intervals). A rerun resumes; a changed protocol is refused."""
+    from hdsumo.converters.highd import HighDFormatError
+    from hdsumo.converters.scenario import ScenarioError
+    from hdsumo.evaluate import EvaluationError
+    from hdsumo.experiment import ProtocolError, load_protocol, run_experiment
+    from hdsumo.simulation import SumoError
+
+    try:
+        protocol = load_protocol(protocol_file, quick=quick)
+    except ProtocolError as e:
+        raise _fail(str(e)) from None
+    out_dir = out_dir or Path("results") / (protocol.name + ("-quick" if quick else ""))
+    t0 = time.perf_counter()
+    progress = _progress()
+    task = None
+
+    def on_progress(n: int, total: int) -> None:
+        nonlocal task
+        if task is None:
+            progress.start()
+            task = progress.add_task("episodes", total=total)
+        progress.update(task, total=total, advance=n)
+        if progress.tasks[0].finished:
+            progress.stop()
+            progress.remove_task(task)
+            task = None
+
+    try:
+        files = run_experiment(
+            protocol, out_dir, quick=quick, workers=workers, scenario_root=str(root),
+            highd_dir=str(highd_dir) if highd_dir else None,
+            status=lambda m: err.print(m, highlight=False), on_progress=on_progress,
+        )  # fmt: skip
+    except KeyboardInterrupt:
+        progress.stop()
+        again = f"hdsumo experiment {protocol_file} --out {out_dir}" + (" --quick" if quick else "")
+        err.print(f"interrupted; rerun the same command to resume: {again}")
+        raise typer.Exit(code=130) from None
+    except (ProtocolError, EvaluationError, ScenarioError, HighDFormatError, SumoError, ValueError) as e:
+        progress.stop()
+        raise _fail(str(e)) from None
+    progress.stop()
+    out.print(f"{protocol.name}: {files[0]} ({time.perf_counter() - t0:.0f} s)", highlight=False)
+
+
+@app.command()
 def report(
     results: Annotated[list[Path], typer.Argument(help="Results folder(s) written by `hdsumo evaluate`.")],
     out_dir: Annotated[

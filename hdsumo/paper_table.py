@@ -72,7 +72,7 @@ ROWS: tuple[PaperRow, ...] = (
              mean_over_recordings("acc_sum", "steps"),
              "realised longitudinal acceleration (from the speeds), signed; mean over test recordings of "
              "each recording's mean"),
-    PaperRow("acceleration_abs", "Acceleration", "mean |acceleration|", "m/s²",
+    PaperRow("acceleration_abs", "Acceleration", "mean absolute acceleration", "m/s²",
              mean_over_recordings("acc_abs_sum", "steps"),
              "the same, absolute"),
     PaperRow("lane_changes_per_driver", "Lane Change", "lane changes per driver", "per episode",
@@ -100,6 +100,7 @@ def drivers_of(labels: Sequence[str]) -> dict[str, list[str]]:
 
 def episode_cells(episodes: pd.DataFrame) -> pd.DataFrame:
     """Per (policy, recording): the sums :data:`CELL_FIELDS` of its episodes."""
+
     def sums(column: str, fn) -> np.ndarray:
         return np.array([fn(np.asarray(v, dtype=np.float64)) for v in episodes[column]], dtype=np.float64)
 
@@ -120,7 +121,9 @@ def episode_cells(episodes: pd.DataFrame) -> pd.DataFrame:
     return df.groupby(["policy", "recording"], sort=True).sum().reset_index()
 
 
-def cell_arrays(cells: pd.DataFrame, labels: Sequence[str], recordings: Sequence[str]) -> dict[str, np.ndarray]:
+def cell_arrays(
+    cells: pd.DataFrame, labels: Sequence[str], recordings: Sequence[str]
+) -> dict[str, np.ndarray]:
     """One driver's cells as arrays (S seeds, R recordings), NaN where a seed has no episode there."""
     sub = cells[cells["policy"].isin(labels)].set_index(["policy", "recording"])
     index = pd.MultiIndex.from_product([list(labels), list(recordings)], names=["policy", "recording"])
@@ -219,7 +222,11 @@ def markdown(table: PaperTable, reference: Mapping[str, Mapping[str, float]] | N
         *(f"- **{r.label}**: {r.aggregation}." for r in ROWS),
     ]
     if table.differences:
-        lines += ["", f"Pairwise, {ROW[COMPARED_ROW].label} (difference [95 % paired-bootstrap interval]):", ""]
+        lines += [
+            "",
+            f"Pairwise, {ROW[COMPARED_ROW].label} (difference [95 % paired-bootstrap interval]):",
+            "",
+        ]
         for (a, b), x in table.differences.items():
             verdict = "differ beyond the interval" if x.excludes(0.0) else "within the interval of each other"
             lines.append(f"- {a} − {b}: {_cell(x)}: {verdict}")
@@ -256,7 +263,9 @@ def figure(table: PaperTable, path: Path, reference: Mapping[str, Mapping[str, f
                 ax.axhspan(h.low, h.high, color="black", alpha=0.08)
         pub = [reference.get(d, {}).get(name) for d in models]
         if any(p is not None for p in pub):
-            ax.plot(x, [np.nan if p is None else p for p in pub], "x", color="tab:red", ms=8, label="published")
+            ax.plot(
+                x, [np.nan if p is None else p for p in pub], "x", color="tab:red", ms=8, label="published"
+            )
         ax.set_xticks(x, models, rotation=30, ha="right")
         ax.set_title(f"{r.paper_row}: {r.label}", fontsize=9)
         ax.set_ylabel(r.unit)

@@ -2,7 +2,8 @@
 plus Human, one row per metric; and its figures (per-recording mean velocity and acceleration as in the
 paper, speed / acceleration / jerk / headway distributions, collision rate per recording).
 
-Written into the report folder: ``report.md``, ``comparison.csv``, ``comparison.json``,
+Written into the report folder: ``report.md``, ``comparison.csv``, ``comparison.json``, ``table3.json``
+(the seed paper's Table 3 of each results folder, with intervals: :mod:`hdsumo.paper_table`),
 ``per_recording.csv`` and ``*.png``.
 """
 
@@ -10,6 +11,7 @@ from __future__ import annotations
 
 import json
 from collections.abc import Iterable
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -18,6 +20,9 @@ import pandas as pd
 import hdsumo
 from hdsumo.evaluate import MANIFEST, load_episodes
 from hdsumo.metrics import AGGREGATES, HISTOGRAM_BINS, HUMAN, pooled, summary_table
+from hdsumo.paper_table import figure as paper_figure
+from hdsumo.paper_table import markdown as paper_markdown
+from hdsumo.paper_table import paper_table
 
 TABLE_ROWS = (  # the paper's rows first, then what the field reports now
     "episodes",
@@ -55,6 +60,16 @@ AXIS_LABELS = {  # distribution name -> (axis label, unit as printed)
 
 class ReportError(ValueError):
     """A results folder is missing or holds no episodes."""
+
+
+@dataclass(frozen=True)
+class Reference:
+    """Published figures to print beside the measured ones: ``values[driver][row]`` (rows of
+    :data:`hdsumo.paper_table.ROWS`), where they come from, and a note on how to read them."""
+
+    values: dict[str, dict[str, float]]
+    source: str = ""
+    note: str = ""
 
 
 SETTINGS = ("traffic", "egos_at_once", "seed", "egos_per_recording", "human_frames_per_action")
@@ -265,8 +280,49 @@ def figures(episodes: pd.DataFrame, order: list[str], out_dir: Path) -> list[Pat
 # ---------------------------------------------------------------------------------------------- report
 
 
-def write_report(results: Iterable[Path | str], out_dir: Path | str | None = None) -> list[Path]:
-    """Write the table (Markdown, CSV, JSON), the per-recording CSV and the figures; returns the files."""
+def _describe(manifest: dict) -> str:
+    sampled = [p["label"] for p in manifest.get("policies", []) if not p.get("deterministic", True)]
+    parts = [f"traffic {manifest.get('traffic', 'replay')}"]
+    if manifest.get("egos_at_once", 1) > 1:
+        parts.append(f"{manifest['egos_at_once']} egos at once")
+    parts.append(f"stochastic acting: {', '.join(sampled)}" if sampled else "deterministic acting")
+    return ", ".join(parts)
+
+
+def paper_sections(
+    results: list[Path], out: Path, reference: Reference | None = None
+) -> tuple[list[str], list[Path], dict]:
+    """The seed paper's Table 3 of each results folder (one setting each): Markdown lines, figures, JSON."""
+    lines, pngs, data = ["## The seed paper's Table 3", ""], [], {}
+    if reference is not None and reference.note:
+        lines += [reference.note, ""]
+    for folder in results:
+        episodes, order = load_runs([folder])
+        manifest = json.loads((folder / MANIFEST).read_text())
+        table = paper_table(episodes, order)
+        published = reference.values if reference is not None else None
+        source = reference.source if reference is not None else ""
+        lines += [
+            f"### {folder.name}: {_describe(manifest)}",
+            "",
+            paper_markdown(table, published, source),
+            "",
+        ]
+        png = paper_figure(
+            table, out / f"table3_{folder.name}.png", published, f"{folder.name}: {_describe(manifest)}"
+        )
+        lines += [f"![table3 {folder.name}]({png.name})", ""]
+        pngs.append(png)
+        data[folder.name] = {"settings": _describe(manifest), **table.to_dict()}
+    return lines, pngs, data
+
+
+def write_report(
+    results: Iterable[Path | str], out_dir: Path | str | None = None, reference: Reference | None = None
+) -> list[Path]:
+    """Write the table (Markdown, CSV, JSON), the seed paper's Table 3 of each folder (``table3.json``, with
+    ``reference``'s published figures beside where given), the per-recording CSV and the figures; returns
+    the files."""
     results = [Path(r) for r in results]
     if not results:
         raise ReportError("give at least one results folder")
@@ -292,12 +348,19 @@ def write_report(results: Iterable[Path | str], out_dir: Path | str | None = Non
     per_rec = summary_table(episodes, by_recording=True)
     per_rec.to_csv(out / "per_recording.csv", index=False)
     pngs = figures(episodes, order, out)
+    paper_lines, paper_pngs, paper_json = paper_sections(results, out, reference)
+    (out / "table3.json").write_text(json.dumps(paper_json, indent=2))
     recs = sorted(episodes["recording"].unique())
     lines = [
         "# hdsumo evaluation",
         "",
         f"Results: {', '.join(str(r) for r in results)}; {len(recs)} recording(s) "
         f"({', '.join(r.replace('track_', '') for r in recs)}); hdsumo {hdsumo.__version__}.",
+        "",
+        *paper_lines,
+        "## Every metric",
+        "",
+        "Pooled over every episode of a column (a driver's seeds are separate columns here).",
         "",
         markdown(table),
         "",
@@ -313,6 +376,8 @@ def write_report(results: Iterable[Path | str], out_dir: Path | str | None = Non
         out / "report.md",
         out / "comparison.csv",
         out / "comparison.json",
+        out / "table3.json",
         out / "per_recording.csv",
+        *paper_pngs,
         *pngs,
     ]

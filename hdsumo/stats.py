@@ -86,14 +86,21 @@ def resample_indices(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Seed indices (B, S) and recording indices (B, R), drawn with replacement."""
     rng = np.random.default_rng(seed)
-    return rng.integers(0, n_seeds, (samples, n_seeds)), rng.integers(0, n_recordings, (samples, n_recordings))
+    return rng.integers(0, n_seeds, (samples, n_seeds)), rng.integers(
+        0, n_recordings, (samples, n_recordings)
+    )
 
 
 def _resampled(cells: Cells, seeds: np.ndarray, recordings: np.ndarray) -> dict[str, np.ndarray]:
-    return {k: np.asarray(v, dtype=np.float64)[seeds[:, :, None], recordings[:, None, :]] for k, v in cells.items()}
+    return {
+        k: np.asarray(v, dtype=np.float64)[seeds[:, :, None], recordings[:, None, :]]
+        for k, v in cells.items()
+    }
 
 
-def replicates(statistic: Statistic, cells: Cells, recordings: np.ndarray, seed: int = BOOTSTRAP_SEED) -> np.ndarray:
+def replicates(
+    statistic: Statistic, cells: Cells, recordings: np.ndarray, seed: int = BOOTSTRAP_SEED
+) -> np.ndarray:
     """The statistic over bootstrap resamples (B,), with the given recording indices (B, R) and seed indices
     drawn from ``seed``."""
     n_seeds = next(iter(cells.values())).shape[0]

@@ -1,0 +1,170 @@
+"""``hdsumo experiment``: protocol files, a whole study on tiny budgets, resume after an interruption, a
+changed protocol refused; the shipped protocols load."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from conftest import first_recording_with
+from hdsumo.experiment import ProtocolError, load_protocol, run_experiment
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def _write(tmp_path: Path, text: str) -> Path:
+    path = tmp_path / "study.toml"
+    path.write_text(text)
+    return path
+
+
+def _tiny(test: int) -> str:
+    return f"""
+name = "tiny"
+train_recordings = "7"
+test_recordings = "{test}"
+seeds = [0, 1]
+egos_per_recording = 2
+traffic = ["replay"]
+val_episodes = 0
+workers = 1
+
+[[drivers]]
+label = "BC"
+algo = "bc"
+config = {{ epochs = 1, batch_size = 512 }}
+
+[[drivers]]
+label = "MDN"
+algo = "mdn-bc"
+stochastic = true
+config = {{ epochs = 1, batch_size = 512 }}
+
+[reference.values.BC]
+collisions_per_recording = 11.43
+"""
+
+
+@pytest.mark.parametrize("name", ["yildirim2023", "demo"])
+def test_shipped_protocols_load(name: str) -> None:
+    full = load_protocol(REPO / "experiments" / f"{name}.toml")
+    quick = load_protocol(REPO / "experiments" / f"{name}.toml", quick=True)
+    assert not set(full.val_recordings) & set(full.test_recordings)
+    assert len(quick.test_recordings) <= len(full.test_recordings)
+    offline = [d for d in quick.drivers if d.algo in ("bc", "mdn-bc", "gan")]
+    assert offline and all(d.config["epochs"] == 1 for d in offline)
+
+
+def test_yildirim_protocol_is_the_papers() -> None:
+    p = load_protocol(REPO / "experiments" / "yildirim2023.toml")
+    assert len(p.train_recordings) == 15 and len(p.test_recordings) == 15 and len(p.seeds) == 3
+    assert [d.label for d in p.drivers] == ["BC", "BC-MDN", "GAN", "GAIL", "AIR-GAIL"]
+    assert p.action_type == "discrete" and p.expert_classes == ("Car",)
+    values = p.reference["values"]
+    assert values["GAIL"]["velocity"] == 122.90 and values["Human"]["lane_changes_per_driver"] == 0.17
+
+
+@pytest.mark.parametrize(
+    ("text", "match"),
+    [
+        ('name = "x"\ntrain_recordings = "1"\ntest_recordings = "2"\nval_recordings = "2"\n'
+         '[[drivers]]\nlabel = "BC"\nalgo = "bc"\n', "val_recordings and test_recordings share"),
+        ('name = "x"\ntrain_recordings = "1"\ntest_recordings = "2"\nwheels = 4\n'
+         '[[drivers]]\nlabel = "BC"\nalgo = "bc"\n', "unknown keys.*wheels"),
+        ('name = "x"\ntrain_recordings = "1"\ntest_recordings = "2"\n'
+         '[[drivers]]\nlabel = "BC"\nalgo = "dagger"\n', "unknown algo"),
+        ('name = "x"\ntrain_recordings = "1"\ntest_recordings = "2"\n'
+         '[[drivers]]\nlabel = "BC"\nalgo = "bc"\nconfig = { epoch = 3 }\n', "unknown BCConfig field"),
+        ('name = "x"\ntrain_recordings = "1"\ntest_recordings = "2"\n'
+         '[[drivers]]\nlabel = "BC-s1"\nalgo = "bc"\n', "not ending in -sN"),
+        ('name = "x"\ntrain_recordings = "1"\ntest_recordings = "2"\n[[drivers]]\nlabel = "BC"\nalgo = "bc"\n'
+         '[reference.values.BC]\ncollisions = 3\n', "unknown rows"),
+        ('name = "x"\ntrain_recordings = "1"\ntest_recordings = "2"\n', "at least one"),
+        ("name = \n", "study.toml"),
+    ],
+)  # fmt: skip
+def test_bad_protocols_are_named(tmp_path: Path, text: str, match: str) -> None:
+    with pytest.raises(ProtocolError, match=match) as e:
+        load_protocol(_write(tmp_path, text))
+    assert "study.toml" in str(e.value)
+
+
+def test_study_runs_resumes_and_refuses_a_changed_protocol(highd_dir: Path, tmp_path: Path) -> None:
+    test = first_recording_with(2)
+    protocol = load_protocol(_write(tmp_path, _tiny(test)))
+    out, nets = tmp_path / "study", tmp_path / "nets"
+    kw = {"scenario_root": str(nets), "highd_dir": str(highd_dir)}
+
+    class Stop(KeyboardInterrupt):
+        pass
+
+    def stop_at(prefix: str):
+        lines: list[str] = []
+
+        def status(line: str) -> None:
+            lines.append(line)
+            if line.startswith(prefix):
+                raise Stop
+
+        return status, lines
+
+    # interrupted before the second run trains, then before the evaluation
+    status, lines = stop_at("[3/5] train 2/4")
+    with pytest.raises(Stop):
+        run_experiment(protocol, out, status=status, **kw)
+    assert (out / "runs" / "BC-s0" / "validation.json").is_file() and not (out / "runs" / "BC-s1").exists()
+    status, lines = stop_at("[4/5]")
+    with pytest.raises(Stop):
+        run_experiment(protocol, out, status=status, **kw)
+    assert (
+        "[3/5] train 1/4 BC-s0: done before" in lines
+        and "expert data" in lines[2]
+        and "built before" in lines[2]
+    )
+    assert sum("done before" in line for line in lines) == 1  # only the first run was finished before
+    weights = (out / "runs" / "BC-s0" / "weights.pt").read_bytes()
+
+    status, lines = stop_at("never")
+    files = run_experiment(protocol, out, status=status, **kw)
+    assert sum(": done before" in line for line in lines) == 4  # every run trained before: none again
+    assert (out / "runs" / "BC-s0" / "weights.pt").read_bytes() == weights
+    report = (out / "report" / "report.md").read_text()
+    assert "## The seed paper's Table 3" in report and "BC (2 seeds)" in report and "**11.43**" in report
+    assert "stochastic acting: MDN-s0, MDN-s1" in report
+    manifest = json.loads((out / "eval" / "replay" / "manifest.json").read_text())
+    assert {p["label"]: p["deterministic"] for p in manifest["policies"]} == {
+        "BC-s0": True, "BC-s1": True, "MDN-s0": False, "MDN-s1": False,
+    }  # fmt: skip
+    assert files[0] == out / "report" / "report.md"
+    table3 = json.loads((out / "report" / "table3.json").read_text())["replay"]
+    assert table3["drivers"] == {"Human": ["Human"], "BC": ["BC-s0", "BC-s1"], "MDN": ["MDN-s0", "MDN-s1"]}
+
+    # a rerun of the finished study runs nothing
+    status, lines = stop_at("never")
+    run_experiment(protocol, out, status=status, **kw)
+    assert any("0 episodes run" in line and "done before" in line for line in lines)
+
+    changed = load_protocol(_write(tmp_path, _tiny(test).replace("seeds = [0, 1]", "seeds = [0]")))
+    with pytest.raises(ProtocolError, match=r"another protocol \(protocol\.seeds"):
+        run_experiment(changed, out, status=lambda m: None, **kw)
+
+
+@pytest.mark.slow
+def test_cli_runs_the_paper_protocol_quick(tmp_path: Path) -> None:
+    """The issue's command from a clean state: built-in recordings (20 s each here), all five learners."""
+    out = tmp_path / "quick"
+    cmd = [sys.executable, "-m", "hdsumo", "experiment", str(REPO / "experiments" / "yildirim2023.toml"),
+           "--quick", "--out", str(out), "--root", str(tmp_path / "nets")]  # fmt: skip
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=1200, cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    report = (out / "report" / "report.md").read_text()
+    header = next(line for line in report.splitlines() if line.startswith("| paper row |"))
+    assert all(f"| {label} |" in header + " |" for label in ("BC", "BC-MDN", "GAN", "GAIL")), header
+    assert header.endswith("| AIR-GAIL |"), header
+    assert "**34.67**" in report and "not the result" in report
+    again = subprocess.run(cmd, capture_output=True, text=True, timeout=600, cwd=tmp_path)
+    assert again.returncode == 0 and again.stderr.count("done before") >= 5, again.stderr[-3000:]
