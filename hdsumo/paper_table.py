@@ -267,6 +267,7 @@ def figure(table: PaperTable, path: Path, reference: Mapping[str, Mapping[str, f
                 x, [np.nan if p is None else p for p in pub], "x", color="tab:red", ms=8, label="published"
             )
         ax.set_xticks(x, models, rotation=30, ha="right")
+        ax.set_xlim(-0.5, len(models) - 0.5)
         ax.set_title(f"{r.paper_row}: {r.label}", fontsize=9)
         ax.set_ylabel(r.unit)
         ax.grid(alpha=0.3)

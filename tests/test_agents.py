@@ -166,6 +166,34 @@ def _pairs(obs: np.ndarray, actions: np.ndarray) -> ExpertDataset:
     )  # fmt: skip
 
 
+def test_fitted_grid_keeps_what_the_fixed_grid_snaps_away(expert_300s: ExpertDataset) -> None:
+    fixed, fitted = ActionSpec("discrete"), ActionSpec.fitted(expert_300s.actions)
+    snapped = fixed.from_env(fixed.to_env(expert_300s.actions))
+    assert (snapped[:, 0] == 0).mean() > 0.9  # the fixed grid: nearly every label is "keep the speed"
+    assert -fitted.max_acc_lon in fitted.discrete_acc_lon  # hard braking stays possible
+    err = np.abs(fitted.from_env(fitted.to_env(expert_300s.actions)) - expert_300s.actions).mean(axis=0)
+    assert err[0] < 0.5 * np.abs(snapped - expert_300s.actions).mean(axis=0)[0]
+    assert list(fitted.discrete_acc_lon) == sorted(set(fitted.discrete_acc_lon))
+
+
+def test_discrete_bc_brakes_and_accelerates_with_the_expert(expert_300s: ExpertDataset) -> None:
+    """On held-out vehicles, a discrete BC on the fitted grid brakes where the expert brakes and speeds up
+    where it speeds up (on the fixed grid it keeps its speed nearly everywhere the expert speeds up)."""
+    train, held = split_by_vehicle(expert_300s, 0.3, seed=0)
+    signs = {}
+    for name, spec in (("fitted", ActionSpec.fitted(train.actions)), ("fixed", ActionSpec("discrete"))):
+        data = _data(train, action_type="discrete")
+        data.action_spec = spec
+        bc = _trainer("bc", data, epochs=4, batch_size=256)
+        bc.fit(lambda: None)
+        predicted = spec.from_env(bc.policy.act(held.obs))[:, 0]
+        brake, accelerate = held.actions[:, 0] < -0.3, held.actions[:, 0] > 0.3
+        assert brake.sum() > 50 and accelerate.sum() > 50
+        signs[name] = ((predicted[brake] < 0).mean(), (predicted[accelerate] > 0).mean())  # shares agreeing
+    assert signs["fitted"][0] > 0.8 and signs["fitted"][1] > 0.4, signs
+    assert signs["fixed"][1] < 0.2 and signs["fitted"][0] > signs["fixed"][0], signs
+
+
 def test_mdn_captures_bimodal_actions_that_bc_averages() -> None:
     # one state feature decides nothing; half the experts steer left, half right (a lane change either way)
     rng = np.random.default_rng(0)

@@ -326,3 +326,56 @@ def test_a_worker_keeps_to_its_recording() -> None:
     assert _next(todo, None, busy=set(todo)) == "track_03"  # everything taken: the most work left
     assert _next(todo, "track_09", busy={"track_03"}, loaded={"track_02"}) == "track_02"  # loaded before
     assert _next({}, "track_01", busy=set()) is None
+
+
+def test_human_decides_at_the_policys_interval_and_overlap_is_warned(
+    nets: Path, highd_dir: Path, tmp_path: Path
+) -> None:
+    from typer.testing import CliRunner
+
+    from hdsumo.agents.train import TrainConfig, run_training
+    from hdsumo.cli import app
+    from hdsumo.dataset import DatasetConfig
+
+    k = 3  # not the environment's default 5
+    run = tmp_path / "bc3"
+    cfg = TrainConfig(algo="bc", train_recordings=(7,), val_recordings=(), scenario_root=str(nets),
+                      highd_dir=str(highd_dir), frames_per_action=k, val_episodes=0)  # fmt: skip
+    run_training(cfg, {"epochs": 1, "batch_size": 512}, run, status=lambda m: None)
+    warned: list[str] = []
+    result = evaluate(_config(nets, [run]), tmp_path / "out", warn=warned.append)
+    assert warned == ["policy 'bc3' is evaluated on track_07, which its run trained or validated on"]
+    manifest = pd.read_json(tmp_path / "out" / "manifest.json", typ="series")
+    assert manifest["human_frames_per_action"] == k
+    # the Human rows are the expert pairs at interval k, from the dataset's own builder
+    data = build_dataset(["track_07"], DatasetConfig(frames_per_action=k), root=nets)
+    tracks = load_recording(highd_dir, 7).tracks
+    human = result.episodes[result.episodes["policy"] == HUMAN]
+    assert len(human) == EGOS
+    for _, ep in human.iterrows():
+        pairs = np.flatnonzero(data.vehicle == ep["ego_id"])
+        np.testing.assert_allclose(ep["samples_acc_lon"], data.actions[pairs, 0], atol=1e-5)
+        t = tracks[tracks["id"] == ep["ego_id"]].sort_values("frame")
+        speed = 3.6 * np.hypot(t["xVelocity"], t["yVelocity"]).to_numpy()
+        np.testing.assert_allclose(ep["samples_speed"], speed[: int(ep["steps"]) * k : k], atol=0.02)
+    policy = result.episodes[result.episodes["policy"] == "bc3"]
+    assert (
+        policy["duration"] <= human.set_index("ego_id").loc[policy["ego_id"], "duration"].to_numpy() + 0.2
+    ).all()
+    # the command line says it too
+    out = CliRunner().invoke(app, ["evaluate", "-p", str(run), "-r", "7", "--root", str(nets), "-n", "1",
+                                   "--out", str(tmp_path / "cli")])  # fmt: skip
+    assert out.exit_code == 0, out.output
+    assert "warning:" in out.output and "trained or validated on" in out.output
+
+
+def test_policies_at_different_intervals_are_refused(nets: Path, tmp_path: Path) -> None:
+    from hdsumo.agents.bc import BCPolicy
+
+    folders = []
+    for k in (3, 5):
+        config = {"obs_dim": OBS_DIM, "hidden": [8], "activation": "relu", "frames_per_action": k}
+        policy = BCPolicy(config, _identity(), ActionSpec())
+        folders.append(policy.save(tmp_path / f"k{k}"))
+    with pytest.raises(EvaluationError, match=r"different intervals \(\[3, 5\] frames\)"):
+        evaluate(_config(nets, folders), tmp_path / "out")

@@ -60,6 +60,26 @@ def test_several_runs_are_merged(run: Path, nets: Path, policies, tmp_path: Path
     assert table.loc["episodes", HUMAN] == EGOS and table.loc["episodes", "replay"] == EGOS
 
 
+def test_one_policy_in_two_traffic_modes_is_two_columns(
+    run: Path,
+    nets: Path,
+    policies,  # noqa: F811
+    tmp_path: Path,
+) -> None:
+    reactive = tmp_path / "reactive"
+    evaluate(_config(nets, [policies["replay"], policies["brake"]], traffic="reactive"), reactive)
+    write_report([run, reactive], tmp_path / "rep")
+    table = pd.read_csv(tmp_path / "rep" / "comparison.csv", index_col="metric")
+    assert list(table.columns) == [
+        "unit", HUMAN, "replay (traffic=replay)", "brake (traffic=replay)",
+        "replay (traffic=reactive)", "brake (traffic=reactive)",
+    ]  # fmt: skip
+    # every column keeps all of its own episodes (none dropped as a duplicate of the other folder's)
+    assert (table.loc["episodes"].drop("unit").astype(float) == EGOS).all()
+    md = (tmp_path / "rep" / "report.md").read_text()
+    assert "### run: traffic replay" in md and "### reactive: traffic reactive" in md
+
+
 def test_report_refuses_a_folder_without_results(tmp_path: Path) -> None:
     with pytest.raises(ReportError, match="not a results folder"):
         write_report([tmp_path])
