@@ -99,6 +99,7 @@ class Protocol:
     frames_per_action: int = 5  # [frames] every driver's decision interval (and the Human baseline's)
     expert_classes: tuple[str, ...] = ("Car",)
     val_episodes: int = 10
+    human_all_vehicles: bool = False  # also report Human over every vehicle of every listed recording
     workers: int = 2  # evaluation workers
     eval_seed: int = 0  # ego selection and episode seeds
     reference: dict[str, Any] = field(default_factory=dict)  # source, note, values[driver][row]
@@ -285,6 +286,30 @@ def _check_protocol(paths: StudyPaths, saved: dict[str, Any]) -> None:
         tmp.replace(file)
 
 
+def _human_all_vehicles(paths: StudyPaths, recordings: list[int], k: int, root: str, status) -> Any:
+    """Every recorded vehicle of the study's recordings as episode rows (cached in ``expert/``)."""
+    import pandas as pd
+
+    from hdsumo.converters.scenario import load_scenario
+    from hdsumo.evaluate import recording_name
+    from hdsumo.paper_table import all_vehicle_episodes
+
+    file = paths.expert / "human_all_vehicles.parquet"
+    if file.is_file():
+        return pd.read_parquet(file)
+    t0 = time.perf_counter()
+    rows = pd.concat(
+        [all_vehicle_episodes(load_scenario(recording_name(r), root), k) for r in recordings],
+        ignore_index=True,
+    )
+    tmp = file.with_name(file.name + ".tmp")
+    rows.to_parquet(tmp)
+    tmp.replace(file)
+    status(f"[5/5] Human over all {len(rows)} vehicles of {len(recordings)} recordings "
+           f"({time.perf_counter() - t0:.1f} s)")  # fmt: skip
+    return rows
+
+
 def run_experiment(
     protocol: Protocol,
     out: Path | str,
@@ -388,11 +413,14 @@ def run_experiment(
                f"({result.failed} failed), {result.skipped} done before ({took:.1f} s)")  # fmt: skip
         folders.append(folder)
 
+    human_all = None
+    if protocol.human_all_vehicles:
+        human_all = _human_all_vehicles(paths, every, protocol.frames_per_action, scenario_root, status)
     ref = protocol.reference
     reference = Reference(dict(ref.get("values", {})), str(ref.get("source", "")), str(ref.get("note", "")))
     if quick:
         reference = replace(reference, note=(reference.note + " " if reference.note else "")
                             + "**A --quick study: every budget shrunk; not the result.**")  # fmt: skip
-    written = write_report(folders, paths.report, reference)
+    written = write_report(folders, paths.report, reference, human_all)
     status(f"[5/{stages}] report: {paths.report / 'report.md'}")
     return written

@@ -41,6 +41,11 @@ from hdsumo.stats import (
     total,
 )
 
+HUMAN_ALL = f"{HUMAN} (all vehicles)"
+"""Label of the recorded drivers of every vehicle of a study's recordings (the paper's Human column is
+"the human driver's average values in 60 tracks"), beside Human on the test egos."""
+
+
 SEED_LABEL = re.compile(r"^(?P<driver>.+)-s(?P<seed>\d+)$")
 """A policy label ``NAME-sK``: seed K of driver NAME."""
 
@@ -160,22 +165,64 @@ class PaperTable:
 
 
 def paper_table(episodes: pd.DataFrame, order: Sequence[str], samples: int = BOOTSTRAP_SAMPLES) -> PaperTable:
-    """The table of an evaluation's episodes (policies in ``order``; Human rows are the recorded drivers)."""
-    recordings = sorted(episodes["recording"].astype(str).unique())
+    """The table of an evaluation's episodes (policies in ``order``; :data:`HUMAN` rows are the recorded
+    drivers of the test egos, :data:`HUMAN_ALL` rows, where present, every recorded vehicle of its own
+    recordings)."""
+    tested = episodes["policy"] != HUMAN_ALL  # the others: every vehicle of the study's recordings
+    recordings = sorted(episodes.loc[tested, "recording"].astype(str).unique())
     cells = episode_cells(episodes)
-    drivers = drivers_of([p for p in order if p != HUMAN])
-    if HUMAN in set(episodes["policy"]):
-        drivers = {HUMAN: [HUMAN], **drivers}
-    arrays = {d: cell_arrays(cells, labels, recordings) for d, labels in drivers.items()}
+    humans = [h for h in (HUMAN, HUMAN_ALL) if h in set(episodes["policy"])]
+    drivers = {h: [h] for h in humans} | drivers_of([p for p in order if p not in humans])
+
+    def recordings_of(driver: str) -> list[str]:
+        if driver != HUMAN_ALL:
+            return recordings
+        return sorted(episodes.loc[~tested, "recording"].astype(str).unique())
+
+    arrays = {d: cell_arrays(cells, labels, recordings_of(d)) for d, labels in drivers.items()}
     values = {(r.name, d): bootstrap(r.statistic, arrays[d], samples) for r in ROWS for d in drivers}
     compared = ROW[COMPARED_ROW].statistic
-    models = [d for d in drivers if d != HUMAN]
+    models = [d for d in drivers if not d.startswith(HUMAN)]
     differences = {
         (a, b): paired_difference(compared, arrays[a], arrays[b], samples)
         for i, a in enumerate(models)
         for b in models[i + 1 :]
     }
     return PaperTable(drivers, recordings, values, differences, samples)
+
+
+def all_vehicle_episodes(scenario, frames_per_action: int) -> pd.DataFrame:
+    """Every recorded vehicle of a scenario (cars and trucks) as an episode row of :data:`HUMAN_ALL`:
+    its speeds [km/h] and realised longitudinal accelerations [m/s^2] at its decision steps (the expert-pair
+    builder's), its lane changes and the distance it drove; no collisions."""
+    from hdsumo.dataset import VEHICLE_CLASSES, DatasetConfig, scenario_pairs
+    from hdsumo.observation import feature_names
+
+    pairs = scenario_pairs(
+        scenario, DatasetConfig(frames_per_action=frames_per_action, classes=VEHICLE_CLASSES)
+    )
+    names = feature_names()
+    v_lon, v_lat = pairs["obs"][:, names.index("v_lon")], pairs["obs"][:, names.index("v_lat")]
+    speed = 3.6 * np.hypot(v_lon, v_lat)
+    traj = scenario.trajectories
+    by_id = traj.groupby("id", sort=True)
+    lane_changes = by_id["lane_id"].agg(lambda lane: int(np.count_nonzero(np.diff(lane.to_numpy()))))
+    distance = by_id["x"].agg(lambda x: float(abs(x.iloc[-1] - x.iloc[0])))
+    order = np.lexsort((pairs["frame"], pairs["vehicle"]))
+    vehicles, starts = np.unique(pairs["vehicle"][order], return_index=True)
+    chunks = np.split(order, starts[1:])
+    return pd.DataFrame(
+        {
+            "policy": HUMAN_ALL,
+            "recording": scenario.name,
+            "ego_id": vehicles.astype(np.int64),
+            "collision": 0.0,
+            "distance": distance.loc[vehicles].to_numpy(dtype=np.float64),
+            "lane_changes": lane_changes.loc[vehicles].to_numpy(dtype=np.float64),
+            "samples_speed": [speed[rows].astype(np.float32) for rows in chunks],
+            "samples_acc_lon": [pairs["actions"][rows, 0].astype(np.float32) for rows in chunks],
+        }
+    )
 
 
 # ---------------------------------------------------------------------------------------------- output
@@ -246,7 +293,7 @@ def figure(table: PaperTable, path: Path, reference: Mapping[str, Mapping[str, f
     import matplotlib.pyplot as plt
 
     reference = reference or {}
-    models = [d for d in table.drivers if d != HUMAN]
+    models = [d for d in table.drivers if not d.startswith(HUMAN)]
     x = np.arange(len(models))
     fig, axes = plt.subplots(1, len(FIGURE_ROWS), figsize=(3.2 * len(FIGURE_ROWS) + 1, 3.6), squeeze=False)
     for ax, name in zip(axes[0], FIGURE_ROWS, strict=True):

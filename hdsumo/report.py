@@ -20,9 +20,9 @@ import pandas as pd
 import hdsumo
 from hdsumo.evaluate import MANIFEST, load_episodes
 from hdsumo.metrics import AGGREGATES, HISTOGRAM_BINS, HUMAN, pooled, summary_table
+from hdsumo.paper_table import HUMAN_ALL, paper_table
 from hdsumo.paper_table import figure as paper_figure
 from hdsumo.paper_table import markdown as paper_markdown
-from hdsumo.paper_table import paper_table
 
 TABLE_ROWS = (  # the paper's rows first, then what the field reports now
     "episodes",
@@ -290,14 +290,18 @@ def _describe(manifest: dict) -> str:
 
 
 def paper_sections(
-    results: list[Path], out: Path, reference: Reference | None = None
+    results: list[Path], out: Path, reference: Reference | None = None, human_all: pd.DataFrame | None = None
 ) -> tuple[list[str], list[Path], dict]:
-    """The seed paper's Table 3 of each results folder (one setting each): Markdown lines, figures, JSON."""
+    """The seed paper's Table 3 of each results folder (one setting each): Markdown lines, figures, JSON;
+    ``human_all`` (:func:`hdsumo.paper_table.all_vehicle_episodes` rows) adds the every-vehicle Human."""
     lines, pngs, data = ["## The seed paper's Table 3", ""], [], {}
     if reference is not None and reference.note:
         lines += [reference.note, ""]
     for folder in results:
         episodes, order = load_runs([folder])
+        if human_all is not None and len(human_all):
+            episodes = pd.concat([episodes, human_all], ignore_index=True)
+            order = [HUMAN, HUMAN_ALL, *(p for p in order if p != HUMAN)]
         manifest = json.loads((folder / MANIFEST).read_text())
         table = paper_table(episodes, order)
         published = reference.values if reference is not None else None
@@ -318,7 +322,10 @@ def paper_sections(
 
 
 def write_report(
-    results: Iterable[Path | str], out_dir: Path | str | None = None, reference: Reference | None = None
+    results: Iterable[Path | str],
+    out_dir: Path | str | None = None,
+    reference: Reference | None = None,
+    human_all: pd.DataFrame | None = None,
 ) -> list[Path]:
     """Write the table (Markdown, CSV, JSON), the seed paper's Table 3 of each folder (``table3.json``, with
     ``reference``'s published figures beside where given), the per-recording CSV and the figures; returns
@@ -348,7 +355,7 @@ def write_report(
     per_rec = summary_table(episodes, by_recording=True)
     per_rec.to_csv(out / "per_recording.csv", index=False)
     pngs = figures(episodes, order, out)
-    paper_lines, paper_pngs, paper_json = paper_sections(results, out, reference)
+    paper_lines, paper_pngs, paper_json = paper_sections(results, out, reference, human_all)
     (out / "table3.json").write_text(json.dumps(paper_json, indent=2))
     recs = sorted(episodes["recording"].unique())
     lines = [

@@ -8,9 +8,11 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pandas as pd
 import pytest
 
 from conftest import first_recording_with
+from hdsumo.converters.highd import load_recording
 from hdsumo.experiment import ProtocolError, load_protocol, run_experiment
 
 REPO = Path(__file__).resolve().parents[1]
@@ -32,6 +34,7 @@ egos_per_recording = 2
 traffic = ["replay"]
 val_episodes = 0
 workers = 1
+human_all_vehicles = true
 
 [[drivers]]
 label = "BC"
@@ -141,7 +144,21 @@ def test_study_runs_resumes_and_refuses_a_changed_protocol(highd_dir: Path, tmp_
     }  # fmt: skip
     assert files[0] == out / "report" / "report.md"
     table3 = json.loads((out / "report" / "table3.json").read_text())["replay"]
-    assert table3["drivers"] == {"Human": ["Human"], "BC": ["BC-s0", "BC-s1"], "MDN": ["MDN-s0", "MDN-s1"]}
+    assert table3["drivers"] == {
+        "Human": ["Human"], "Human (all vehicles)": ["Human (all vehicles)"],
+        "BC": ["BC-s0", "BC-s1"], "MDN": ["MDN-s0", "MDN-s1"],
+    }  # fmt: skip
+    # every vehicle of both recordings (cars and trucks) with a decision step, its lane changes as its
+    # tracksMeta says
+    counted = pd.read_parquet(out / "expert" / "human_all_vehicles.parquet")
+    for r in (7, test):
+        meta = load_recording(highd_dir, r).tracks_meta.set_index("id")
+        mine = counted[counted["recording"] == f"track_{r:02d}"].set_index("ego_id")
+        assert sorted(mine.index) == sorted(meta.index[meta["numFrames"] > 5])
+        assert (mine["lane_changes"] == meta.loc[mine.index, "numLaneChanges"]).all()
+    per_driver = table3["rows"]["lane_changes_per_driver"]["values"]["Human (all vehicles)"]["value"]
+    assert per_driver == pytest.approx(counted["lane_changes"].sum() / len(counted))
+    assert "| Human | Human (all vehicles) | BC (2 seeds) | MDN (2 seeds) |" in report
 
     # a rerun of the finished study runs nothing
     status, lines = stop_at("never")
