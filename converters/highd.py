@@ -48,6 +48,15 @@ _META_STR = ("month", "weekDay", "startTime", "upperLaneMarkings", "lowerLaneMar
 VEHICLE_CLASSES = ("Car", "Truck")
 ENV_HIGHD_DIR = "HDSUMO_HIGHD_DIR"
 
+STRETCH_X = (-50.0, 500.0)
+"""Range of box centres' x [m]: highD's pictures span about 420 m of road from x = 0, and boxes that
+enter or leave reach past its ends; anything further out is a unit or offset error, not a vehicle."""
+MARKINGS_MARGIN_Y = 5.0
+"""How far [m] a box centre's y may lie outside the outermost markings (hard shoulder, half a vehicle)."""
+REVERSE_SPEED_TOLERANCE = 1.0
+"""Speed [m/s] against the driving direction that is tracking noise near standstill, not reversing (below
+1 m/s the converter takes the road's heading anyway)."""
+
 
 class HighDFormatError(ValueError):
     """A highD file is missing or does not follow the format; the message names file, column and line."""
@@ -247,6 +256,7 @@ def load_recording(source: str | Path | None, recording: str | int | Path) -> Re
     tracks_meta = _read_table(files["tracksMeta"], TRACKS_META_COLUMNS, _TRACKS_META_INT, _TRACKS_META_STR)
     tracks = _read_table(files["tracks"], TRACKS_COLUMNS, _TRACKS_INT, ())
     _validate_tracks_meta(files["tracksMeta"], tracks_meta)
+    _validate_track_values(files, tracks, tracks_meta, meta)
     tracks = _validate_tracks(files, tracks, tracks_meta)
     tracks_meta = tracks_meta.sort_values("id", kind="stable").reset_index(drop=True)
     return Recording(meta=meta, tracks_meta=tracks_meta, tracks=tracks, files=files)
@@ -271,11 +281,26 @@ def _check_header(path: Path, header: list[str], expected: tuple[str, ...]) -> N
 
 
 def _read_header(path: Path) -> list[str]:
-    with path.open("r", encoding="utf-8-sig") as f:
-        first = f.readline().strip()
+    with path.open("rb") as f:
+        first = _decode_line(path, f.readline(), 1).strip()
     if not first:
         raise HighDFormatError(path, "file is empty", line=1)
     return [c.strip() for c in first.split(",")]
+
+
+def _decode_line(path: Path, raw: bytes, number: int) -> str:
+    try:
+        return raw.decode("utf-8-sig" if number == 1 else "utf-8")
+    except UnicodeDecodeError as err:
+        bad = raw[err.start : err.end + 1]
+        raise HighDFormatError(path, f"bytes {bad!r} are not UTF-8 text", line=number) from None
+
+
+def _check_utf8(path: Path) -> None:
+    """Raise naming the first line that is not UTF-8 (only on the error path: it reads line by line)."""
+    with path.open("rb") as f:
+        for number, raw in enumerate(f, start=1):
+            _decode_line(path, raw, number)
 
 
 def _read_table(
@@ -287,7 +312,7 @@ def _read_table(
     types = {c: (pa.string() if c in str_columns else pa.float64()) for c in columns}
     convert = pacsv.ConvertOptions(column_types=types, null_values=[""], strings_can_be_null=False)
     try:
-        table = pacsv.read_csv(path, convert_options=convert)
+        table = pacsv.read_csv(path, read_options=_by_position(columns), convert_options=convert)
     except pa.ArrowInvalid as err:
         _raise_unparsable(path, columns, str_columns, err)
     if table.num_rows == 0:
@@ -295,8 +320,8 @@ def _read_table(
     out: dict[str, np.ndarray] = {}
     for name in columns:
         col = table.column(name)
-        if name in str_columns:
-            out[name] = col.to_numpy(zero_copy_only=False).astype(object)
+        if name in str_columns:  # real exports pad values with spaces (numbers: pyarrow skips them)
+            out[name] = pc.utf8_trim_whitespace(col).to_numpy(zero_copy_only=False).astype(object)
             continue
         if col.null_count:
             row = int(np.flatnonzero(col.is_null().to_numpy(zero_copy_only=False))[0])
@@ -317,12 +342,19 @@ def _read_table(
     return pd.DataFrame(out, copy=False)
 
 
+def _by_position(columns: tuple[str, ...]) -> pacsv.ReadOptions:
+    """Columns named by position (the header is checked on its own, spaces around names allowed)."""
+    return pacsv.ReadOptions(column_names=list(columns), skip_rows=1)
+
+
 def _raise_unparsable(path: Path, columns: tuple[str, ...], str_columns: tuple[str, ...], err: Exception):
     """Find the first cell that is not a number (only on the error path, so speed does not matter)."""
+    _check_utf8(path)
     try:
         raw = pacsv.read_csv(
-            path, convert_options=pacsv.ConvertOptions(column_types={c: pa.string() for c in columns})
-        )
+            path, read_options=_by_position(columns),
+            convert_options=pacsv.ConvertOptions(column_types={c: pa.string() for c in columns}),
+        )  # fmt: skip
     except pa.ArrowInvalid as raw_err:  # ragged rows and the like
         with path.open("r", encoding="utf-8-sig") as f:
             for number, text in enumerate(f, start=1):
@@ -421,6 +453,72 @@ def _validate_tracks_meta(path: Path, tm: pd.DataFrame) -> None:
         bad = tm[column].to_numpy() <= 0
         if bad.any():
             raise HighDFormatError(path, "vehicle size must be positive", column, _first_line(bad))
+
+
+def lanes_of_direction(meta: RecordingMeta, direction: int) -> range:
+    """highD laneIds of a direction's lanes: 2..n_upper+1 (upper), then after the median's id, the lower."""
+    first = 2 if direction == 1 else len(meta.upper_lane_markings) + 2
+    return range(first, first + meta.num_lanes(direction))
+
+
+def _validate_track_values(
+    files: dict[str, Path], tracks: pd.DataFrame, tm: pd.DataFrame, meta: RecordingMeta
+) -> None:
+    """Per-row plausibility of tracks.csv, in file order (rows of ids unknown to tracksMeta are left to
+    :func:`_validate_tracks`): positive sizes, box centres on the recorded road, laneIds of the vehicle's
+    own carriageway, velocities along its driving direction."""
+    path = files["tracks"]
+    for column in ("width", "height"):
+        values = tracks[column].to_numpy()
+        bad = values <= 0
+        if bad.any():
+            i = int(np.flatnonzero(bad)[0])
+            raise HighDFormatError(path, f"{values[i]} m: vehicle sizes must be positive", column, i + 2)
+    checks = (
+        ("x", "width", STRETCH_X, "the recorded stretch"),
+        ("y", "height", (meta.upper_lane_markings[0] - MARKINGS_MARGIN_Y,
+                         meta.lower_lane_markings[-1] + MARKINGS_MARGIN_Y), "the lane markings"),
+    )  # fmt: skip
+    for column, size, (lo, hi), what in checks:
+        centre = tracks[column].to_numpy() + tracks[size].to_numpy() / 2
+        bad = (centre < lo) | (centre > hi)
+        if bad.any():
+            i = int(np.flatnonzero(bad)[0])
+            raise HighDFormatError(
+                path, f"box centre {column} = {centre[i]:.2f} m lies outside {what}: expected "
+                f"{lo:.2f} to {hi:.2f} m", column, i + 2,
+            )  # fmt: skip
+    ids = tm["id"].to_numpy()
+    order = np.argsort(ids, kind="stable")
+    vid = tracks["id"].to_numpy()
+    pos = np.minimum(np.searchsorted(ids, vid, sorter=order), len(ids) - 1)
+    known = ids[order[pos]] == vid
+    direction = np.where(known, tm["drivingDirection"].to_numpy()[order[pos]], 0)
+    meta_line = order[pos] + 2
+    lane = tracks["laneId"].to_numpy()
+    vx = tracks["xVelocity"].to_numpy()
+    meta_name = files["tracksMeta"].name
+    for d, sign in ((1, -1.0), (2, 1.0)):
+        lanes = lanes_of_direction(meta, d)
+        mine = direction == d
+        bad = mine & ((lane < lanes.start) | (lane >= lanes.stop))
+        if bad.any():
+            i = int(np.flatnonzero(bad)[0])
+            raise HighDFormatError(
+                path, f"laneId {lane[i]} is not a lane of vehicle {vid[i]}'s drivingDirection {d} "
+                f"({meta_name} line {meta_line[i]}): expected {lanes.start} to {lanes.stop - 1}",
+                "laneId", i + 2,
+            )  # fmt: skip
+        bad = mine & (sign * vx < -REVERSE_SPEED_TOLERANCE)
+        if bad.any():
+            i = int(np.flatnonzero(bad)[0])
+            towards = "-x" if d == 1 else "+x"
+            raise HighDFormatError(
+                path, f"xVelocity {vx[i]} m/s drives against vehicle {vid[i]}'s drivingDirection {d} "
+                f"({meta_name} line {meta_line[i]}): expected motion towards {towards} "
+                f"(up to {REVERSE_SPEED_TOLERANCE:g} m/s the other way near standstill)",
+                "xVelocity", i + 2,
+            )  # fmt: skip
 
 
 def _validate_tracks(files: dict[str, Path], tracks: pd.DataFrame, tm: pd.DataFrame) -> pd.DataFrame:

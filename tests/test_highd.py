@@ -233,3 +233,94 @@ def test_unsorted_tracks_are_sorted(recording_copy) -> None:
     original = load_recording(folder, 7).tracks
     edit_csv(files["tracks"], lambda rows: [rows[0]] + rows[1:][::-1])
     pd.testing.assert_frame_equal(load_recording(folder, 7).tracks, original)
+
+
+def _negate(value: str) -> str:
+    return f"{-float(value):.2f}"
+
+
+# (file, column, data row index, new value or a function of the old one, message pattern)
+BAD_CELLS = [
+    ("tracks", "width", 5, "-4.19", "sizes must be positive"),
+    ("tracks", "height", 5, "0", "sizes must be positive"),
+    ("tracks", "x", 5, "1000000000", r"outside the recorded stretch: expected -50.00 to 500.00"),
+    ("tracks", "y", 5, "-40", r"outside the lane markings: expected"),
+    ("tracks", "laneId", 5, "99", r"laneId 99 is not a lane of vehicle \d+'s drivingDirection"),
+    ("tracks", "xVelocity", 5, _negate, r"drives against vehicle \d+'s drivingDirection"),
+]
+
+
+@pytest.mark.parametrize(("kind", "name", "row", "value", "pattern"), BAD_CELLS, ids=lambda v: str(v)[:12])
+def test_implausible_track_values(recording_copy, kind: str, name: str, row: int, value, pattern: str):
+    folder, files = recording_copy()
+
+    def poison(rows: Rows) -> None:
+        i = column(rows, name)
+        rows[row][i] = value(rows[row][i]) if callable(value) else value
+
+    edit_csv(files[kind], poison)
+    _expect(folder, kind, pattern, line=row + 1, col=name)
+
+
+def test_lane_of_the_other_carriageway(recording_copy) -> None:
+    folder, files = recording_copy()
+    rec = load_recording(folder, 7)
+    lane = {1: 6, 2: 2}[int(rec.tracks_meta["drivingDirection"].iloc[0])]  # 3+3: upper 2-4, lower 6-8
+    first_id = str(rec.tracks_meta["id"].iloc[0])
+
+    def poison(rows: Rows) -> None:
+        row = next(r for r in rows[1:] if r[column(rows, "id")] == first_id)
+        row[column(rows, "laneId")] = str(lane)
+
+    edit_csv(files["tracks"], poison)
+    _expect(folder, "tracks", f"laneId {lane} is not a lane", col="laneId")
+
+
+def test_standstill_noise_against_the_direction_is_accepted(recording_copy) -> None:
+    folder, files = recording_copy()
+
+    def creep_back(rows: Rows) -> None:
+        i = column(rows, "xVelocity")
+        rows[5][i] = f"{0.5 if float(rows[5][i]) < 0 else -0.5:.2f}"
+
+    edit_csv(files["tracks"], creep_back)
+    assert load_recording(folder, 7).id == 7
+
+
+def test_spaces_around_separators_are_tolerated(recording_copy) -> None:
+    folder, files = recording_copy()
+    original = load_recording(folder, 7)
+
+    def pad(rows: Rows) -> Rows:
+        return [[f" {cell} " for cell in r] for r in rows]
+
+    for kind in ("recordingMeta", "tracksMeta", "tracks"):
+        edit_csv(files[kind], pad)
+    files["recordingMeta"].write_text(files["recordingMeta"].read_text().replace("\n", "   \n"))
+    padded = load_recording(folder, 7)
+    pd.testing.assert_frame_equal(padded.tracks, original.tracks)
+    pd.testing.assert_frame_equal(padded.tracks_meta, original.tracks_meta)
+    assert padded.meta.week_day == original.meta.week_day
+    assert np.array_equal(padded.meta.lower_lane_markings, original.meta.lower_lane_markings)
+
+
+# (file, data line, bytes replacing the line's last field's first character)
+BAD_BYTES = [
+    ("tracks", 7, b"\xff\xfe"),
+    ("tracksMeta", 1, b"\xe9"),  # Latin-1 e-acute in the header
+    ("recordingMeta", 2, b"\xe9"),
+]
+
+
+def corrupt_bytes(path: Path, line: int, raw: bytes) -> None:
+    lines = path.read_bytes().split(b"\n")
+    head, _, tail = lines[line - 1].rpartition(b",")
+    lines[line - 1] = head + b"," + raw + tail[1:]
+    path.write_bytes(b"\n".join(lines))
+
+
+@pytest.mark.parametrize(("kind", "line", "raw"), BAD_BYTES)
+def test_bytes_that_are_not_utf8_name_the_line(recording_copy, kind: str, line: int, raw: bytes) -> None:
+    folder, files = recording_copy()
+    corrupt_bytes(files[kind], line, raw)
+    _expect(folder, kind, "are not UTF-8 text", line=line)
