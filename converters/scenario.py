@@ -22,6 +22,7 @@ import shutil
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
+from xml.etree import ElementTree
 from xml.sax.saxutils import quoteattr
 
 import numpy as np
@@ -353,11 +354,12 @@ def load_scenario(name_or_path: str | Path, root: Path | str = "sumo_nets") -> S
     info_file = folder / SCENARIO_FILE
     try:
         info = json.loads(info_file.read_text())
-        files = info["files"]
-    except (OSError, ValueError, KeyError) as err:
+    except (OSError, ValueError) as err:
         raise ScenarioError(
             f"{info_file}: missing or corrupt ({err}); re-run `hdsumo convert --force`"
         ) from None
+    _check_info(info_file, info)
+    files = info["files"]
     for key in ("net", "trajectories"):
         if not (folder / files[key]).is_file():
             raise ScenarioError(f"{folder / files[key]}: file missing; re-run `hdsumo convert --force`")
@@ -369,10 +371,88 @@ def load_scenario(name_or_path: str | Path, root: Path | str = "sumo_nets") -> S
     if not expected <= set(traj.columns):
         missing = ", ".join(sorted(expected - set(traj.columns)))
         raise ScenarioError(f"{folder / files['trajectories']}: missing column(s) {missing}")
+    _check_time_scale(folder, info, traj)
     frames = traj["frame"].to_numpy()
     num_frames = int(frames.max())
     offsets = np.searchsorted(frames, np.arange(1, num_frames + 2), side="left")
     return Scenario(folder=folder, info=info, trajectories=traj, frame_offsets=offsets)
+
+
+_REQUIRED_INFO = {  # key -> (type, what the readers need it for)
+    "name": (str, "the scenario's name"),
+    "recording_id": (int, "the expert pairs' recording"),
+    "frame_rate": ((int, float), "the recording's frames per second"),
+    "step_length": ((int, float), "SUMO's step [s]"),
+    "files": (dict, "net and trajectories file names"),
+    "lanes": (dict, "each direction's lane markings"),
+}
+
+
+def _info_error(info_file: Path, key: str, problem: str) -> ScenarioError:
+    return ScenarioError(f"{info_file}: key {key!r}: {problem}; re-run `hdsumo convert --force`")
+
+
+def _check_info(info_file: Path, info: object) -> None:
+    """The keys the replay, the environment and the dataset read, with their types and lanes."""
+    if not isinstance(info, dict):
+        raise ScenarioError(f"{info_file}: expected a JSON object; re-run `hdsumo convert --force`")
+    for key, (kind, what) in _REQUIRED_INFO.items():
+        if key not in info:
+            raise _info_error(info_file, key, f"missing ({what})")
+        if not isinstance(info[key], kind) or isinstance(info[key], bool):
+            raise _info_error(info_file, key, f"{info[key]!r} is not {what}")
+    for key in ("net", "trajectories"):
+        if not isinstance(info["files"].get(key), str):
+            raise _info_error(info_file, f"files.{key}", "missing (a file name in the folder)")
+    for d in (1, 2):
+        lanes = info["lanes"].get(f"dir{d}")
+        markings = lanes.get("markings_image_y") if isinstance(lanes, dict) else None
+        try:
+            ok = len(markings) >= 2 and bool(np.all(np.diff(np.asarray(markings, dtype=float)) > 0))
+        except (TypeError, ValueError):
+            ok = False
+        if not ok:
+            raise _info_error(
+                info_file, f"lanes.dir{d}.markings_image_y", "missing or not ascending image y markings [m]"
+            )
+    rate, step = info["frame_rate"], info["step_length"]
+    if rate <= 0 or step <= 0 or abs(rate * step - 1) > 1e-6:
+        raise _info_error(
+            info_file, "frame_rate", f"{rate} Hz disagrees with step_length {step} s (expected 1/frame_rate)"
+        )
+
+
+def _check_time_scale(folder: Path, info: dict, traj: pd.DataFrame) -> None:
+    """The .sumocfg's step and the trajectories' times agree with scenario.json's frame rate, so that
+    nothing replays at another time scale."""
+    rate = info["frame_rate"]
+    config = folder / str(info["files"].get("config", ""))
+    if config.is_file() and config.suffix == ".sumocfg":
+        try:
+            node = ElementTree.parse(config).find("time/step-length")
+        except ElementTree.ParseError as err:
+            raise ScenarioError(f"{config}: not readable XML ({err})") from None
+        value = node.get("value") if node is not None else None
+        try:
+            ok = value is not None and abs(float(value) * rate - 1) <= 1e-6
+        except ValueError:
+            ok = False
+        if not ok:
+            raise ScenarioError(
+                f"{config}: step-length {value} disagrees with {SCENARIO_FILE}'s frame_rate {rate} "
+                f"(expected {1 / rate:g} s); re-run `hdsumo convert --force`"
+            )
+    if not len(traj):
+        raise ScenarioError(f"{folder / info['files']['trajectories']}: no rows")
+    if "time" in traj.columns:
+        drift = np.abs(traj["time"].to_numpy() - (traj["frame"].to_numpy() - 1) / rate)
+        if drift.max() > 1e-6:
+            i = int(drift.argmax())
+            raise ScenarioError(
+                f"{folder / info['files']['trajectories']}: column 'time' {traj['time'].iloc[i]} s at "
+                f"frame {traj['frame'].iloc[i]} disagrees with {SCENARIO_FILE}'s frame_rate {rate} "
+                "(expected (frame - 1) / frame_rate); re-run `hdsumo convert --force`"
+            )
 
 
 def ensure_scenarios(
