@@ -17,9 +17,13 @@ turned by the velocity's small lateral component.
 
 from __future__ import annotations
 
+import fcntl
 import json
+import os
 import shutil
 import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from xml.etree import ElementTree
@@ -211,6 +215,47 @@ def convert_recording(
         return final, False
     out_root.mkdir(parents=True, exist_ok=True)
     name = recording.name
+    with _conversion_lock(out_root, name):
+        if final.exists() and not force:  # a concurrent convert of the same recording wrote it
+            return final, False
+        _remove_stale_temporaries(out_root, name)
+        return _write_scenario(recording, out_root, final, config), True
+
+
+@contextmanager
+def _conversion_lock(out_root: Path, name: str) -> Iterator[None]:
+    """Hold the recording's lock file (waiting for another convert of the same recording); the kernel
+    drops it when its holder dies, even by ``kill -9``, so a held lock always means a live converter."""
+    path = out_root / f".{name}.lock"
+    while True:
+        fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+        fcntl.flock(fd, fcntl.LOCK_EX)
+        try:  # the previous holder may have removed the file after we opened it: lock the current one
+            if os.stat(path).st_ino == os.fstat(fd).st_ino:
+                break
+        except FileNotFoundError:
+            pass
+        os.close(fd)
+    try:
+        yield
+    finally:
+        path.unlink(missing_ok=True)  # while still held, so nobody waits on a removed file
+        os.close(fd)
+
+
+def _remove_stale_temporaries(out_root: Path, name: str) -> None:
+    """Remove the recording's temporary folders (``.track_NN.*``) that an interrupted convert left.
+
+    Only the holder of the recording's lock creates them, so under the lock every one is stale; other
+    recordings' temporaries have other names and are left to their own converts.
+    """
+    for path in out_root.glob(f".{name}.*"):
+        if path.is_dir() and not path.is_symlink():
+            shutil.rmtree(path, ignore_errors=True)
+
+
+def _write_scenario(recording: Recording, out_root: Path, final: Path, config: ConvertConfig) -> Path:
+    name = recording.name
     # Build next to the destination (same filesystem) so that the final rename is atomic.
     tmp = Path(tempfile.mkdtemp(prefix=f".{name}.", dir=out_root))
     try:
@@ -234,7 +279,7 @@ def convert_recording(
     finally:
         if tmp.exists():
             shutil.rmtree(tmp, ignore_errors=True)
-    return final, True
+    return final
 
 
 def _scenario_json(recording: Recording, roads: list[Carriageway], traj: pd.DataFrame, step: float) -> dict:

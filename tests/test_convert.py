@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import fcntl
 import json
 import os
+import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -185,3 +188,26 @@ def test_cli_built_in_default(tmp_path: Path) -> None:
     assert proc.returncode == 0, proc.stderr
     assert "built-in recording 07" in proc.stderr
     assert (tmp_path / "nets" / "track_07" / TRAJECTORY_FILE).is_file()
+
+
+def test_rerun_after_kill_9_removes_its_stale_temporaries(highd_dir: Path, tmp_path: Path) -> None:
+    out = tmp_path / "nets"
+    out.mkdir()
+    cmd = [sys.executable, "-m", "hdsumo", "convert", "7", "--highd-dir", str(highd_dir), "--out", str(out)]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 120
+    while not any(p.is_dir() for p in out.glob(".track_07.*")) and proc.poll() is None:
+        assert time.monotonic() < deadline
+        time.sleep(0.005)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    stale = [p for p in out.glob(".track_07.*") if p.is_dir()]
+    assert stale and not (out / "track_07").exists(), "convert finished before it could be killed"
+    # Another recording's convert, alive and holding its lock, keeps its temporary folder.
+    other = out / ".track_08.abc123"
+    other.mkdir()
+    with open(out / ".track_08.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        rerun = _hdsumo("convert", "7", "--highd-dir", str(highd_dir), "--out", str(out), cwd=tmp_path)
+    assert rerun.returncode == 0, rerun.stderr
+    assert sorted(p.name for p in out.iterdir()) == [".track_08.abc123", ".track_08.lock", "track_07"]
