@@ -16,6 +16,7 @@ policy.
 
 from __future__ import annotations
 
+import copy
 import json
 import time
 from abc import ABC, abstractmethod
@@ -169,6 +170,9 @@ class Trainer(ABC):
         """Algorithm-specific held-out figures (e.g. the MDN's NLL); none by default."""
         return {}
 
+    def rewind(self) -> None:  # noqa: B027 - optional hook: online learners checkpoint where they stand
+        """Go back to the last consistent state before the Ctrl-C checkpoint (default: stay)."""
+
     def close(self) -> None:  # noqa: B027 - optional hook: offline learners hold nothing
         """Release environments and workers (idempotent)."""
 
@@ -216,6 +220,7 @@ class OfflineTrainer(Trainer):
         super().__init__(config, data, logger, seed)
         self.rng = np.random.default_rng(seed)
         self.optimizer = self.make_optimizer()
+        self._epoch_end: tuple[dict[str, Any], dict[str, Any]] | None = None  # see rewind
         self.obs = torch.from_numpy(data.normaliser(data.train.obs))
         self.target = torch.from_numpy(self.targets(data.train.actions))
         self.val = None
@@ -244,6 +249,7 @@ class OfflineTrainer(Trainer):
 
     def fit(self, checkpoint: Callable[[], None]) -> None:
         n, batch = len(self.obs), int(self.config.batch_size)
+        self._epoch_end = self._snapshot()
         while self.progress < self.budget:
             t0 = time.perf_counter()
             self.policy.net.train()
@@ -261,8 +267,22 @@ class OfflineTrainer(Trainer):
             if self.val is not None:
                 with torch.no_grad():
                     metrics |= {f"val/{k}": v for k, v in self.losses(*self.val).items()}
+            self._epoch_end = self._snapshot()
             checkpoint()
             self.logger.log(self.progress, metrics)
+
+    def _snapshot(self) -> tuple[dict[str, Any], dict[str, Any]]:
+        """Copies of the weights and the trainer state (state dicts hold live tensors)."""
+        return copy.deepcopy((self.policy.net.state_dict(), self.state_dict()))
+
+    def rewind(self) -> None:
+        """Back to the end of the last finished epoch: a Ctrl-C mid-epoch must not save half an epoch's
+        updates (and a shuffle already drawn) under the last finished epoch's progress, or ``--resume``
+        would differ from an uninterrupted run."""
+        if self._epoch_end is not None:
+            weights, state = copy.deepcopy(self._epoch_end)
+            self.policy.net.load_state_dict(weights)
+            self.load_state_dict(state)
 
     def state_dict(self) -> dict[str, Any]:
         return super().state_dict() | {
@@ -444,6 +464,7 @@ def run_training(
         try:
             trainer.fit(checkpoint)
         except KeyboardInterrupt:
+            trainer.rewind()
             checkpoint()
             status(f"interrupted: checkpoint at {trainer.progress} {trainer.budget_field} in {out}")
             raise

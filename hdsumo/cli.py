@@ -465,7 +465,15 @@ def train(
             status=lambda m: err.print(m, highlight=False),
         )
     except KeyboardInterrupt:
-        err.print(f"interrupted; resume with: hdsumo train --algo {algo} --out {out_dir} --resume")
+        from hdsumo.agents.train import STATE_FILE
+
+        if (out_dir / STATE_FILE).is_file():
+            err.print(f"interrupted; resume with: hdsumo train --algo {algo} --out {out_dir} --resume")
+        else:  # still building the expert data: no checkpoint to resume from
+            err.print(
+                f"interrupted before the first checkpoint; nothing was saved in {out_dir}: "
+                "rerun without --resume"
+            )
         raise typer.Exit(code=130) from None
     except (FileExistsError, FileNotFoundError, ValueError, HighDFormatError) as e:
         raise _fail(str(e)) from None

@@ -281,3 +281,44 @@ def test_air_gail_adds_collision_negatives(expert: ExpertDataset, nets: Path) ->
     again = _trainer("air-gail", _data(expert, nets), **tiny)
     again.load_state_dict(state)
     assert len(again.collision_pairs) == len(trainer.collision_pairs)
+
+
+@pytest.mark.parametrize("algo", ["bc", "gan"])
+def test_ctrl_c_mid_epoch_then_resume_equals_an_uninterrupted_run(
+    algo: str, highd_dir: Path, nets: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from hdsumo.agents.common import WEIGHTS_FILE, load_torch
+    from hdsumo.agents.train import STATE_FILE, run_training
+
+    cfg = TrainConfig(algo=algo, train_recordings=(7,), val_recordings=(), highd_dir=str(highd_dir),
+                      scenario_root=str(nets), threads=1)  # fmt: skip
+    tiny = {"epochs": 3, "batch_size": 256, "hidden": (16,)}
+    if algo == "gan":
+        tiny |= {"disc_hidden": (16,)}
+    run_training(cfg, tiny, tmp_path / "straight", status=lambda _: None)
+
+    trainer_cls = get_trainer(algo)
+
+    class CtrlCInSecondEpoch(trainer_cls):  # the real loop, interrupted where a user's Ctrl-C lands
+        steps_in_second_epoch = 0
+
+        def update(self, obs: torch.Tensor, target: torch.Tensor) -> dict[str, float]:
+            if self.progress == 1:
+                if self.steps_in_second_epoch == 2:
+                    raise KeyboardInterrupt
+                self.steps_in_second_epoch += 1
+            return super().update(obs, target)
+
+    monkeypatch.setitem(TRAINERS, algo, CtrlCInSecondEpoch)
+    with pytest.raises(KeyboardInterrupt):
+        run_training(cfg, tiny, tmp_path / "cut", status=lambda _: None)
+    assert load_torch(tmp_path / "cut" / STATE_FILE)["progress"] == 1
+    monkeypatch.setitem(TRAINERS, algo, trainer_cls)
+    run_training(cfg, {}, tmp_path / "cut", resume=True, status=lambda _: None)
+
+    straight, resumed = (load_torch(tmp_path / run / WEIGHTS_FILE) for run in ("straight", "cut"))
+    torch.testing.assert_close(resumed, straight, rtol=0, atol=0)
+    straight, resumed = (load_torch(tmp_path / run / STATE_FILE) for run in ("straight", "cut"))
+    assert resumed["progress"] == straight["progress"] == 3 and resumed["rng"] == straight["rng"]
+    rest = [k for k in straight if k not in ("progress", "rng")]  # optimisers, torch RNG, gan's critic
+    torch.testing.assert_close({k: resumed[k] for k in rest}, {k: straight[k] for k in rest}, rtol=0, atol=0)

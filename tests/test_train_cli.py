@@ -102,3 +102,20 @@ def test_ctrl_c_leaves_a_loadable_checkpoint(highd_dir: Path, root: Path, tmp_pa
     assert "--resume" in stderr
     policy = load_policy(out)
     assert policy.algo == "mdn-bc" and np.isfinite(policy.act(np.zeros((3, 46), dtype=np.float32))).all()
+
+
+def test_ctrl_c_while_building_the_data_says_nothing_was_saved(highd_dir: Path, tmp_path: Path) -> None:
+    out = tmp_path / "bc"
+    cmd = _train(highd_dir, tmp_path / "nets", out, "--algo", "bc", "--epochs", "1")  # converts first
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        first = proc.stderr.readline()
+        assert "building expert data" in first, first
+        proc.send_signal(signal.SIGINT)
+        _, stderr = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 130, stderr
+    assert "nothing was saved" in stderr and "rerun without --resume" in stderr
+    assert not (out / "trainer_state.pt").exists()
