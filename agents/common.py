@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import os
+import pickle
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import asdict, dataclass
@@ -160,11 +161,18 @@ class Policy(ABC):
 
     @classmethod
     def load(cls, directory: Path | str) -> Policy:
+        """Raises ValueError naming the file that is unreadable or disagrees with the other."""
         directory = Path(directory)
-        meta = json.loads((directory / POLICY_FILE).read_text())
-        policy = cls(
-            meta["config"], Normaliser.from_dict(meta["normaliser"]), ActionSpec(**meta["action_spec"])
-        )
+        meta_file = directory / POLICY_FILE
+        meta = read_policy_json(meta_file)
+        try:
+            policy = cls(
+                meta["config"], Normaliser.from_dict(meta["normaliser"]), ActionSpec(**meta["action_spec"])
+            )
+        except KeyError as err:
+            raise ValueError(f"{meta_file}: missing key {err}") from None
+        except (TypeError, ValueError) as err:
+            raise ValueError(f"{meta_file}: {err}") from None
         policy._load_weights(directory)
         return policy
 
@@ -197,12 +205,23 @@ def load_policy(directory: Path | str) -> Policy:
     meta_file = directory / POLICY_FILE
     if not meta_file.is_file():
         raise FileNotFoundError(f"{meta_file}: no saved policy here (train one with `hdsumo train`)")
-    algo = json.loads(meta_file.read_text()).get("algo", "")
+    algo = read_policy_json(meta_file).get("algo", "")
     import hdsumo.agents  # noqa: F401 - registers the algorithms
 
     if algo not in POLICIES:
         raise ValueError(f"{meta_file}: unknown algo {algo!r} (known: {', '.join(sorted(POLICIES))})")
     return POLICIES[algo].load(directory)
+
+
+def read_policy_json(path: Path) -> dict[str, Any]:
+    """A ``policy.json`` as a dict; raises ValueError naming the file when it is not a JSON object."""
+    try:
+        meta = json.loads(path.read_text())
+    except ValueError as err:  # also bytes that are not UTF-8
+        raise ValueError(f"{path}: not valid JSON ({err})") from None
+    if not isinstance(meta, dict):
+        raise ValueError(f"{path}: expected a JSON object")
+    return meta
 
 
 # ----------------------------------------------------------------------------- torch building blocks
@@ -232,7 +251,14 @@ def save_torch(obj: Any, path: Path) -> None:
 
 
 def load_torch(path: Path) -> Any:
-    return torch.load(path, map_location="cpu", weights_only=True)
+    """Raises ValueError naming a file that is truncated or corrupt."""
+    try:
+        return torch.load(path, map_location="cpu", weights_only=True)
+    except (RuntimeError, EOFError, pickle.UnpicklingError) as err:
+        # torch's own texts say little here (and suggest weights_only=False, which must not be done)
+        raise ValueError(
+            f"{path}: not a readable torch file, truncated or corrupt ({type(err).__name__})"
+        ) from None
 
 
 class TorchPolicy(Policy):
@@ -244,6 +270,9 @@ class TorchPolicy(Policy):
 
     def __init__(self, config: dict[str, Any], normaliser: Normaliser, action_spec: ActionSpec) -> None:
         super().__init__(config, normaliser, action_spec)
+        frames = self.config.get("frames_per_action", 1)
+        if not isinstance(frames, int) or isinstance(frames, bool) or frames < 1:
+            raise ValueError(f"frames_per_action must be a whole number >= 1, got {frames!r}")
         self.net = self.build_net()
         self.net.eval()
         self.generator = torch.Generator().manual_seed(int(self.config.get("seed", 0)))
@@ -266,7 +295,15 @@ class TorchPolicy(Policy):
         save_torch(self.net.state_dict(), directory / WEIGHTS_FILE)
 
     def _load_weights(self, directory: Path) -> None:
-        self.net.load_state_dict(load_torch(directory / WEIGHTS_FILE))
+        weights = directory / WEIGHTS_FILE
+        try:
+            self.net.load_state_dict(load_torch(weights))
+        except (RuntimeError, TypeError) as err:  # other layer names or sizes than policy.json's config
+            lines = str(err).strip().splitlines()  # torch: a heading line, then one line per mismatch
+            detail = lines[min(1, len(lines) - 1)].strip()
+            raise ValueError(
+                f"{weights}: does not fit the network {POLICY_FILE} describes ({detail})"
+            ) from None
         self.net.eval()
 
 

@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import json
 import math
+from collections.abc import Callable
+from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
@@ -322,3 +325,52 @@ def test_ctrl_c_mid_epoch_then_resume_equals_an_uninterrupted_run(
     assert resumed["progress"] == straight["progress"] == 3 and resumed["rng"] == straight["rng"]
     rest = [k for k in straight if k not in ("progress", "rng")]  # optimisers, torch RNG, gan's critic
     torch.testing.assert_close({k: resumed[k] for k in rest}, {k: straight[k] for k in rest}, rtol=0, atol=0)
+
+
+def save_tiny_policy(folder: Path) -> Path:
+    """An untrained BC policy saved as `hdsumo train` saves one (evaluate loads it like any other)."""
+    from hdsumo.agents.bc import BCConfig, BCPolicy
+    from hdsumo.observation import OBS_DIM
+
+    config = asdict(BCConfig(hidden=(8,))) | {"obs_dim": OBS_DIM, "frames_per_action": 5, "seed": 0}
+    ones = np.ones(OBS_DIM, dtype=np.float32)
+    return BCPolicy(config, Normaliser(0 * ones, ones), ActionSpec()).save(folder)
+
+
+def _edit_policy_json(change) -> Callable[[Path], None]:
+    def edit(folder: Path) -> None:
+        meta = json.loads((folder / "policy.json").read_text())
+        change(meta)
+        (folder / "policy.json").write_text(json.dumps(meta))
+
+    return edit
+
+
+def _truncate(folder: Path) -> None:
+    weights = folder / "weights.pt"
+    weights.write_bytes(weights.read_bytes()[:300])
+
+
+# (id, corruption of a saved policy folder, the file named, pattern of the message)
+BAD_POLICIES = [
+    ("truncated-weights", _truncate, "weights.pt", "truncated or corrupt"),
+    ("random-weights", lambda f: (f / "weights.pt").write_bytes(bytes(range(256)) * 4), "weights.pt",
+     "truncated or corrupt"),
+    ("other-hidden-size", _edit_policy_json(lambda m: m["config"].update(hidden=[16])), "weights.pt",
+     "does not fit the network policy.json describes .*size mismatch"),
+    ("invalid-json", lambda f: (f / "policy.json").write_text('{"algo": "bc",'), "policy.json",
+     "not valid JSON"),
+    ("frames-per-action-0", _edit_policy_json(lambda m: m["config"].update(frames_per_action=0)),
+     "policy.json", "frames_per_action must be a whole number >= 1, got 0"),
+]  # fmt: skip
+
+
+@pytest.mark.parametrize(("corrupt", "file", "pattern"), [c[1:] for c in BAD_POLICIES],
+                         ids=[c[0] for c in BAD_POLICIES])  # fmt: skip
+def test_corrupt_policy_files_are_named(tmp_path: Path, corrupt, file: str, pattern: str) -> None:
+    folder = save_tiny_policy(tmp_path / "bc")
+    assert load_policy(folder).act(np.zeros(46, dtype=np.float32)).shape == (2,)
+    corrupt(folder)
+    with pytest.raises(ValueError, match=pattern) as info:
+        load_policy(folder)
+    assert str(folder / file) in str(info.value)
