@@ -784,7 +784,6 @@ def evaluate(
     out_dir = Path(out_dir)
     specs = policy_specs(config.policies)
     manifest = _check_manifest(out_dir, config, specs)
-    out_dir.mkdir(parents=True, exist_ok=True)
 
     with _backend(config) as map_:
         return _evaluate(config, out_dir, specs, manifest, map_, on_progress, t_start)
@@ -806,6 +805,7 @@ def _evaluate(config, out_dir, specs, manifest, map_: Mapper, on_progress, t_sta
         if name in manifest["egos"] and manifest["egos"][name] != egos[name]:
             raise EvaluationError(f"{out_dir}: the egos of {name} differ from the earlier run's")
         manifest["egos"][name] = egos[name]
+    out_dir.mkdir(parents=True, exist_ok=True)  # only now: a scenario that does not load leaves nothing
     _write_json(out_dir / MANIFEST, manifest)
 
     # Phase 2: the episodes not done yet, grouped by environment settings, recording and ego batches.

@@ -1,0 +1,98 @@
+"""Malformed inputs through the command line: exit status 2, the file named, no traceback, nothing written.
+
+The tables of corruptions are the ones the readers' own tests use (highD files, scenario folders, policy
+folders); here each goes through the command a user would run.
+"""
+
+from __future__ import annotations
+
+import shutil
+from collections.abc import Callable
+from pathlib import Path
+
+import pytest
+from test_agents import BAD_POLICIES, save_tiny_policy
+from test_highd import BAD_BYTES, BAD_CELLS, column, corrupt_bytes, edit_csv
+from test_replay import BAD_SCENARIOS
+from typer.testing import CliRunner
+
+from hdsumo.cli import app
+
+
+def _run(*args: str) -> str:
+    """Run ``hdsumo ARGS`` in this process; assert the contract of a refused input; return its output."""
+    result = CliRunner().invoke(app, list(args))
+    assert isinstance(result.exception, SystemExit), result.exception  # not an uncaught exception
+    assert result.exit_code == 2, result.output
+    assert "Traceback" not in result.output
+    return result.output
+
+
+def _files_under(folder: Path) -> list[Path]:
+    return [p for p in folder.rglob("*") if p.is_file()] if folder.exists() else []
+
+
+def _poison_cell(name: str, row: int, value) -> Callable[[dict[str, Path]], None]:
+    def poison(files: dict[str, Path]) -> None:
+        def change(rows):
+            i = column(rows, name)
+            rows[row][i] = value(rows[row][i]) if callable(value) else value
+
+        edit_csv(files["tracks"], change)
+
+    return poison
+
+
+CSV_CASES = [
+    pytest.param(kind, _poison_cell(name, row, value), id=f"{name}={str(value)[:10]}")
+    for kind, name, row, value, _ in BAD_CELLS
+] + [
+    pytest.param(kind, lambda files, k=kind, n=line, b=raw: corrupt_bytes(files[k], n, b), id=f"bytes-{kind}")
+    for kind, line, raw in BAD_BYTES
+]
+
+
+@pytest.mark.parametrize(("kind", "corrupt"), CSV_CASES)
+def test_convert_refuses_malformed_csv(recording_copy, tmp_path: Path, kind: str, corrupt) -> None:
+    folder, files = recording_copy()
+    corrupt(files)
+    out = tmp_path / "nets"
+    output = _run("convert", "7", "--highd-dir", str(folder), "--out", str(out))
+    assert files[kind].name in output
+    assert _files_under(out) == [] and not any(out.glob(".track_07*"))
+
+
+@pytest.fixture
+def bad_scenario_root(nets: Path, tmp_path: Path) -> Callable[[Callable[[Path], None]], Path]:
+    def make(corrupt: Callable[[Path], None]) -> Path:
+        root = tmp_path / "nets"
+        shutil.copytree(nets / "track_07", root / "track_07")
+        corrupt(root / "track_07")
+        return root
+
+    return make
+
+
+@pytest.mark.parametrize(
+    ("corrupt", "file"), [c[1:3] for c in BAD_SCENARIOS], ids=[c[0] for c in BAD_SCENARIOS]
+)
+def test_replay_and_evaluate_refuse_a_scenario_that_disagrees_with_itself(
+    bad_scenario_root, tmp_path: Path, corrupt, file: str
+) -> None:
+    root = bad_scenario_root(corrupt)
+    assert file in _run("replay", "track_07", "--root", str(root))
+    results = tmp_path / "results"
+    assert file in _run("evaluate", "-r", "7", "-n", "1", "--root", str(root), "--out", str(results))
+    assert not results.exists()
+
+
+@pytest.mark.parametrize(
+    ("corrupt", "file"), [c[1:3] for c in BAD_POLICIES], ids=[c[0] for c in BAD_POLICIES]
+)
+def test_evaluate_refuses_a_corrupt_policy(tmp_path: Path, corrupt, file: str) -> None:
+    policy = save_tiny_policy(tmp_path / "bc")
+    corrupt(policy)
+    results = tmp_path / "results"
+    output = _run("evaluate", "-p", str(policy), "-r", "7", "--root", str(tmp_path), "--out", str(results))
+    assert str(policy / file) in output.replace("\n", "")
+    assert not results.exists()
