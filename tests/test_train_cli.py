@@ -8,6 +8,7 @@ import signal
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -84,22 +85,31 @@ def test_gail_two_workers(highd_dir: Path, root: Path, tmp_path: Path) -> None:
     assert (out / "ppo.zip").is_file() and load_policy(out).algo == "gail"
 
 
-def test_ctrl_c_leaves_a_loadable_checkpoint(highd_dir: Path, root: Path, tmp_path: Path) -> None:
-    out = tmp_path / "mdn"
-    cmd = _train(highd_dir, root, out, "--algo", "mdn-bc", "--epochs", "100000")
+def _interrupt(cmd: list[str], wait: Callable[[subprocess.Popen], None]) -> str:
+    """Start ``cmd``, ``wait(proc)`` for the moment, send SIGINT (Ctrl-C); its stderr, after exit 130."""
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
-        deadline = time.monotonic() + 120
-        while not (out / "trainer_state.pt").is_file() and time.monotonic() < deadline:
-            time.sleep(0.2)
-        assert proc.poll() is None, proc.communicate()[1]
+        wait(proc)
         proc.send_signal(signal.SIGINT)
         _, stderr = proc.communicate(timeout=60)
     finally:
         if proc.poll() is None:
             proc.kill()
     assert proc.returncode == 130, stderr
-    assert "--resume" in stderr
+    return stderr
+
+
+def test_ctrl_c_leaves_a_loadable_checkpoint(highd_dir: Path, root: Path, tmp_path: Path) -> None:
+    out = tmp_path / "mdn"
+    cmd = _train(highd_dir, root, out, "--algo", "mdn-bc", "--epochs", "100000")
+
+    def first_checkpoint(proc: subprocess.Popen) -> None:
+        deadline = time.monotonic() + 120
+        while not (out / "trainer_state.pt").is_file() and time.monotonic() < deadline:
+            time.sleep(0.2)
+        assert proc.poll() is None, proc.communicate()[1]
+
+    assert "--resume" in _interrupt(cmd, first_checkpoint)
     policy = load_policy(out)
     assert policy.algo == "mdn-bc" and np.isfinite(policy.act(np.zeros((3, 46), dtype=np.float32))).all()
 
@@ -107,15 +117,11 @@ def test_ctrl_c_leaves_a_loadable_checkpoint(highd_dir: Path, root: Path, tmp_pa
 def test_ctrl_c_while_building_the_data_says_nothing_was_saved(highd_dir: Path, tmp_path: Path) -> None:
     out = tmp_path / "bc"
     cmd = _train(highd_dir, tmp_path / "nets", out, "--algo", "bc", "--epochs", "1")  # converts first
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    try:
+
+    def building_data(proc: subprocess.Popen) -> None:
         first = proc.stderr.readline()
         assert "building expert data" in first, first
-        proc.send_signal(signal.SIGINT)
-        _, stderr = proc.communicate(timeout=60)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-    assert proc.returncode == 130, stderr
+
+    stderr = _interrupt(cmd, building_data)
     assert "nothing was saved" in stderr and "rerun without --resume" in stderr
     assert not (out / "trainer_state.pt").exists()
