@@ -211,14 +211,12 @@ def convert_recording(
     config = config or ConvertConfig()
     out_root = Path(out_root)
     final = scenario_dir(out_root, recording.id)
-    if final.exists() and not force:
-        return final, False
     out_root.mkdir(parents=True, exist_ok=True)
     name = recording.name
-    with _conversion_lock(out_root, name):
-        if final.exists() and not force:  # a concurrent convert of the same recording wrote it
-            return final, False
+    with _conversion_lock(out_root, name):  # also orders two converts of one recording
         _remove_stale_temporaries(out_root, name)
+        if final.exists() and not force:
+            return final, False
         return _write_scenario(recording, out_root, final, config), True
 
 

@@ -211,3 +211,8 @@ def test_rerun_after_kill_9_removes_its_stale_temporaries(highd_dir: Path, tmp_p
         rerun = _hdsumo("convert", "7", "--highd-dir", str(highd_dir), "--out", str(out), cwd=tmp_path)
     assert rerun.returncode == 0, rerun.stderr
     assert sorted(p.name for p in out.iterdir()) == [".track_08.abc123", ".track_08.lock", "track_07"]
+    # Killed during a --force rewrite: a rerun that keeps the existing scenario cleans up too.
+    (out / ".track_07.old.x1y2z3" / "track_07").mkdir(parents=True)
+    kept = _hdsumo("convert", "7", "--highd-dir", str(highd_dir), "--out", str(out), cwd=tmp_path)
+    assert kept.returncode == 0 and "exists, kept" in kept.stderr
+    assert sorted(p.name for p in out.iterdir()) == [".track_08.abc123", ".track_08.lock", "track_07"]
