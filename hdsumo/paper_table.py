@@ -242,6 +242,37 @@ def _cell(x: Interval) -> str:
     return f"{_fmt(x.value)} [{_fmt(x.low)}, {_fmt(x.high)}]"
 
 
+ORDERINGS = (  # (row, how drivers are ranked on it, what the ranking says)
+    ("collisions_per_recording", "value", "fewest collisions per test recording first"),
+    ("velocity", "distance_to_human", "mean velocity closest to Human's first"),
+)
+
+
+def _orderings(table: PaperTable, reference: Mapping[str, Mapping[str, float]]) -> list[str]:
+    """The drivers ranked on the headline rows, measured and (where every driver has one) published."""
+    models = [d for d in table.drivers if not d.startswith(HUMAN)]
+    if len(models) < 2:
+        return []
+    lines = ["", "Orderings of the drivers:", ""]
+    for name, how, says in ORDERINGS:
+        human = table.values[name, HUMAN].value if HUMAN in table.drivers else float("nan")
+        sources = {"measured": ({d: table.values[name, d].value for d in models}, human)}
+        published = {d: reference.get(d, {}).get(name) for d in models}
+        if all(v is not None for v in published.values()):
+            sources["published"] = (published, reference.get(HUMAN, {}).get(name, human))
+        rankings = []
+        for source, (values, h) in sources.items():
+            if how == "distance_to_human" and not np.isfinite(h):
+                continue
+            ranked = sorted(
+                models, key=lambda d: abs(values[d] - h) if how == "distance_to_human" else values[d]
+            )
+            rankings.append(f"{source} {' < '.join(ranked)}")
+        if rankings:
+            lines.append(f"- {ROW[name].label} ({says}): " + "; ".join(rankings))
+    return lines
+
+
 def markdown(table: PaperTable, reference: Mapping[str, Mapping[str, float]] | None = None,
              source: str = "") -> str:  # fmt: skip
     """The table as Markdown: a row per measured figure, the published figure (``reference[driver][row]``)
@@ -268,6 +299,7 @@ def markdown(table: PaperTable, reference: Mapping[str, Mapping[str, float]] | N
         "",
         *(f"- **{r.label}**: {r.aggregation}." for r in ROWS),
     ]
+    lines += _orderings(table, reference)
     if table.differences:
         lines += [
             "",

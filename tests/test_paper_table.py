@@ -118,3 +118,23 @@ def test_paired_difference_sees_a_shift_the_recordings_hide() -> None:
     assert diff.value == pytest.approx(1.0) and diff.low == pytest.approx(1.0) and diff.excludes(0.0)
     same = paired_difference(stat, b, b, samples=500)
     assert not same.excludes(0.0)
+
+
+def test_orderings_measured_and_published() -> None:
+    rows = [
+        _episode("A-s0", "r1", 2, [130], [0], 0, 1),
+        _episode("B-s0", "r1", 1, [100], [0], 0, 1),
+        _episode(HUMAN, "r1", 0, [104], [0], 0, 1),
+    ]
+    t = paper_table(pd.DataFrame(rows), ["A-s0", "B-s0"], samples=20)
+    published = {
+        "A": {"collisions_per_recording": 1.0, "velocity": 104.0},
+        "B": {"collisions_per_recording": 3.0},
+    }
+    md = markdown(t, published)
+    assert (
+        "- collisions per test recording (fewest collisions per test recording first): measured B < A; "
+        "published A < B" in md
+    )
+    # B's published velocity is missing: the velocity ranking is the measured one alone
+    assert "- mean velocity (mean velocity closest to Human's first): measured B < A\n" in md + "\n"
