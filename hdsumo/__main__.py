@@ -1,3 +1,6 @@
+"""``python -m hdsumo``: the ``hdsumo`` command."""
+
 from hdsumo.cli import app
 
-app(prog_name="hdsumo")
+if __name__ == "__main__":
+    app(prog_name="hdsumo")

@@ -33,10 +33,11 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
+from pettingzoo import ParallelEnv
 
 from hdsumo.converters.scenario import Scenario, load_scenario
 from hdsumo.geometry import Road, obb_overlap, road_of
-from hdsumo.observation import OBS_DIM, ObservationConfig, Snapshot, observe
+from hdsumo.observation import ObservationConfig, Snapshot, observation_bounds, observe
 from hdsumo.replay import Replay
 from hdsumo.simulation import SumoError
 
@@ -251,7 +252,8 @@ class HighDEnv(gym.Env):
         config = config or EnvConfig()
         self.config = replace(config, **overrides) if overrides else config
         c = self.config
-        self._obs_space = spaces.Box(-np.inf, np.inf, shape=(OBS_DIM,), dtype=np.float32)
+        low, high = observation_bounds(c.observation)  # finite: observe() clips to them
+        self._obs_space = spaces.Box(low.astype(np.float32), high.astype(np.float32), dtype=np.float32)
         if c.action_type == "continuous":
             self._act_space: spaces.Space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
         else:
@@ -705,19 +707,22 @@ def _alive(replay: Replay) -> bool:
     return True
 
 
-class HighDMultiEnv(HighDEnv):
+class HighDMultiEnv(HighDEnv, ParallelEnv):
     """``hdsumo/HighDMulti-v0``: up to ``num_egos`` recorded vehicles of one time window driven at once.
 
     Parameter sharing in the PS-GAIL style: every ego is driven by the same policy and sees the others as
-    ordinary neighbours. The API is PettingZoo's parallel one (without depending on PettingZoo), the choice
-    that keeps each ego's episode its own: ``reset`` returns ``({agent: obs}, {agent: info})`` and ``step``
+    ordinary neighbours. A :class:`pettingzoo.ParallelEnv` (it passes ``parallel_api_test``), the API that
+    keeps each ego's episode its own: ``reset`` returns ``({agent: obs}, {agent: info})`` and ``step``
     takes ``{agent: action}`` and returns five dicts for the agents that acted; :attr:`agents` lists those
     still driving. Agents are named ``ego0``, ``ego1``, ...; ``info["ego_id"]`` is the recorded vehicle.
 
     At reset an anchor ego is sampled among the eligible ones; the episode starts at its first frame and
     the other egos are cars of the ego classes present then on the same carriageway with at least
     ``min_remaining`` seconds of recording left (sampled with the seed). An ego that ends leaves SUMO.
+    When fewer such cars are there, the episode has fewer agents than :attr:`possible_agents`.
     """
+
+    metadata = {**HighDEnv.metadata, "name": "hdsumo_highd_multi_v0"}
 
     def __init__(
         self, config: EnvConfig | None = None, num_egos: int = 4, min_remaining: float = 4.0, **overrides: Any
@@ -728,6 +733,8 @@ class HighDMultiEnv(HighDEnv):
         self.num_egos = num_egos
         self.min_remaining = min_remaining
         self.possible_agents = [f"{EGO_ID}{k}" for k in range(num_egos)]
+        self.observation_spaces = dict.fromkeys(self.possible_agents, self._obs_space)
+        self.action_spaces = dict.fromkeys(self.possible_agents, self._act_space)
 
     def observation_space(self, agent: str) -> spaces.Space:  # type: ignore[override]
         """PettingZoo-style: every agent shares the single-ego observation space."""
@@ -796,17 +803,3 @@ class HighDMultiEnv(HighDEnv):
             raise ValueError(f"no action for driving agents {sorted(missing)}")
         accs = {agent: self.accelerations(a) for agent, a in actions.items()}
         return self._guarded_advance(accs)
-
-
-def register_envs() -> None:
-    """Register ``hdsumo/HighD-v0`` and ``hdsumo/HighDMulti-v0`` with Gymnasium."""
-    if "hdsumo/HighD-v0" not in gym.registry:
-        gym.register(id="hdsumo/HighD-v0", entry_point="hdsumo.env:HighDEnv")
-    if "hdsumo/HighDMulti-v0" not in gym.registry:
-        # Its dict-per-agent API is PettingZoo's, not Gymnasium's, so Gymnasium's checker must stay off.
-        gym.register(
-            id="hdsumo/HighDMulti-v0", entry_point="hdsumo.env:HighDMultiEnv", disable_env_checker=True
-        )
-
-
-register_envs()

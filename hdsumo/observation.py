@@ -3,20 +3,28 @@
 The environment builds the snapshot from SUMO each step; the expert dataset builds it from the recording.
 Both call :func:`observe`, so a vehicle held on its log sees the same numbers in both.
 
-Observation layout (``OBS_DIM`` = 6 + 8 x 5 = 46 floats, raw units; policies normalise with saved statistics):
+Observation layout (``OBS_DIM`` = 6 + 8 x 5 = 46 floats, raw units; policies normalise with saved statistics)
+and the bounds of :func:`observation_bounds` (W = :data:`MAX_ROAD_WIDTH`, R = ``sensing_range``):
 
-==========  =================================================================================
-index       feature
-==========  =================================================================================
-0           ego longitudinal speed v_lon [m/s]
-1           ego lateral speed v_lat [m/s], positive to the left
-2           ego lateral offset from its lane centre [m], positive to the left
-3           distance from the ego's left side to the carriageway's left edge [m]
-4           distance from the ego's right side to the carriageway's right edge [m]
-5           ego lane index (0 = rightmost)
-6 + 5k ...  neighbour k in :data:`NEIGHBOURS` order: presence (0/1), longitudinal gap [m], lateral
-            distance d_other - d_ego [m], relative v_lon [m/s], relative v_lat [m/s]
-==========  =================================================================================
+==========  ==========================================================================  =================
+index       feature                                                                     bounds
+==========  ==========================================================================  =================
+0           ego longitudinal speed v_lon [m/s]                                          [0, 80]
+1           ego lateral speed v_lat [m/s], positive to the left                         [-10, 10]
+2           ego lateral offset from its lane centre [m], positive to the left           [-W, W]
+3           distance from the ego's left side to the carriageway's left edge [m]        [-W, W]
+4           distance from the ego's right side to the carriageway's right edge [m]      [-W, W]
+5           ego lane index (0 = rightmost)                                              [0, 7]
+6 + 5k ...  neighbour k in :data:`NEIGHBOURS` order: presence (0/1), longitudinal gap    [0, 1], [-R, R],
+            [m], lateral distance d_other - d_ego [m], relative v_lon [m/s], relative   [-W, W], [-80, 80],
+            v_lat [m/s]                                                                 [-20, 20]
+==========  ==========================================================================  =================
+
+The bounds are physical limits, wide enough that recorded traffic stays inside them (288 km/h along the road,
+36 km/h across it, a carriageway twice as wide as highD's widest);
+:func:`observe` clips to them, so that an agent driving on (flooring it for minutes, or steering off the
+road, where the episode ends a frame later) still sees a value inside the observation space. Edge distances
+are negative where the ego's side is beyond the edge.
 
 Neighbours follow highD's definitions in the direction of travel: preceding and following in the ego's own
 lane; in the lanes to its left and right the nearest vehicle ahead, the one alongside (longitudinal
@@ -29,6 +37,7 @@ so that it never looks like a touching one.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -48,6 +57,11 @@ EGO_FEATURES = ("v_lon", "v_lat", "lane_offset", "left_edge_distance", "right_ed
 NEIGHBOUR_FEATURES = ("present", "gap", "lateral_distance", "rel_v_lon", "rel_v_lat")
 OBS_DIM = len(EGO_FEATURES) + len(NEIGHBOURS) * len(NEIGHBOUR_FEATURES)
 
+MAX_SPEED = 80.0  # [m/s] 288 km/h: bounds speeds along the road and their differences
+MAX_LATERAL_SPEED = 10.0  # [m/s] bounds speeds across the road (twice that for their differences)
+MAX_ROAD_WIDTH = 30.0  # [m] bounds every lateral distance: wider than any highD carriageway
+MAX_LANES = 8
+
 
 def feature_names() -> list[str]:
     """Names of the observation's entries, in order."""
@@ -61,6 +75,21 @@ class ObservationConfig:
     def __post_init__(self) -> None:
         if not self.sensing_range > 0:
             raise ValueError(f"sensing_range must be positive, got {self.sensing_range}")
+
+
+def observation_bounds(config: ObservationConfig) -> tuple[np.ndarray, np.ndarray]:
+    """(low, high), each of shape (OBS_DIM,): the bounds every observation lies within (see the table)."""
+    low, high = _bounds(config.sensing_range)
+    return low.copy(), high.copy()
+
+
+@lru_cache(maxsize=8)
+def _bounds(sensing_range: float) -> tuple[np.ndarray, np.ndarray]:
+    w, v, lat = MAX_ROAD_WIDTH, MAX_SPEED, MAX_LATERAL_SPEED
+    ego = [(0.0, v), (-lat, lat), (-w, w), (-w, w), (-w, w), (0.0, MAX_LANES - 1.0)]
+    neighbour = [(0.0, 1.0), (-sensing_range, sensing_range), (-w, w), (-v, v), (-2 * lat, 2 * lat)]
+    pairs = np.array(ego + neighbour * len(NEIGHBOURS), dtype=np.float64)
+    return pairs[:, 0], pairs[:, 1]
 
 
 @dataclass(frozen=True)
@@ -118,7 +147,7 @@ def observe(snap: Snapshot, ego: np.ndarray, road: Road, config: ObservationConf
         config: sensing range.
 
     Returns:
-        Array of shape (E, OBS_DIM), float64.
+        Array of shape (E, OBS_DIM), float64, clipped to :func:`observation_bounds`.
     """
     ego = np.atleast_1d(np.asarray(ego, dtype=np.int64))
     rng = config.sensing_range
@@ -163,4 +192,5 @@ def observe(snap: Snapshot, ego: np.ndarray, road: Road, config: ObservationConf
     out[:, 4] = snap.d[ego] - snap.width[ego] / 2
     out[:, 5] = lane[ego]
     out[:, len(EGO_FEATURES) :] = features.transpose(1, 0, 2).reshape(len(ego), -1)
-    return out
+    low, high = _bounds(rng)
+    return np.clip(out, low, high, out=out)

@@ -28,8 +28,6 @@ def make_env(nets):
         env.close()
 
 
-# Tolerated: the observation holds raw gaps and speeds, unbounded by design (policies normalise).
-@pytest.mark.filterwarnings("ignore:.*Box observation space (minimum|maximum) value is")
 @pytest.mark.parametrize("action_type", ["continuous", "discrete"])
 def test_checkers_pass(make_env, action_type: str) -> None:
     env = make_env(action_type=action_type)
