@@ -178,6 +178,12 @@ def replay(
     ] = None,
     begin: Annotated[float | None, typer.Option(help="Start at this recording time [s].", min=0.0)] = None,
     end: Annotated[float | None, typer.Option(help="Stop at this recording time [s].", min=0.0)] = None,
+    video: Annotated[
+        Path | None,
+        typer.Option(
+            help="Write the replay top-down to this video (.mp4, or .gif), headless; no display needed."
+        ),
+    ] = None,
 ) -> None:
     """Replay a converted scenario in SUMO: every recorded vehicle forced along its log with moveToXY.
 
@@ -189,6 +195,18 @@ def replay(
 
     if begin is not None and end is not None and end <= begin:
         raise _fail(f"--end ({end}) must be after --begin ({begin})")
+    if video is not None and (gui or fcd_output):
+        raise _fail("--video replays headless by itself: use it without --gui and --fcd-output")
+    if video is not None:
+        from hdsumo.render import replay_video
+
+        try:
+            t0 = time.perf_counter()
+            frames = replay_video(load_scenario(scenario, root), video, begin, end)
+        except (ScenarioError, SumoError) as e:
+            raise _fail(str(e)) from None
+        out.print(f"{video}: {frames} frames in {time.perf_counter() - t0:.1f} s", highlight=False)
+        return
     try:
         sc = load_scenario(scenario, root)
         args = ["--fcd-output", str(fcd_output)] if fcd_output else []

@@ -38,10 +38,12 @@ from pettingzoo import ParallelEnv
 from hdsumo.converters.scenario import Scenario, load_scenario
 from hdsumo.geometry import Road, obb_overlap, road_of
 from hdsumo.observation import ObservationConfig, Snapshot, observation_bounds, observe
+from hdsumo.render import CAR, HANDED_OVER, OTHER_EGO, TRUCK, Boxes, Window, ego_view
 from hdsumo.replay import Replay
 from hdsumo.simulation import SumoError
 
 EGO_ID = "ego"
+HIGHD_FRAME_RATE = 25.0  # [Hz]
 
 
 @dataclass(frozen=True)
@@ -243,15 +245,29 @@ class HighDEnv(gym.Env):
     Args:
         config: an :class:`EnvConfig`; keyword arguments override its fields
             (``gym.make("hdsumo/HighD-v0", scenarios=["track_07"], action_type="discrete")``).
+        render_mode: None (nothing is drawn), ``"rgb_array"`` (:meth:`render` returns the top-down picture of
+            :func:`hdsumo.render.ego_view`) or ``"human"`` (the same in a window, at the decision rate).
     """
 
-    metadata = {"render_modes": []}
+    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": HIGHD_FRAME_RATE / 5}
 
-    def __init__(self, config: EnvConfig | None = None, **overrides: Any) -> None:
+    def __init__(
+        self, config: EnvConfig | None = None, *, render_mode: str | None = None, **overrides: Any
+    ) -> None:
         super().__init__()
         config = config or EnvConfig()
         self.config = replace(config, **overrides) if overrides else config
         c = self.config
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(
+                f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}"
+            )
+        self.render_mode = render_mode
+        # one picture per decision
+        self.metadata = {**type(self).metadata, "render_fps": HIGHD_FRAME_RATE / c.frames_per_action}
+        self._window = Window(self.metadata["render_fps"]) if render_mode == "human" else None
+        self._last_accs: dict[str, tuple[float, float]] = {}
+        self._trucks: dict[str, np.ndarray] = {}
         low, high = observation_bounds(c.observation)  # finite: observe() clips to them
         self._obs_space = spaces.Box(low.astype(np.float32), high.astype(np.float32), dtype=np.float32)
         if c.action_type == "continuous":
@@ -318,6 +334,8 @@ class HighDEnv(gym.Env):
             ego_id = int(self.np_random.choice(self._eligible(name, loaded)))
         self._hold_on_log = bool(options.get("hold_on_log", False))
         self._begin(name, loaded, loaded.first_frame[ego_id], [ego_id])
+        if self.render_mode == "human":
+            self.render()
         return self._observe(self._ego), self._info(self._ego, 0, False, False, (0.0, 0.0), {})
 
     @property
@@ -558,9 +576,12 @@ class HighDEnv(gym.Env):
         obs, rewards, terms, truncs, infos = self._guarded_advance({self._ego.sumo_id: acc})
         self._done = self._ego.done
         sid = self._ego.sumo_id
+        if self.render_mode == "human":
+            self.render()
         return obs[sid], rewards[sid], terms[sid], truncs[sid], infos[sid]
 
     def _guarded_advance(self, accs: dict[str, tuple[float, float]]):
+        self._last_accs = accs
         try:
             return self._advance(accs)
         except Exception as err:
@@ -686,7 +707,53 @@ class HighDEnv(gym.Env):
             "handed_over": sorted(self._handed_over),
         }
 
+    def render(self) -> np.ndarray | None:
+        """The top-down picture of the (first active) ego's surroundings now: an (H, W, 3) uint8 array with
+        ``render_mode="rgb_array"``; shown in a window with ``"human"``. See :mod:`hdsumo.render`."""
+        if self.render_mode is None:
+            gym.logger.warn(
+                "render() without a render_mode: make the environment with render_mode='rgb_array'"
+            )
+            return None
+        if not self._egos or self._replay is None:
+            raise RuntimeError("nothing to render before reset()")
+        frame = self._picture(next(iter(self._active()), self._egos[0]))
+        if self._window is not None:
+            self._window.show(frame)
+            return None
+        return frame
+
+    def _picture(self, e: _Ego) -> np.ndarray:
+        loaded = self._loaded[self._current]
+        if self._current not in self._trucks:
+            first = loaded.scenario.trajectories.drop_duplicates("id")
+            self._trucks[self._current] = first["id"].to_numpy()[
+                first["class"].astype(str).to_numpy() == "Truck"
+            ]
+        others = self._shown[e.sumo_id]
+        colours = np.empty((len(others.ids), 3), dtype=np.uint8)
+        colours[:] = CAR
+        colours[np.isin(others.ids, self._trucks[self._current])] = TRUCK
+        colours[np.isin(others.ids, list(self._handed_over))] = HANDED_OVER
+        colours[np.isin(others.ids, [o.id for o in self._egos])] = OTHER_EGO
+        vehicles = Boxes(others.s, others.d, others.psi, others.length, others.width, colours)
+        row = self._recorded_row(e, self._replay.frame)
+        ghost = None
+        if row is not None:
+            cols = self._replay.columns
+            ghost = (*loaded.road_state[row], cols["length"][row], cols["width"][row])
+        acc = self._last_accs.get(e.sumo_id)
+        t = (self._replay.frame - 1) * self._dt
+        text = (
+            f"t {t:6.1f} s  v {3.6 * math.hypot(e.v_lon, e.v_lat):5.1f} km/h  "
+            + ("a   -    -  " if acc is None else f"a {acc[0]:+.1f} {acc[1]:+.1f}")
+            + f" m/s2  ego {e.id}"
+        )
+        return ego_view(e.road, (e.s, e.d, e.psi, e.length, e.width), vehicles, ghost, text)
+
     def close(self) -> None:
+        if self._window is not None:
+            self._window.close()
         if self._replay is not None:
             self._replay.close()
             self._replay = None
@@ -725,9 +792,15 @@ class HighDMultiEnv(HighDEnv, ParallelEnv):
     metadata = {**HighDEnv.metadata, "name": "hdsumo_highd_multi_v0"}
 
     def __init__(
-        self, config: EnvConfig | None = None, num_egos: int = 4, min_remaining: float = 4.0, **overrides: Any
+        self,
+        config: EnvConfig | None = None,
+        num_egos: int = 4,
+        min_remaining: float = 4.0,
+        *,
+        render_mode: str | None = None,
+        **overrides: Any,
     ) -> None:
-        super().__init__(config, **overrides)
+        super().__init__(config, render_mode=render_mode, **overrides)
         if num_egos < 1:
             raise ValueError(f"num_egos must be >= 1, got {num_egos}")
         self.num_egos = num_egos
@@ -788,6 +861,8 @@ class HighDMultiEnv(HighDEnv, ParallelEnv):
         self._begin(name, loaded, frame, ids)
         obs = {e.sumo_id: self._observe(e) for e in self._egos}
         infos = {e.sumo_id: self._info(e, 0, False, False, (0.0, 0.0), {}) for e in self._egos}
+        if self.render_mode == "human":
+            self.render()
         return obs, infos
 
     def step(self, actions: dict[str, Any]):  # type: ignore[override]
@@ -802,4 +877,7 @@ class HighDMultiEnv(HighDEnv, ParallelEnv):
         if missing:
             raise ValueError(f"no action for driving agents {sorted(missing)}")
         accs = {agent: self.accelerations(a) for agent, a in actions.items()}
-        return self._guarded_advance(accs)
+        out = self._guarded_advance(accs)
+        if self.render_mode == "human":
+            self.render()
+        return out
