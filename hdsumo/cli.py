@@ -184,10 +184,18 @@ def replay(
             help="Write the replay top-down to this video (.mp4, or .gif), headless; no display needed."
         ),
     ] = None,
+    speed: Annotated[
+        float | None,
+        typer.Option(
+            help="Play at this multiple of real time (default with --gui: 1; headless: flat out).", min=0.01
+        ),
+    ] = None,
 ) -> None:
     """Replay a converted scenario in SUMO: every recorded vehicle forced along its log with moveToXY.
 
-    Headless by default (libsumo); prints frames, wall time and the real-time factor.
+    Headless by default (libsumo); prints frames, wall time and the real-time factor. With --gui, sumo-gui
+    plays the stretch by itself at --speed times real time, framed on the recorded road, and closes at the
+    end (closing its window ends the replay).
     """
     from hdsumo.converters.scenario import ScenarioError, load_scenario
     from hdsumo.replay import replay_scenario
@@ -210,14 +218,16 @@ def replay(
     try:
         sc = load_scenario(scenario, root)
         args = ["--fcd-output", str(fcd_output)] if fcd_output else []
-        stats = replay_scenario(sc, gui=gui, begin=begin, end=end, sumo_args=args)
+        stats = replay_scenario(sc, gui=gui, begin=begin, end=end, sumo_args=args, speed=speed)
+        wall = stats.wall_seconds if speed is None and not gui else stats.run_seconds
     except (ScenarioError, SumoError) as e:
         raise _fail(str(e)) from None
     simulated = stats.frames * sc.step_length
-    factor = simulated / stats.wall_seconds if stats.wall_seconds > 0 else float("inf")
+    factor = simulated / wall if wall > 0 else float("inf")
     out.print(
-        f"{sc.name}: {stats.frames} frames ({simulated:.1f} s) in {stats.wall_seconds:.2f} s wall, "
-        f"{factor:.0f}x real time; {len(stats.collisions)} SUMO collisions, {stats.teleports} teleports",
+        f"{sc.name}: {stats.frames} frames ({simulated:.1f} s) in {wall:.2f} s wall, "
+        f"{factor:.{0 if factor >= 10 else 2}f}x real time; {len(stats.collisions)} SUMO collisions, "
+        f"{stats.teleports} teleports" + ("; the sumo-gui window was closed" if stats.window_closed else ""),
         highlight=False,
     )
 

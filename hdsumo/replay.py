@@ -5,10 +5,17 @@ lane-change mode 0, so SUMO's models never intervene), placed every step with ``
 recorded front bumper and heading, given its recorded speed with ``setSpeed`` (otherwise SUMO reports the
 moved distance over the step, which carries the 1 cm rounding of highD positions as ±0.3 m/s of noise), and
 removed after its last frame. SUMO steps at 1/frameRate, so frame f is shown at time (f - 1)/frameRate.
+
+In sumo-gui (``gui=True``) the replay plays by itself (``--start``), framed on the recorded stretch by a
+gui-settings file written at launch (vehicles as boxes in :data:`GUI_COLOURS`, 1.5 times their size so that
+a car is a dozen pixels long), and the window closes when the replay ends (``--quit-on-end``: no modal
+dialog holding the command). :meth:`Replay.run` paces it: sumo-gui's ``--delay`` does not slow down steps
+that TraCI asks for (measured), so the replay sleeps between steps itself.
 """
 
 from __future__ import annotations
 
+import re
 import tempfile
 import time
 from collections.abc import Collection
@@ -30,10 +37,13 @@ IDM_TYPES = {
     "Car": dict(accel=1.5, decel=3.0, emergencyDecel=9.0, tau=1.2, minGap=2.0, delta=4),
     "Truck": dict(accel=0.8, decel=2.5, emergencyDecel=7.0, tau=1.6, minGap=2.5, delta=4),
 }
+# Vehicle colours in sumo-gui, those of hdsumo.render's pictures.
+GUI_COLOURS = {"Car": "70,130,220", "Truck": "235,150,40"}
 # [m] radius of SUMO's map matching in moveToXY (its default is 100 m): a recorded front bumper lies within
 # half a lane (< 2 m) of a lane's centre line, and searching 100 m around it cost a third of moveToXY's time
 # (lanes of both carriageways and their shapes); off the road a vehicle is still placed exactly (keepRoute=2).
 MATCH_RADIUS = 5.0
+GUI_WINDOW = (1600, 400)  # [px] sumo-gui's window: a 420 m stretch at about 3.5 px/m
 
 
 @dataclass
@@ -63,7 +73,9 @@ class ReplayStats:
     frames: int = 0
     collisions: list[tuple[float, str, str]] = field(default_factory=list)  # (time, collider, victim)
     teleports: int = 0
-    wall_seconds: float = 0.0
+    wall_seconds: float = 0.0  # in the steps themselves (without pacing)
+    run_seconds: float = 0.0  # of Replay.run, pacing included
+    window_closed: bool = False  # sumo-gui's window was closed before the end
 
 
 class Replay:
@@ -88,6 +100,7 @@ class Replay:
         backend: str | None = None,
     ) -> None:
         self.scenario = scenario
+        self.gui = gui
         self.directions = tuple(sorted(set(directions)))
         self.exclude = {int(v) for v in exclude}
         self.sim = SumoSimulation(self._sumo_args(list(sumo_args)), gui=gui, backend=backend)
@@ -130,8 +143,35 @@ class Replay:
             "-1",
             "--no-step-log",
             "true",
+            *(self._gui_args() if self.gui else []),
             *extra,
         ]
+
+    def _gui_args(self) -> list[str]:
+        """sumo-gui's options: play at once, quit at the end, framed on the recorded stretch."""
+        x = self.scenario.trajectories["x"].to_numpy()
+        y = self.scenario.trajectories["y"].to_numpy()
+        lo, hi = float(x.min()), float(x.max())
+        # Zoom 100 fits the whole network (the stretch plus its run-in and run-out) to the window.
+        boundary = re.search(r'convBoundary="([^"]+)"', self.scenario.net_file.read_text()[:4000])
+        net_lo, _, net_hi, _ = (
+            (float(v) for v in boundary.group(1).split(",")) if boundary else (lo, 0, hi, 0)
+        )
+        zoom = 100.0 * (net_hi - net_lo) / ((hi - lo) * 1.03)
+        settings = Path(self._tmp.name) / "gui-settings.xml"
+        settings.write_text(
+            f"""<viewsettings>
+    <scheme name="hdsumo">
+        <background backgroundColor="62,92,58" showGrid="0"/>
+        <edges laneEdgeMode="0" laneShowBorders="1" showLinkDecals="0"/>
+        <vehicles vehicleMode="0" vehicleQuality="1" minVehicleSize="1.00" vehicleExaggeration="1.5"/>
+    </scheme>
+    <viewport zoom="{zoom:.2f}" x="{(lo + hi) / 2:.2f}" y="{(y.min() + y.max()) / 2:.2f}"/>
+</viewsettings>
+"""
+        )
+        return ["--gui-settings-file", str(settings), "--start", "--quit-on-end",
+                "--window-size", f"{GUI_WINDOW[0]},{GUI_WINDOW[1]}"]  # fmt: skip
 
     def _types_file(self) -> Path:
         """The vTypes ``Car`` and ``Truck`` (IDM, for handed-over vehicles), in a file of their own."""
@@ -139,7 +179,8 @@ class Replay:
         for name, vclass in VEHICLE_TYPES.items():
             params = " ".join(f'{k}="{v}"' for k, v in IDM_TYPES[name].items())
             lines.append(
-                f'    <vType id="{name}" vClass="{vclass}" carFollowModel="IDM" maxSpeed="100" {params}/>'
+                f'    <vType id="{name}" vClass="{vclass}" color="{GUI_COLOURS[name]}" carFollowModel="IDM" '
+                f'maxSpeed="100" {params}/>'
             )
         lines.append("</additional>")
         self._tmp = tempfile.TemporaryDirectory(prefix="hdsumo-replay-")
@@ -270,11 +311,24 @@ class Replay:
         vehicle.setSpeedMode(sid, 0)
         vehicle.setLaneChangeMode(sid, 0)
 
-    def run(self, end_frame: int | None = None) -> ReplayStats:
-        """Step until ``end_frame`` (default: the recording's last frame)."""
+    def run(self, end_frame: int | None = None, speed: float | None = None) -> ReplayStats:
+        """Step until ``end_frame`` (default: the recording's last frame), with ``speed`` no faster than that
+        many times real time. In sumo-gui, closing the window ends the run (``stats.window_closed``)."""
         end = self.scenario.num_frames if end_frame is None else min(end_frame, self.scenario.num_frames)
+        t0, first = time.perf_counter(), self.frame
         while self.frame < end:
-            self.step()
+            try:
+                self.step()
+            except Exception as err:
+                if self.gui and type(err).__name__ == "FatalTraCIError":  # sumo-gui is gone
+                    self.stats.window_closed = True
+                    break
+                raise
+            if speed:
+                wait = t0 + (self.frame - first) * self.scenario.step_length / speed - time.perf_counter()
+                if wait > 0:
+                    time.sleep(wait)
+        self.stats.run_seconds += time.perf_counter() - t0
         return self.stats
 
     def release(self, vid: int, desired_speed: float) -> None:
@@ -354,14 +408,16 @@ def replay_scenario(
     end: float | None = None,
     sumo_args: Collection[str] = (),
     backend: str | None = None,
+    speed: float | None = None,
 ) -> ReplayStats:
-    """Replay a scenario from ``begin`` to ``end`` seconds of the recording (default: all of it)."""
+    """Replay a scenario from ``begin`` to ``end`` seconds of the recording (default: all of it); in sumo-gui
+    at ``speed`` times real time (default 1), headless as fast as it goes unless ``speed`` is given."""
     fps = 1.0 / scenario.step_length
     first = 1 if begin is None else max(1, int(round(begin * fps)) + 1)
     last = None if end is None else int(round(end * fps)) + 1
     replay = Replay(scenario, gui=gui, sumo_args=sumo_args, backend=backend)
     replay.start(first)
     try:
-        return replay.run(last)
+        return replay.run(last, speed=speed if speed or not gui else 1.0)
     finally:
         replay.close()

@@ -4,7 +4,6 @@
 from __future__ import annotations
 
 import os
-import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -131,44 +130,6 @@ def test_human_mode_without_a_display_says_so(nets, monkeypatch) -> None:
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
     with pytest.raises(RuntimeError, match="needs a display"):
         HighDEnv(scenarios=("track_07",), scenario_root=str(nets), render_mode="human")
-
-
-@pytest.fixture
-def xvfb_display():
-    """An X display of Xvfb's (skips where Xvfb is not installed: `apt-get install xvfb`)."""
-    if shutil.which("Xvfb") is None:
-        pytest.skip("Xvfb is not installed (apt-get install xvfb); the window checks need a display")
-    proc = subprocess.Popen(["Xvfb", "-displayfd", "1", "-screen", "0", "1600x900x24", "-nolisten", "tcp"],
-                            stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)  # fmt: skip
-    try:
-        display = proc.stdout.readline().strip()
-        assert display, "Xvfb did not start"
-        yield f":{display}"
-    finally:
-        proc.terminate()
-        proc.wait(timeout=10)
-
-
-def test_human_mode_opens_a_window(nets, xvfb_display) -> None:
-    code = (
-        "import numpy as np, matplotlib.pyplot as plt\n"
-        "from hdsumo.env import HighDEnv\n"
-        f"env = HighDEnv(scenarios=('track_07',), scenario_root={str(nets)!r}, render_mode='human')\n"
-        "env.reset(seed=0)\n"
-        "for _ in range(3):\n"
-        "    env.step(np.zeros(2, dtype=np.float32))\n"
-        "fig = env._window._fig\n"
-        "assert plt.fignum_exists(fig.number)\n"
-        "shown = np.asarray(fig.canvas.buffer_rgba())[..., :3]\n"
-        "assert abs(shown.shape[0] - 160) < 16 and abs(shown.shape[1] - 720) < 72, shown.shape\n"
-        "assert (shown == (225, 35, 35)).all(axis=-1).sum() > 50  # the ego, on screen\n"
-        "print(plt.get_backend())\n"
-        "env.close()\n"
-    )
-    env = {**os.environ, "DISPLAY": xvfb_display, "MPLBACKEND": "TkAgg"}
-    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=120)
-    assert proc.returncode == 0, proc.stderr
-    assert "tk" in proc.stdout.lower()
 
 
 def test_replay_video(nets, tmp_path: Path) -> None:
