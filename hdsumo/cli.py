@@ -205,6 +205,11 @@ def replay(
         raise _fail(f"--end ({end}) must be after --begin ({begin})")
     if video is not None and (gui or fcd_output):
         raise _fail("--video replays headless by itself: use it without --gui and --fcd-output")
+    if gui:
+        from hdsumo.render import has_display
+
+        if not has_display():
+            raise _fail("--gui needs a display (DISPLAY is not set); --video writes the replay headless")
     if video is not None:
         from hdsumo.render import replay_video
 
@@ -276,6 +281,9 @@ def evaluate(
         "sumo_nets"
     ),
     highd_dir: HighdDir = None,
+    videos: Annotated[
+        int, typer.Option(help="Then film N episodes per policy (and Human) into <out>/videos/.", min=0)
+    ] = 0,
 ) -> None:
     """Drive every selected ego of every recording with every policy, headless, in the replayed traffic.
 
@@ -343,6 +351,11 @@ def evaluate(
         for _, row in summary.iterrows():
             table.add_row(str(row["policy"]), *(f"{row[n]:.3g}" for n in _EVAL_COLUMNS))
         out.print(table)
+    if videos:
+        from hdsumo.videos import write_videos
+
+        films = write_videos(out_dir, videos)
+        out.print(f"{len(films)} videos in {out_dir / 'videos'}", highlight=False)
 
 
 _EVAL_COLUMNS = {  # summary column -> short header (the full table: `hdsumo report`)

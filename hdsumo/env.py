@@ -246,10 +246,11 @@ class HighDEnv(gym.Env):
         config: an :class:`EnvConfig`; keyword arguments override its fields
             (``gym.make("hdsumo/HighD-v0", scenarios=["track_07"], action_type="discrete")``).
         render_mode: None (nothing is drawn), ``"rgb_array"`` (:meth:`render` returns the top-down picture of
-            :func:`hdsumo.render.ego_view`) or ``"human"`` (the same in a window, at the decision rate).
+            :func:`hdsumo.render.ego_view`), ``"rgb_array_list"`` (those of every reset and step since the
+            last :meth:`render`) or ``"human"`` (the same in a window, at the decision rate).
     """
 
-    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": HIGHD_FRAME_RATE / 5}
+    metadata = {"render_modes": ["human", "rgb_array", "rgb_array_list"], "render_fps": HIGHD_FRAME_RATE / 5}
 
     def __init__(
         self, config: EnvConfig | None = None, *, render_mode: str | None = None, **overrides: Any
@@ -267,6 +268,7 @@ class HighDEnv(gym.Env):
         self.metadata = {**type(self).metadata, "render_fps": HIGHD_FRAME_RATE / c.frames_per_action}
         self._window = Window(self.metadata["render_fps"]) if render_mode == "human" else None
         self._last_accs: dict[str, tuple[float, float]] = {}
+        self._frames: list[np.ndarray] = []  # rgb_array_list's, since the last render()
         self._trucks: dict[str, np.ndarray] = {}
         low, high = observation_bounds(c.observation)  # finite: observe() clips to them
         self._obs_space = spaces.Box(low.astype(np.float32), high.astype(np.float32), dtype=np.float32)
@@ -334,8 +336,8 @@ class HighDEnv(gym.Env):
             ego_id = int(self.np_random.choice(self._eligible(name, loaded)))
         self._hold_on_log = bool(options.get("hold_on_log", False))
         self._begin(name, loaded, loaded.first_frame[ego_id], [ego_id])
-        if self.render_mode == "human":
-            self.render()
+        if self.render_mode is not None:
+            self._draw_on_step(reset=True)
         return self._observe(self._ego), self._info(self._ego, 0, False, False, (0.0, 0.0), {})
 
     @property
@@ -576,8 +578,8 @@ class HighDEnv(gym.Env):
         obs, rewards, terms, truncs, infos = self._guarded_advance({self._ego.sumo_id: acc})
         self._done = self._ego.done
         sid = self._ego.sumo_id
-        if self.render_mode == "human":
-            self.render()
+        if self.render_mode is not None:
+            self._draw_on_step()
         return obs[sid], rewards[sid], terms[sid], truncs[sid], infos[sid]
 
     def _guarded_advance(self, accs: dict[str, tuple[float, float]]):
@@ -707,14 +709,18 @@ class HighDEnv(gym.Env):
             "handed_over": sorted(self._handed_over),
         }
 
-    def render(self) -> np.ndarray | None:
+    def render(self) -> np.ndarray | list[np.ndarray] | None:
         """The top-down picture of the (first active) ego's surroundings now: an (H, W, 3) uint8 array with
-        ``render_mode="rgb_array"``; shown in a window with ``"human"``. See :mod:`hdsumo.render`."""
+        ``render_mode="rgb_array"``; with ``"rgb_array_list"`` those of every reset and step since the last
+        call; with ``"human"`` shown in a window. See :mod:`hdsumo.render`."""
         if self.render_mode is None:
             gym.logger.warn(
                 "render() without a render_mode: make the environment with render_mode='rgb_array'"
             )
             return None
+        if self.render_mode == "rgb_array_list":
+            frames, self._frames = self._frames, []
+            return frames
         if not self._egos or self._replay is None:
             raise RuntimeError("nothing to render before reset()")
         frame = self._picture(next(iter(self._active()), self._egos[0]))
@@ -722,6 +728,15 @@ class HighDEnv(gym.Env):
             self._window.show(frame)
             return None
         return frame
+
+    def _draw_on_step(self, reset: bool = False) -> None:
+        """ "human" and "rgb_array_list" draw at every reset and step ("rgb_array" only when asked)."""
+        if self.render_mode == "human":
+            self.render()
+        elif self.render_mode == "rgb_array_list":
+            if reset:
+                self._frames = []
+            self._frames.append(self._picture(next(iter(self._active()), self._egos[0])))
 
     def _picture(self, e: _Ego) -> np.ndarray:
         loaded = self._loaded[self._current]
@@ -861,8 +876,8 @@ class HighDMultiEnv(HighDEnv, ParallelEnv):
         self._begin(name, loaded, frame, ids)
         obs = {e.sumo_id: self._observe(e) for e in self._egos}
         infos = {e.sumo_id: self._info(e, 0, False, False, (0.0, 0.0), {}) for e in self._egos}
-        if self.render_mode == "human":
-            self.render()
+        if self.render_mode is not None:
+            self._draw_on_step(reset=True)
         return obs, infos
 
     def step(self, actions: dict[str, Any]):  # type: ignore[override]
@@ -878,6 +893,6 @@ class HighDMultiEnv(HighDEnv, ParallelEnv):
             raise ValueError(f"no action for driving agents {sorted(missing)}")
         accs = {agent: self.accelerations(a) for agent, a in actions.items()}
         out = self._guarded_advance(accs)
-        if self.render_mode == "human":
-            self.render()
+        if self.render_mode is not None:
+            self._draw_on_step()
         return out

@@ -68,9 +68,6 @@ class Canvas:
     def row(self, v: float) -> float:
         return (self.v0 - v) * self.scale
 
-    def col(self, u: float) -> float:
-        return (u - self.u0) * self.scale
-
 
 def draw_boxes(
     img: np.ndarray,

@@ -18,6 +18,7 @@ import pandas as pd
 import hdsumo
 from hdsumo.evaluate import MANIFEST, load_episodes
 from hdsumo.metrics import AGGREGATES, HISTOGRAM_BINS, HUMAN, pooled, summary_table
+from hdsumo.videos import video_links
 
 TABLE_ROWS = (  # the paper's rows first, then what the field reports now
     "episodes",
@@ -274,6 +275,7 @@ def write_report(results: Iterable[Path | str], out_dir: Path | str | None = Non
         "",
         *(f"![{p.stem}]({p.name})" for p in pngs),
         "",
+        *video_links(results, out),
     ]
     (out / "report.md").write_text("\n".join(lines))
     return [

@@ -126,3 +126,14 @@ def test_closing_the_gui_window_ends_the_replay(nets, xvfb_display) -> None:
             proc.kill()
     assert proc.returncode == 0, stderr
     assert "window was closed" in stdout
+
+
+def test_gui_without_a_display_says_so(nets) -> None:
+    if not sys.platform.startswith("linux"):
+        pytest.skip("a display is always there outside Linux")
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    proc = subprocess.run(
+        [sys.executable, "-m", "hdsumo", "replay", "track_07", "--root", str(nets), "--gui"],
+        capture_output=True, text=True, env=env, timeout=60,
+    )  # fmt: skip
+    assert proc.returncode == 2 and "needs a display" in proc.stderr

@@ -1,0 +1,97 @@
+"""Short videos of evaluated episodes: ``hdsumo evaluate ... --videos N``.
+
+The first ``n`` finished episodes of each policy and of the Human baseline (by recording and ego) are driven
+again, in this process, exactly as the evaluation drove them (the same environment settings, seed and
+episode loop, :func:`hdsumo.evaluate._drive`), with ``render_mode="rgb_array_list"``, and written as MP4s
+at the decision rate to ``<results>/videos/<policy>/<recording>-ego<id>.mp4``. The Human's ego is held
+on its log. ``hdsumo report`` links what it finds there.
+"""
+
+from __future__ import annotations
+
+import importlib
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+VIDEOS = "videos"
+
+
+def write_videos(results: Path | str, n: int) -> list[Path]:
+    """Film ``n`` episodes per policy (and Human) of an evaluation folder; returns the video files."""
+    from hdsumo.agents.common import load_policy
+    from hdsumo.env import HighDEnv, HighDMultiEnv
+    from hdsumo.evaluate import MANIFEST, _drive, load_episodes
+    from hdsumo.metrics import HUMAN
+    from hdsumo.render import video_writer
+
+    results = Path(results)
+    manifest = json.loads((results / MANIFEST).read_text())
+    episodes = load_episodes(results)
+    specs = {p["label"]: p for p in manifest["policies"]}
+    written: list[Path] = []
+    for label in [HUMAN, *specs]:
+        chosen = episodes[episodes["policy"] == label].sort_values(["recording", "ego_id"]).head(n)
+        if chosen.empty:
+            continue
+        spec = specs.get(label)
+        kwargs = _env_kwargs(spec["env_kwargs"] if spec else {}, manifest)
+        multi = spec is not None and manifest.get("egos_at_once", 1) > 1
+        if multi:
+            env = HighDMultiEnv(num_egos=manifest["egos_at_once"], render_mode="rgb_array_list", **kwargs)
+        else:
+            env = HighDEnv(render_mode="rgb_array_list", **kwargs)
+        try:
+            policy = None
+            if spec is not None:
+                if spec.get("module"):
+                    importlib.import_module(spec["module"])  # registers a policy class living outside hdsumo
+                policy = load_policy(spec["folder"])
+            for row in chosen.itertuples():
+                recording, ego, seed = str(row.recording), int(row.ego_id), int(row.seed)
+                if policy is None:
+                    _hold_on_log(env, recording, ego)
+                else:
+                    if callable(getattr(policy, "seed", None)):
+                        policy.seed(seed)
+                    _drive(env, policy, recording, ego, seed, bool(manifest.get("deterministic", True)))
+                path = results / VIDEOS / label / f"{recording}-ego{ego}.mp4"
+                with video_writer(path, env.metadata["render_fps"]) as writer:
+                    for frame in env.render():
+                        writer.append_data(frame)
+                written.append(path)
+        finally:
+            env.close()
+    return written
+
+
+def _env_kwargs(policy_kwargs: dict[str, Any], manifest: dict[str, Any]) -> dict[str, Any]:
+    kwargs = {k: tuple(v) if isinstance(v, list) else v for k, v in policy_kwargs.items()}
+    return {
+        **kwargs,
+        "scenario_root": manifest["scenario_root"],
+        "traffic": manifest.get("traffic", "replay"),
+    }
+
+
+def _hold_on_log(env: Any, recording: str, ego: int) -> None:
+    """The recorded driver's episode: the ego placed on its log until its time or the stretch ends."""
+    env.reset(options={"recording": recording, "ego_id": ego, "hold_on_log": True})
+    while True:
+        _, _, terminated, truncated, _ = env.step(np.zeros(2, dtype=np.float32))
+        if terminated or truncated:
+            return
+
+
+def video_links(results: list[Path], report_dir: Path) -> list[str]:
+    """Markdown lines linking every video of the results folders, relative to the report folder."""
+    import os
+
+    lines = []
+    for r in results:
+        for path in sorted((Path(r) / VIDEOS).glob("*/*.mp4")):
+            rel = Path(os.path.relpath(path, report_dir)).as_posix()
+            lines.append(f"- {path.parent.name}: [{path.stem}]({rel})")
+    return ["## Videos", "", *lines, ""] if lines else []

@@ -1,0 +1,65 @@
+"""`hdsumo evaluate --videos N`: the first N episodes of each policy and of Human, filmed as the evaluation
+drove them, and linked from `hdsumo report`."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import imageio.v2 as imageio
+import numpy as np
+
+from hdsumo.agents.common import ActionSpec, Normaliser, Policy, register_policy
+from hdsumo.evaluate import EvalConfig, evaluate
+from hdsumo.metrics import HUMAN
+from hdsumo.observation import OBS_DIM
+from hdsumo.report import write_report
+from hdsumo.videos import write_videos
+
+
+@register_policy
+class Coast(Policy):
+    """No acceleration, straight ahead."""
+
+    algo = "test-coast"
+
+    def _act(self, obs: np.ndarray, deterministic: bool) -> np.ndarray:
+        return np.zeros((len(obs), 2), dtype=np.float32)
+
+    def _save_weights(self, directory: Path) -> None:
+        pass
+
+    def _load_weights(self, directory: Path) -> None:
+        pass
+
+
+def test_videos_of_evaluated_episodes_linked_from_the_report(nets: Path, tmp_path: Path) -> None:
+    identity = Normaliser(np.zeros(OBS_DIM, np.float32), np.ones(OBS_DIM, np.float32))
+    coast = Coast({}, identity, ActionSpec()).save(tmp_path / "coast")
+    out = tmp_path / "results"
+    config = EvalConfig(
+        policies=(str(coast),), recordings=(7,), egos_per_recording=3, scenario_root=str(nets)
+    )
+    episodes = evaluate(config, out).episodes
+    films = write_videos(out, 2)
+    assert sorted({f.parent.name for f in films}) == sorted([HUMAN, "coast"]) and len(films) == 4
+    for film in films:
+        ego = int(film.stem.rsplit("-ego", 1)[1])
+        row = episodes[(episodes["policy"] == film.parent.name) & (episodes["ego_id"] == ego)].iloc[0]
+        reader = imageio.get_reader(film)
+        try:
+            frames = reader.count_frames()
+        finally:
+            reader.close()
+        if film.parent.name == "coast":  # the same episode again: its reset's picture and one per decision
+            assert frames == int(row["steps"]) + 1
+        else:
+            assert frames > 10
+    report = write_report([out])[0]
+    text = report.read_text()
+    assert "## Videos" in text
+    links = [
+        line.split("](")[1].rstrip(")")
+        for line in text.splitlines()
+        if line.startswith("- ") and ".mp4" in line
+    ]
+    assert len(links) == 4 and all((report.parent / link).is_file() for link in links)
