@@ -11,7 +11,7 @@ Two views share the drawing code:
 
 Boxes are rasterised all at once: every box gets a window of pixels the size of the largest one, each pixel
 centre is turned into the box's frame and kept when it lies inside (about 0.1 ms for 50 vehicles). Text is
-rendered by FreeType through matplotlib's ``FT2Font``, without a figure.
+laid out from glyphs rendered once by FreeType (matplotlib's ``FT2Font``, no figure) into monospaced cells.
 """
 
 from __future__ import annotations
@@ -115,25 +115,27 @@ def draw_boxes(
 
 
 def draw_carriageway(
-    img: np.ndarray, canvas: Canvas, v_right: float, sign: float, lane_edges: np.ndarray
-) -> None:
-    """Asphalt between the carriageway's outer markings at v = ``v_right`` + ``sign`` x ``lane_edges``, solid
-    edges and dashed markings between lanes (the dashes fixed to the road, so they move past the ego)."""
-    rows = [canvas.row(v_right + sign * e) for e in lane_edges]
-    top, bottom = (int(round(r)) for r in (min(rows), max(rows)))
-    top_c, bottom_c = max(top, 0), min(bottom, img.shape[0])
-    if top_c < bottom_c:
-        img[top_c:bottom_c] = ASPHALT
-    cols = canvas.u0 + (np.arange(img.shape[1]) + 0.5) / canvas.scale
-    dashes = np.mod(cols, DASH + DASH_GAP) < DASH
-    for i, r in enumerate(rows):
-        r0 = int(round(r)) - 1
-        if not 0 <= r0 < img.shape[0] - 1:
-            continue
-        if i in (0, len(rows) - 1):
-            img[r0 : r0 + 2] = MARKING
-        else:
-            img[r0 : r0 + 2, dashes] = MARKING
+    img: np.ndarray, canvas: Canvas, v_right: float, sign: float, lane_edges: np.ndarray,
+    surface: bool = True, dashes: bool = True,
+) -> None:  # fmt: skip
+    """The carriageway whose markings lie at v = ``v_right`` + ``sign`` x ``lane_edges``: its ``surface``
+    (asphalt and the solid outer markings, the same wherever the view is along the road) and its ``dashes``
+    between lanes (fixed to the road, so that they move past the ego), in place."""
+    rows = [int(round(canvas.row(v_right + sign * e))) - 1 for e in lane_edges]
+    h = img.shape[0]
+    if surface:
+        top, bottom = max(min(rows) + 1, 0), min(max(rows) + 1, h)
+        if top < bottom:
+            img[top:bottom] = ASPHALT
+        for r in (rows[0], rows[-1]):
+            if 0 <= r < h - 1:
+                img[r : r + 2] = MARKING
+    if dashes and len(rows) > 2:
+        cols = canvas.u0 + (np.arange(img.shape[1]) + 0.5) / canvas.scale
+        on = np.mod(cols, DASH + DASH_GAP) < DASH
+        for r in rows[1:-1]:
+            if 0 <= r < h - 1:
+                img[r : r + 2, on] = MARKING
 
 
 @lru_cache(maxsize=4)
@@ -146,13 +148,29 @@ def _font(size: int) -> Any:
     return font
 
 
-def draw_text(img: np.ndarray, text: str, x: int, baseline: int, size: int = 11, colour=TEXT) -> None:
-    """Write ``text`` with its left end at column ``x`` and its baseline at row ``baseline``, in place."""
+@lru_cache(maxsize=4)
+def _glyphs(size: int) -> tuple[np.ndarray, int]:
+    """Alpha masks (95, H, advance) of the printable ASCII characters in one monospaced cell each, and the
+    rows of the cell below the baseline. Each is rendered between two full blocks, which fill the cell's
+    whole height and width, so that every character sits on the same baseline at the same offset."""
     font = _font(size)
-    font.set_text(text, 0.0)
-    font.draw_glyphs_to_bitmap(antialiased=True)
-    alpha = np.asarray(font.get_image(), dtype=np.float32) / 255.0
-    top = baseline - alpha.shape[0] + int(round(font.get_descent() / 64))
+    advance = int(round(font.load_char(ord("0")).horiAdvance / 64))
+    cells = []
+    for code in range(32, 127):
+        font.set_text(f"\u2588{chr(code)}\u2588", 0.0)
+        font.draw_glyphs_to_bitmap(antialiased=True)
+        cells.append(np.asarray(font.get_image(), dtype=np.float32)[:, advance : 2 * advance] / 255.0)
+    return np.stack(cells), int(round(font.get_descent() / 64))
+
+
+def draw_text(img: np.ndarray, text: str, x: int, baseline: int, size: int = 11, colour=TEXT) -> None:
+    """Write ``text`` (ASCII; anything else shows as "?") with its left end at column ``x`` and its
+    baseline at row ``baseline``, in place."""
+    cells, below = _glyphs(size)
+    codes = np.frombuffer(text.encode("ascii", "replace"), dtype=np.uint8).astype(np.int64) - 32
+    chosen = cells[np.clip(codes, 0, len(cells) - 1)]  # (n, H, advance)
+    alpha = chosen.transpose(1, 0, 2).reshape(chosen.shape[1], -1)
+    top = baseline - alpha.shape[0] + below
     h, w = img.shape[:2]
     r0, c0 = max(top, 0), max(x, 0)
     r1, c1 = min(top + alpha.shape[0], h), min(x + alpha.shape[1], w)
@@ -198,14 +216,25 @@ def ego_view(
     canvas = Canvas(
         width_px, EGO_VIEW_HEIGHT, s - BEHIND, road.width / 2 + (TEXT_STRIP + road_rows / 2) / SCALE, SCALE
     )
-    img = canvas.blank()
-    draw_carriageway(img, canvas, 0.0, 1.0, road.lane_edges)
+    img = _surface(road.lane_edges.tobytes(), canvas.v0).copy()
+    draw_carriageway(img, canvas, 0.0, 1.0, road.lane_edges, surface=False)
     vehicles.draw(img, canvas)
     draw_boxes(img, canvas, s, d, ego[2], ego[3], ego[4], EGO)
     if ghost is not None:
         draw_boxes(img, canvas, *ghost, GHOST, outline=1.5)
     img[:TEXT_STRIP] = STRIP
     draw_text(img, text, 4, TEXT_STRIP - 4)
+    return img
+
+
+@lru_cache(maxsize=16)
+def _surface(lane_edges: bytes, v0: float) -> np.ndarray:
+    """The ego view's verges, asphalt and outer markings: where the view is along the road changes nothing."""
+    width_px = int(round((BEHIND + AHEAD) * SCALE))
+    canvas = Canvas(width_px, EGO_VIEW_HEIGHT, 0.0, v0, SCALE)
+    img = canvas.blank()
+    draw_carriageway(img, canvas, 0.0, 1.0, np.frombuffer(lane_edges), dashes=False)
+    img.flags.writeable = False
     return img
 
 
@@ -311,7 +340,8 @@ def has_display() -> bool:
 
 
 class Window:
-    """``render_mode="human"``: the pictures in a matplotlib window, shown at ``fps`` frames per second."""
+    """``render_mode="human"``: the pictures in a matplotlib window, shown at ``fps`` frames per second.
+    Once its user closes it, the episode goes on without pictures (and without waiting for them)."""
 
     def __init__(self, fps: float, title: str = "hdsumo") -> None:
         if not has_display():
@@ -324,11 +354,17 @@ class Window:
         self._fig: Any = None
         self._image: Any = None
         self._last = 0.0
+        self.closed = False
 
     def show(self, frame: np.ndarray) -> None:
         import matplotlib.pyplot as plt
 
-        if self._fig is None or not plt.fignum_exists(self._fig.number):
+        if self.closed:
+            return
+        if self._fig is not None and not plt.fignum_exists(self._fig.number):
+            self.closed = True
+            return
+        if self._fig is None:
             if plt.get_backend().lower() in ("agg", "pdf", "svg", "ps", "cairo", "template"):
                 raise RuntimeError(
                     f"render_mode='human' needs an interactive matplotlib backend, got {plt.get_backend()!r} "
