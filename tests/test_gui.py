@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import os
 import shutil
+import signal
 import subprocess
 import sys
 import time
@@ -107,25 +108,22 @@ def _children(pid: int) -> list[int]:
     return [int(k) for k in kids]
 
 
-def test_closing_the_gui_window_ends_the_replay(nets, xvfb_display) -> None:
-    proc = _hdsumo_replay(nets, xvfb_display, "--begin", "0", "--end", "35")
+def test_closing_the_gui_window_ends_the_replay(nets, xvfb_display, monkeypatch) -> None:
+    monkeypatch.setenv("DISPLAY", xvfb_display)
+    replay = Replay(load_scenario("track_07", nets), gui=True)
+    replay.start(1)
     try:
-        deadline = time.monotonic() + 30
-        gui = []
-        while not gui and time.monotonic() < deadline:
-            time.sleep(0.2)
-            gui = [
-                k for k in _children(proc.pid) if Path(f"/proc/{k}/comm").read_text().strip() == "sumo-gui"
-            ]
-        assert gui, "sumo-gui did not start"
-        time.sleep(1.0)
-        os.kill(gui[0], 15)  # what closing the window amounts to for the replay: sumo-gui goes away
-        stdout, stderr = proc.communicate(timeout=15)
+        for _ in range(5):  # playing
+            replay.step()
+        (gui,) = [
+            k for k in _children(os.getpid()) if Path(f"/proc/{k}/comm").read_text().strip() == "sumo-gui"
+        ]
+        os.kill(gui, signal.SIGTERM)  # what closing the window amounts to for the replay: sumo-gui goes away
+        t0 = time.perf_counter()
+        stats = replay.run(30 * 25, speed=1.0)
     finally:
-        if proc.poll() is None:
-            proc.kill()
-    assert proc.returncode == 0, stderr
-    assert "window was closed" in stdout
+        replay.close()
+    assert stats.window_closed and stats.frames < 6 * 25 and time.perf_counter() - t0 < 10
 
 
 def test_gui_without_a_display_says_so(nets) -> None:
