@@ -392,6 +392,7 @@ class HighDEnv(gym.Env):
         self._follow_egos()
         self._replay.step()
         self._handed_over: set[int] = set()
+        self._last_accs = {}
         self._shown = {e.sumo_id: self._others(e) for e in self._egos}
         self._done = False
 
@@ -730,7 +731,7 @@ class HighDEnv(gym.Env):
         return frame
 
     def _draw_on_step(self, reset: bool = False) -> None:
-        """ "human" and "rgb_array_list" draw at every reset and step ("rgb_array" only when asked)."""
+        """Draw at every reset and step in the human and rgb_array_list modes (rgb_array: when asked)."""
         if self.render_mode == "human":
             self.render()
         elif self.render_mode == "rgb_array_list":
