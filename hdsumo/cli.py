@@ -182,10 +182,24 @@ def replay(
     ] = None,
     begin: Annotated[float | None, typer.Option(help="Start at this recording time [s].", min=0.0)] = None,
     end: Annotated[float | None, typer.Option(help="Stop at this recording time [s].", min=0.0)] = None,
+    video: Annotated[
+        Path | None,
+        typer.Option(
+            help="Write the replay top-down to this video (.mp4, or .gif), headless; no display needed."
+        ),
+    ] = None,
+    speed: Annotated[
+        float | None,
+        typer.Option(
+            help="Play at this multiple of real time (default with --gui: 1; headless: flat out).", min=0.01
+        ),
+    ] = None,
 ) -> None:
     """Replay a converted scenario in SUMO: every recorded vehicle forced along its log with moveToXY.
 
-    Headless by default (libsumo); prints frames, wall time and the real-time factor.
+    Headless by default (libsumo); prints frames, wall time and the real-time factor. With --gui, sumo-gui
+    plays the stretch by itself at --speed times real time, framed on the recorded road, and closes at the
+    end (closing its window ends the replay).
     """
     from hdsumo.converters.scenario import ScenarioError, load_scenario
     from hdsumo.replay import replay_scenario
@@ -193,17 +207,36 @@ def replay(
 
     if begin is not None and end is not None and end <= begin:
         raise _fail(f"--end ({end}) must be after --begin ({begin})")
+    if video is not None and (gui or fcd_output):
+        raise _fail("--video replays headless by itself: use it without --gui and --fcd-output")
+    if gui:
+        from hdsumo.render import has_display
+
+        if not has_display():
+            raise _fail("--gui needs a display (DISPLAY is not set); --video writes the replay headless")
+    if video is not None:
+        from hdsumo.render import replay_video
+
+        try:
+            t0 = time.perf_counter()
+            frames = replay_video(load_scenario(scenario, root), video, begin, end)
+        except (ScenarioError, SumoError) as e:
+            raise _fail(str(e)) from None
+        out.print(f"{video}: {frames} frames in {time.perf_counter() - t0:.1f} s", highlight=False)
+        return
     try:
         sc = load_scenario(scenario, root)
         args = ["--fcd-output", str(fcd_output)] if fcd_output else []
-        stats = replay_scenario(sc, gui=gui, begin=begin, end=end, sumo_args=args)
+        stats = replay_scenario(sc, gui=gui, begin=begin, end=end, sumo_args=args, speed=speed)
+        wall = stats.wall_seconds if speed is None and not gui else stats.run_seconds
     except (ScenarioError, SumoError) as e:
         raise _fail(str(e)) from None
     simulated = stats.frames * sc.step_length
-    factor = simulated / stats.wall_seconds if stats.wall_seconds > 0 else float("inf")
+    factor = simulated / wall if wall > 0 else float("inf")
     out.print(
-        f"{sc.name}: {stats.frames} frames ({simulated:.1f} s) in {stats.wall_seconds:.2f} s wall, "
-        f"{factor:.0f}x real time; {len(stats.collisions)} SUMO collisions, {stats.teleports} teleports",
+        f"{sc.name}: {stats.frames} frames ({simulated:.1f} s) in {wall:.2f} s wall, "
+        f"{factor:.{0 if factor >= 10 else 2}f}x real time; {len(stats.collisions)} SUMO collisions, "
+        f"{stats.teleports} teleports" + ("; the sumo-gui window was closed" if stats.window_closed else ""),
         highlight=False,
     )
 
@@ -260,6 +293,9 @@ def evaluate(
             "Gaussian) instead of acting on its mode; recorded in the results.",
         ),
     ] = False,
+    videos: Annotated[
+        int, typer.Option(help="Then film N episodes per policy (and Human) into <out>/videos/.", min=0)
+    ] = 0,
 ) -> None:
     """Drive every selected ego of every recording with every policy, headless, in the replayed traffic.
 
@@ -328,6 +364,11 @@ def evaluate(
         for _, row in summary.iterrows():
             table.add_row(str(row["policy"]), *(f"{row[n]:.3g}" for n in _EVAL_COLUMNS))
         out.print(table)
+    if videos:
+        from hdsumo.videos import write_videos
+
+        films = write_videos(out_dir, videos)
+        out.print(f"{len(films)} videos in {out_dir / 'videos'}", highlight=False)
 
 
 _EVAL_COLUMNS = {  # summary column -> short header (the full table: `hdsumo report`)

@@ -33,14 +33,17 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
+from pettingzoo import ParallelEnv
 
 from hdsumo.converters.scenario import Scenario, load_scenario
 from hdsumo.geometry import Road, obb_overlap, road_of
-from hdsumo.observation import OBS_DIM, ObservationConfig, Snapshot, observe
+from hdsumo.observation import ObservationConfig, Snapshot, observation_bounds, observe
+from hdsumo.render import CAR, HANDED_OVER, OTHER_EGO, TRUCK, Boxes, Window, ego_view
 from hdsumo.replay import Replay
 from hdsumo.simulation import SumoError
 
 EGO_ID = "ego"
+HIGHD_FRAME_RATE = 25.0  # [Hz]
 
 
 @dataclass(frozen=True)
@@ -242,16 +245,33 @@ class HighDEnv(gym.Env):
     Args:
         config: an :class:`EnvConfig`; keyword arguments override its fields
             (``gym.make("hdsumo/HighD-v0", scenarios=["track_07"], action_type="discrete")``).
+        render_mode: None (nothing is drawn), ``"rgb_array"`` (:meth:`render` returns the top-down picture of
+            :func:`hdsumo.render.ego_view`), ``"rgb_array_list"`` (those of every reset and step since the
+            last :meth:`render`) or ``"human"`` (the same in a window, at the decision rate).
     """
 
-    metadata = {"render_modes": []}
+    metadata = {"render_modes": ["human", "rgb_array", "rgb_array_list"], "render_fps": HIGHD_FRAME_RATE / 5}
 
-    def __init__(self, config: EnvConfig | None = None, **overrides: Any) -> None:
+    def __init__(
+        self, config: EnvConfig | None = None, *, render_mode: str | None = None, **overrides: Any
+    ) -> None:
         super().__init__()
         config = config or EnvConfig()
         self.config = replace(config, **overrides) if overrides else config
         c = self.config
-        self._obs_space = spaces.Box(-np.inf, np.inf, shape=(OBS_DIM,), dtype=np.float32)
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(
+                f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}"
+            )
+        self.render_mode = render_mode
+        # one picture per decision
+        self.metadata = {**type(self).metadata, "render_fps": HIGHD_FRAME_RATE / c.frames_per_action}
+        self._window = Window(self.metadata["render_fps"]) if render_mode == "human" else None
+        self._last_accs: dict[str, tuple[float, float]] = {}
+        self._frames: list[np.ndarray] = []  # rgb_array_list's, since the last render()
+        self._trucks: dict[str, np.ndarray] = {}
+        low, high = observation_bounds(c.observation)  # finite: observe() clips to them
+        self._obs_space = spaces.Box(low.astype(np.float32), high.astype(np.float32), dtype=np.float32)
         if c.action_type == "continuous":
             self._act_space: spaces.Space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
         else:
@@ -316,6 +336,8 @@ class HighDEnv(gym.Env):
             ego_id = int(self.np_random.choice(self._eligible(name, loaded)))
         self._hold_on_log = bool(options.get("hold_on_log", False))
         self._begin(name, loaded, loaded.first_frame[ego_id], [ego_id])
+        if self.render_mode is not None:
+            self._draw_on_step(reset=True)
         return self._observe(self._ego), self._info(self._ego, 0, False, False, (0.0, 0.0), {})
 
     @property
@@ -370,6 +392,7 @@ class HighDEnv(gym.Env):
         self._follow_egos()
         self._replay.step()
         self._handed_over: set[int] = set()
+        self._last_accs = {}
         self._shown = {e.sumo_id: self._others(e) for e in self._egos}
         self._done = False
 
@@ -556,9 +579,12 @@ class HighDEnv(gym.Env):
         obs, rewards, terms, truncs, infos = self._guarded_advance({self._ego.sumo_id: acc})
         self._done = self._ego.done
         sid = self._ego.sumo_id
+        if self.render_mode is not None:
+            self._draw_on_step()
         return obs[sid], rewards[sid], terms[sid], truncs[sid], infos[sid]
 
     def _guarded_advance(self, accs: dict[str, tuple[float, float]]):
+        self._last_accs = accs
         try:
             return self._advance(accs)
         except Exception as err:
@@ -684,7 +710,66 @@ class HighDEnv(gym.Env):
             "handed_over": sorted(self._handed_over),
         }
 
+    def render(self) -> np.ndarray | list[np.ndarray] | None:
+        """The top-down picture of the (first active) ego's surroundings now: an (H, W, 3) uint8 array with
+        ``render_mode="rgb_array"``; with ``"rgb_array_list"`` those of every reset and step since the last
+        call; with ``"human"`` shown in a window. See :mod:`hdsumo.render`."""
+        if self.render_mode is None:
+            gym.logger.warn(
+                "render() without a render_mode: make the environment with render_mode='rgb_array'"
+            )
+            return None
+        if self.render_mode == "rgb_array_list":
+            frames, self._frames = self._frames, []
+            return frames
+        if not self._egos or self._replay is None:
+            raise RuntimeError("nothing to render before reset()")
+        frame = self._picture(next(iter(self._active()), self._egos[0]))
+        if self._window is not None:
+            self._window.show(frame)
+            return None
+        return frame
+
+    def _draw_on_step(self, reset: bool = False) -> None:
+        """Draw at every reset and step in the human and rgb_array_list modes (rgb_array: when asked)."""
+        if self.render_mode == "human":
+            self.render()
+        elif self.render_mode == "rgb_array_list":
+            if reset:
+                self._frames = []
+            self._frames.append(self._picture(next(iter(self._active()), self._egos[0])))
+
+    def _picture(self, e: _Ego) -> np.ndarray:
+        loaded = self._loaded[self._current]
+        if self._current not in self._trucks:
+            first = loaded.scenario.trajectories.drop_duplicates("id")
+            self._trucks[self._current] = first["id"].to_numpy()[
+                first["class"].astype(str).to_numpy() == "Truck"
+            ]
+        others = self._shown[e.sumo_id]
+        colours = np.empty((len(others.ids), 3), dtype=np.uint8)
+        colours[:] = CAR
+        colours[np.isin(others.ids, self._trucks[self._current])] = TRUCK
+        colours[np.isin(others.ids, list(self._handed_over))] = HANDED_OVER
+        colours[np.isin(others.ids, [o.id for o in self._egos])] = OTHER_EGO
+        vehicles = Boxes(others.s, others.d, others.psi, others.length, others.width, colours)
+        row = self._recorded_row(e, self._replay.frame)
+        ghost = None
+        if row is not None:
+            cols = self._replay.columns
+            ghost = (*loaded.road_state[row], cols["length"][row], cols["width"][row])
+        acc = self._last_accs.get(e.sumo_id)
+        t = (self._replay.frame - 1) * self._dt
+        text = (
+            f"t {t:6.1f} s  v {3.6 * math.hypot(e.v_lon, e.v_lat):5.1f} km/h  "
+            + ("a   -    -  " if acc is None else f"a {acc[0]:+.1f} {acc[1]:+.1f}")
+            + f" m/s2  ego {e.id}"
+        )
+        return ego_view(e.road, (e.s, e.d, e.psi, e.length, e.width), vehicles, ghost, text)
+
     def close(self) -> None:
+        if self._window is not None:
+            self._window.close()
         if self._replay is not None:
             self._replay.close()
             self._replay = None
@@ -705,29 +790,40 @@ def _alive(replay: Replay) -> bool:
     return True
 
 
-class HighDMultiEnv(HighDEnv):
+class HighDMultiEnv(HighDEnv, ParallelEnv):
     """``hdsumo/HighDMulti-v0``: up to ``num_egos`` recorded vehicles of one time window driven at once.
 
     Parameter sharing in the PS-GAIL style: every ego is driven by the same policy and sees the others as
-    ordinary neighbours. The API is PettingZoo's parallel one (without depending on PettingZoo), the choice
-    that keeps each ego's episode its own: ``reset`` returns ``({agent: obs}, {agent: info})`` and ``step``
+    ordinary neighbours. A :class:`pettingzoo.ParallelEnv` (it passes ``parallel_api_test``), the API that
+    keeps each ego's episode its own: ``reset`` returns ``({agent: obs}, {agent: info})`` and ``step``
     takes ``{agent: action}`` and returns five dicts for the agents that acted; :attr:`agents` lists those
     still driving. Agents are named ``ego0``, ``ego1``, ...; ``info["ego_id"]`` is the recorded vehicle.
 
     At reset an anchor ego is sampled among the eligible ones; the episode starts at its first frame and
     the other egos are cars of the ego classes present then on the same carriageway with at least
     ``min_remaining`` seconds of recording left (sampled with the seed). An ego that ends leaves SUMO.
+    When fewer such cars are there, the episode has fewer agents than :attr:`possible_agents`.
     """
 
+    metadata = {**HighDEnv.metadata, "name": "hdsumo_highd_multi_v0"}
+
     def __init__(
-        self, config: EnvConfig | None = None, num_egos: int = 4, min_remaining: float = 4.0, **overrides: Any
+        self,
+        config: EnvConfig | None = None,
+        num_egos: int = 4,
+        min_remaining: float = 4.0,
+        *,
+        render_mode: str | None = None,
+        **overrides: Any,
     ) -> None:
-        super().__init__(config, **overrides)
+        super().__init__(config, render_mode=render_mode, **overrides)
         if num_egos < 1:
             raise ValueError(f"num_egos must be >= 1, got {num_egos}")
         self.num_egos = num_egos
         self.min_remaining = min_remaining
         self.possible_agents = [f"{EGO_ID}{k}" for k in range(num_egos)]
+        self.observation_spaces = dict.fromkeys(self.possible_agents, self._obs_space)
+        self.action_spaces = dict.fromkeys(self.possible_agents, self._act_space)
 
     def observation_space(self, agent: str) -> spaces.Space:  # type: ignore[override]
         """PettingZoo-style: every agent shares the single-ego observation space."""
@@ -781,6 +877,8 @@ class HighDMultiEnv(HighDEnv):
         self._begin(name, loaded, frame, ids)
         obs = {e.sumo_id: self._observe(e) for e in self._egos}
         infos = {e.sumo_id: self._info(e, 0, False, False, (0.0, 0.0), {}) for e in self._egos}
+        if self.render_mode is not None:
+            self._draw_on_step(reset=True)
         return obs, infos
 
     def step(self, actions: dict[str, Any]):  # type: ignore[override]
@@ -795,18 +893,7 @@ class HighDMultiEnv(HighDEnv):
         if missing:
             raise ValueError(f"no action for driving agents {sorted(missing)}")
         accs = {agent: self.accelerations(a) for agent, a in actions.items()}
-        return self._guarded_advance(accs)
-
-
-def register_envs() -> None:
-    """Register ``hdsumo/HighD-v0`` and ``hdsumo/HighDMulti-v0`` with Gymnasium."""
-    if "hdsumo/HighD-v0" not in gym.registry:
-        gym.register(id="hdsumo/HighD-v0", entry_point="hdsumo.env:HighDEnv")
-    if "hdsumo/HighDMulti-v0" not in gym.registry:
-        # Its dict-per-agent API is PettingZoo's, not Gymnasium's, so Gymnasium's checker must stay off.
-        gym.register(
-            id="hdsumo/HighDMulti-v0", entry_point="hdsumo.env:HighDMultiEnv", disable_env_checker=True
-        )
-
-
-register_envs()
+        out = self._guarded_advance(accs)
+        if self.render_mode is not None:
+            self._draw_on_step()
+        return out

@@ -23,6 +23,7 @@ from hdsumo.metrics import AGGREGATES, HISTOGRAM_BINS, HUMAN, pooled, summary_ta
 from hdsumo.paper_table import HUMAN_ALL, paper_table
 from hdsumo.paper_table import figure as paper_figure
 from hdsumo.paper_table import markdown as paper_markdown
+from hdsumo.videos import video_links
 
 TABLE_ROWS = (  # the paper's rows first, then what the field reports now
     "episodes",
@@ -377,6 +378,7 @@ def write_report(
         "",
         *(f"![{p.stem}]({p.name})" for p in pngs),
         "",
+        *video_links(results, out),
     ]
     (out / "report.md").write_text("\n".join(lines))
     return [
