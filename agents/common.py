@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import os
+import pickle
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import asdict, dataclass
@@ -22,6 +23,7 @@ import torch
 from torch import nn
 
 import hdsumo
+from hdsumo.paths import file_inside
 
 if TYPE_CHECKING:
     from hdsumo.dataset import ExpertDataset
@@ -161,11 +163,20 @@ class Policy(ABC):
     @classmethod
     def load(cls, directory: Path | str) -> Policy:
         directory = Path(directory)
-        meta = json.loads((directory / POLICY_FILE).read_text())
-        policy = cls(
-            meta["config"], Normaliser.from_dict(meta["normaliser"]), ActionSpec(**meta["action_spec"])
-        )
-        policy._load_weights(directory)
+        meta_file = directory / POLICY_FILE
+        try:
+            meta = json.loads(meta_file.read_text())
+            policy = cls(
+                meta["config"], Normaliser.from_dict(meta["normaliser"]), ActionSpec(**meta["action_spec"])
+            )
+        except (ValueError, KeyError, TypeError) as err:
+            reason = f"{type(err).__name__}: {err}"
+            raise ValueError(f"{meta_file}: not a saved {cls.algo} policy ({reason})") from None
+        try:
+            policy._load_weights(directory)
+        except (KeyError, RuntimeError) as err:  # tensors, but not this policy's (load_state_dict)
+            reason = (str(err).strip().splitlines() or [""])[0]
+            raise ValueError(f"{directory}: weights do not fit its {POLICY_FILE} ({reason})") from None
         return policy
 
 
@@ -197,7 +208,10 @@ def load_policy(directory: Path | str) -> Policy:
     meta_file = directory / POLICY_FILE
     if not meta_file.is_file():
         raise FileNotFoundError(f"{meta_file}: no saved policy here (train one with `hdsumo train`)")
-    algo = json.loads(meta_file.read_text()).get("algo", "")
+    try:
+        algo = json.loads(meta_file.read_text()).get("algo", "")
+    except (ValueError, AttributeError) as err:
+        raise ValueError(f"{meta_file}: not a saved policy ({err})") from None
     import hdsumo.agents  # noqa: F401 - registers the algorithms
 
     if algo not in POLICIES:
@@ -232,7 +246,22 @@ def save_torch(obj: Any, path: Path) -> None:
 
 
 def load_torch(path: Path) -> Any:
-    return torch.load(path, map_location="cpu", weights_only=True)
+    """What :func:`save_torch` wrote: tensors and plain containers only.
+
+    ``weights_only`` refuses pickled objects, which could run any code while loading (run folders travel
+    between people).
+
+    Raises:
+        FileNotFoundError: no such file.
+        ValueError: the file holds anything else, or is corrupt; the message names it.
+    """
+    try:
+        return torch.load(path, map_location="cpu", weights_only=True)
+    except FileNotFoundError:
+        raise
+    except (pickle.UnpicklingError, RuntimeError, EOFError, OSError, ValueError, TypeError) as err:
+        reason = (str(err).strip().splitlines() or [type(err).__name__])[0]
+        raise ValueError(f"{path}: not loaded, expected tensors saved by hdsumo ({reason})") from None
 
 
 class TorchPolicy(Policy):
@@ -266,7 +295,7 @@ class TorchPolicy(Policy):
         save_torch(self.net.state_dict(), directory / WEIGHTS_FILE)
 
     def _load_weights(self, directory: Path) -> None:
-        self.net.load_state_dict(load_torch(directory / WEIGHTS_FILE))
+        self.net.load_state_dict(load_torch(file_inside(directory, WEIGHTS_FILE, directory)))
         self.net.eval()
 
 

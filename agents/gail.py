@@ -40,12 +40,12 @@ from stable_baselines3.common.policies import ActorCriticPolicy
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 from torch import nn
 
-from hdsumo.agents.common import ACTIVATIONS, TorchPolicy, mlp, register_policy, save_torch
-from hdsumo.agents.train import STATE_FILE, Trainer, register_trainer
+from hdsumo.agents.common import ACTIVATIONS, WEIGHTS_FILE, TorchPolicy, mlp, register_policy
+from hdsumo.agents.train import Trainer, register_trainer
 from hdsumo.env import EnvConfig, HighDEnv
 from hdsumo.vec_env import SumoVecEnv
 
-PPO_FILE = "ppo.zip"
+LEGACY_PPO_FILE = "ppo.zip"  # what older versions saved PPO in; refused on --resume
 
 
 @dataclass(frozen=True)
@@ -209,7 +209,7 @@ class _IterationCallback(BaseCallback):
         env = tr.wrapper.env_seconds - self.env0
         metrics["time/env_steps_per_s"] = (tr.progress - tr.progress_at_start) / max(wall, 1e-9)
         metrics["time/outside_env_fraction"] = 1.0 - env / max(wall, 1e-9)
-        # a PPO zip costs tens of ms: saving every iteration would eat into the env-stepping share
+        # a checkpoint costs tens of ms: saving every iteration would eat into the env-stepping share
         if time.perf_counter() - self.saved >= tr.config.checkpoint_seconds:
             self.checkpoint()
             self.saved = time.perf_counter()
@@ -241,7 +241,7 @@ class GAILTrainer(Trainer):
         self.model: PPO | None = None
         self.wrapper: DiscriminatorReward | None = None
         self.progress_at_start = 0
-        self._ppo_state: Path | None = None
+        self._ppo_state: dict[str, Any] | None = None  # PPO's saved state, when resuming
 
     # ------------------------------------------------------------------ hooks (AIR-GAIL overrides these)
 
@@ -326,26 +326,28 @@ class GAILTrainer(Trainer):
     def fit(self, checkpoint) -> None:
         c = self.config
         self.wrapper = DiscriminatorReward(self.make_venv(), self)
-        if self._ppo_state is not None:
-            self.model = PPO.load(self._ppo_state, env=self.wrapper, device="cpu")
-        else:
-            self.model = PPO(
-                "MlpPolicy",
-                self.wrapper,
-                n_steps=c.n_steps,
-                batch_size=c.batch_size,
-                n_epochs=c.n_epochs,
-                learning_rate=c.learning_rate,
-                gamma=c.gamma,
-                gae_lambda=c.gae_lambda,
-                clip_range=c.clip_range,
-                ent_coef=c.ent_coef,
-                policy_kwargs=ppo_policy_kwargs(self.policy.config),
-                seed=self.seed,
-                device="cpu",
-            )
-            if c.bc_epochs:
-                self.behaviour_clone(self.model.policy)
+        self.model = PPO(
+            "MlpPolicy",
+            self.wrapper,
+            n_steps=c.n_steps,
+            batch_size=c.batch_size,
+            n_epochs=c.n_epochs,
+            learning_rate=c.learning_rate,
+            gamma=c.gamma,
+            gae_lambda=c.gae_lambda,
+            clip_range=c.clip_range,
+            ent_coef=c.ent_coef,
+            policy_kwargs=ppo_policy_kwargs(self.policy.config),
+            seed=self.seed,
+            device="cpu",
+        )
+        if self._ppo_state is not None:  # resumed: PPO rebuilt from the config, its state from tensors
+            self.model.policy.load_state_dict(self.policy.net.state_dict())  # weights.pt: PPO's policy
+            self.model.policy.optimizer.load_state_dict(self._ppo_state["optimizer"])
+            self.model.num_timesteps = int(self._ppo_state["num_timesteps"])
+            self.model._n_updates = int(self._ppo_state["n_updates"])
+        elif c.bc_epochs:
+            self.behaviour_clone(self.model.policy)
         self.policy.net = self.model.policy  # the saved policy is PPO's, updated in place
         if self.logger.tb_dir is not None:
             self.model.set_logger(Logger(None, [TensorBoardOutputFormat(str(self.logger.tb_dir / "ppo"))]))
@@ -360,29 +362,36 @@ class GAILTrainer(Trainer):
     # ------------------------------------------------------------------ checkpoints
 
     def state_dict(self) -> dict[str, Any]:
-        return super().state_dict() | {
+        # PPO's state as tensors and numbers (its policy is the saved policy, weights.pt), never SB3's
+        # PPO.save zip: PPO.load unpickles what that zip holds, so a crafted one runs any code.
+        state = super().state_dict() | {
             "discriminator": self.discriminator.state_dict(),
             "disc_optimizer": self.disc_optimizer.state_dict(),
             "rng": self.rng.bit_generator.state,
         }
+        if self.model is not None:
+            state["ppo"] = {
+                "optimizer": self.model.policy.optimizer.state_dict(),
+                "num_timesteps": int(self.model.num_timesteps),
+                "n_updates": int(self.model._n_updates),
+            }
+        return state
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         super().load_state_dict(state)
         self.discriminator.load_state_dict(state["discriminator"])
         self.disc_optimizer.load_state_dict(state["disc_optimizer"])
         self.rng.bit_generator.state = state["rng"]
-
-    def save_state(self, directory: Path) -> None:
-        if self.model is not None:
-            tmp = directory / (PPO_FILE + ".tmp.zip")
-            self.model.save(tmp)
-            tmp.replace(directory / PPO_FILE)
-        save_torch(self.state_dict(), directory / STATE_FILE)
+        self._ppo_state = state.get("ppo")  # None: saved before PPO was built, which then starts afresh
 
     def load_state(self, directory: Path) -> None:
+        if (directory / LEGACY_PPO_FILE).exists():
+            raise ValueError(
+                f"{directory / LEGACY_PPO_FILE}: not loaded: an SB3 PPO zip holds pickled objects that can "
+                f"run code; this run was saved by an older hdsumo and cannot be resumed (its policy, "
+                f"{WEIGHTS_FILE}, still evaluates): train a new run"
+            )
         super().load_state(directory)
-        if (directory / PPO_FILE).is_file():
-            self._ppo_state = directory / PPO_FILE
 
     def close(self) -> None:
         if self.wrapper is not None:

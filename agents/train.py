@@ -4,7 +4,7 @@ A run folder (``runs/NAME``) holds::
 
     config.json            resolved run and algorithm config, hdsumo version
     policy.json, weights.pt the policy (:meth:`Policy.save`, normaliser inside): ``load_policy(run_dir)``
-    trainer_state.pt       optimisers, progress and RNG state for ``--resume`` (GAIL adds ppo.zip)
+    trainer_state.pt       optimisers, progress and RNG state for ``--resume`` (GAIL: and PPO's), tensors only
     tb/                    TensorBoard event files
     validation.json        held-out summary: offline action errors, closed-loop episodes
 
@@ -20,7 +20,7 @@ import json
 import time
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Sequence
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
 from typing import Any, ClassVar
 
@@ -368,8 +368,12 @@ def env_config_for(cfg: TrainConfig, recordings: Sequence[int]) -> EnvConfig:
 
 def read_run_config(out: Path) -> tuple[TrainConfig, dict[str, Any]]:
     """The run config and the algorithm config fields saved in ``out/config.json``."""
-    saved = json.loads((out / CONFIG_FILE).read_text())
-    return TrainConfig(**saved["run"]), dict(saved["algo"])
+    path = out / CONFIG_FILE
+    try:
+        saved = json.loads(path.read_text())
+        return TrainConfig(**saved["run"]), dict(saved["algo"])
+    except (OSError, ValueError, KeyError, TypeError) as err:
+        raise ValueError(f"{path}: not a run config ({type(err).__name__}: {err})") from None
 
 
 def run_training(
@@ -383,7 +387,8 @@ def run_training(
     """Train ``cfg.algo`` into the run folder ``out`` and validate it; returns the validation summary.
 
     Args:
-        cfg: the run config (ignored with ``resume``: the saved one is used).
+        cfg: the run config; with ``resume`` only its machine-local paths (``highd_dir``,
+            ``scenario_root``) are used, never those the run folder's config.json names.
         algo_overrides: algorithm config fields; with ``resume`` they update the saved ones (e.g. a larger
             ``epochs`` budget, which counts from the run's start).
         out: the run folder.
@@ -402,7 +407,9 @@ def run_training(
     if resume:
         if not (out / STATE_FILE).is_file():
             raise FileNotFoundError(f"{out}: no checkpoint to resume (no {STATE_FILE})")
-        cfg, algo_fields = read_run_config(out)
+        saved, algo_fields = read_run_config(out)
+        # a run folder may come from elsewhere: the folders it reads and writes are this caller's
+        cfg = replace(saved, highd_dir=cfg.highd_dir, scenario_root=cfg.scenario_root)
     elif (out / CONFIG_FILE).exists():
         raise FileExistsError(f"{out} already holds a run: pass --resume, or choose another --out")
     trainer_cls = get_trainer(cfg.algo)

@@ -2,16 +2,20 @@
 
 from __future__ import annotations
 
+import base64
 import json
 import os
+import pickle
 import signal
 import subprocess
 import sys
 import time
+import zipfile
 from pathlib import Path
 
 import numpy as np
 import pytest
+import torch
 
 from conftest import first_recording_with
 from hdsumo.agents.common import load_policy
@@ -21,6 +25,16 @@ from hdsumo.agents.common import load_policy
 def root(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """A scenario root of this module's own (train converts the recordings into it)."""
     return tmp_path_factory.mktemp("train_nets")
+
+
+class _Touch:
+    """Unpickling it creates a file: what a crafted checkpoint would do instead of loading."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+
+    def __reduce__(self):
+        return (open, (str(self.path), "w"))
 
 
 def _train(highd_dir: Path, root: Path, out: Path, *args: str, **popen) -> list[str]:
@@ -81,7 +95,37 @@ def test_gail_two_workers(highd_dir: Path, root: Path, tmp_path: Path) -> None:
     assert "timestep 256:" in res.stderr and "ep_collision" in res.stderr
     saved = json.loads((out / "config.json").read_text())
     assert saved["algo"]["n_envs"] == 2 and saved["algo"]["n_steps"] == 64
-    assert (out / "ppo.zip").is_file() and load_policy(out).algo == "gail"
+    assert load_policy(out).algo == "gail" and not (out / "ppo.zip").exists()
+
+    # resumed from tensors; the folders it reads and writes are the command's, not the run folder's
+    run_cfg = json.loads((out / "config.json").read_text())
+    elsewhere = tmp_path / "elsewhere"
+    run_cfg["run"]["scenario_root"] = str(elsewhere)
+    (out / "config.json").write_text(json.dumps(run_cfg))
+    res = _run(_train(highd_dir, root, out, "--algo", "gail", "--timesteps", "384", "--resume"))
+    assert res.returncode == 0, res.stderr
+    assert "resuming at 256/384" in res.stderr and "timestep 384:" in res.stderr
+    assert json.loads((out / "validation.json").read_text())["progress"] == {"timesteps": 384}
+    assert not elsewhere.exists() and not (out / "ppo.zip").exists()
+
+    # crafted files where a loader might unpickle them: refused by name, nothing runs
+    marker = tmp_path / "pwned"
+    resume = _train(highd_dir, root, out, "--algo", "gail", "--timesteps", "512", "--resume")
+    state = out / "trainer_state.pt"
+    kept = state.read_bytes()
+    torch.save({"progress": _Touch(marker)}, state)
+    res = _run(resume)
+    assert res.returncode == 2 and "trainer_state.pt" in res.stderr and "Traceback" not in res.stderr
+    state.write_bytes(kept)
+    payload = base64.b64encode(pickle.dumps(_Touch(marker))).decode()
+    with zipfile.ZipFile(out / "ppo.zip", "w") as z:  # what SB3's PPO.load would decode and unpickle
+        z.writestr("data", json.dumps({"policy_class": {":type:": "x", ":serialized:": payload}}))
+    res = _run(resume)
+    assert res.returncode == 2 and "ppo.zip" in res.stderr and "Traceback" not in res.stderr
+    torch.save(_Touch(marker), out / "weights.pt")
+    with pytest.raises(ValueError, match="weights.pt"):
+        load_policy(out)
+    assert not marker.exists()
 
 
 def test_ctrl_c_leaves_a_loadable_checkpoint(highd_dir: Path, root: Path, tmp_path: Path) -> None:
