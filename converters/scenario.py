@@ -32,6 +32,7 @@ import pyarrow.parquet as pq
 import hdsumo
 from hdsumo.converters.highd import Recording, sumo_lane_index
 from hdsumo.converters.network import Carriageway, edge_id, write_network
+from hdsumo.paths import file_inside
 
 TRAJECTORY_FILE = "trajectories.parquet"
 SCENARIO_FILE = "scenario.json"
@@ -353,14 +354,17 @@ def load_scenario(name_or_path: str | Path, root: Path | str = "sumo_nets") -> S
     info_file = folder / SCENARIO_FILE
     try:
         info = json.loads(info_file.read_text())
-        files = info["files"]
-    except (OSError, ValueError, KeyError) as err:
+        files = dict(info["files"])
+    except (OSError, ValueError, KeyError, TypeError) as err:
         raise ScenarioError(
             f"{info_file}: missing or corrupt ({err}); re-run `hdsumo convert --force`"
         ) from None
+    for key in sorted(files):  # every file it names lies in this folder (SUMO opens them too)
+        file_inside(folder, files[key], f"{info_file} (files.{key})", ScenarioError)
     for key in ("net", "trajectories"):
-        if not (folder / files[key]).is_file():
-            raise ScenarioError(f"{folder / files[key]}: file missing; re-run `hdsumo convert --force`")
+        if key not in files or not (folder / files[key]).is_file():
+            missing = folder / files.get(key, f"<{key}>")
+            raise ScenarioError(f"{missing}: file missing; re-run `hdsumo convert --force`")
     try:
         traj = pq.read_table(folder / files["trajectories"]).to_pandas()
     except (OSError, pa.ArrowException) as err:

@@ -5,7 +5,9 @@ from __future__ import annotations
 from pathlib import Path
 
 
-def file_inside(folder: Path, entry: object, named_in: Path, error: type[Exception] = ValueError) -> Path:
+def file_inside(
+    folder: Path, entry: object, named_in: Path | str, error: type[Exception] = ValueError
+) -> Path:
     """``folder / entry``, refusing anything that leads out of ``folder``.
 
     Files travel between people: an entry like ``../../etc/hostname``, an absolute path or a symlink out
