@@ -137,6 +137,11 @@ class Policy(ABC):
         actions = self._act(self.normaliser(obs.reshape(1, -1) if single else obs), deterministic)
         return actions[0] if single else actions
 
+    def saved_files(self, directory: Path) -> list[str]:
+        """Names of the files in ``directory`` that :meth:`load` reads (evaluations fingerprint them); by
+        default every file there, as :meth:`_load_weights` may read any."""
+        return sorted(p.name for p in Path(directory).iterdir() if p.is_file())
+
     @abstractmethod
     def _save_weights(self, directory: Path) -> None: ...
 
@@ -290,6 +295,9 @@ class TorchPolicy(Policy):
 
     def seed(self, seed: int) -> None:
         self.generator.manual_seed(int(seed))
+
+    def saved_files(self, directory: Path) -> list[str]:
+        return [POLICY_FILE, WEIGHTS_FILE]
 
     def _save_weights(self, directory: Path) -> None:
         save_torch(self.net.state_dict(), directory / WEIGHTS_FILE)

@@ -259,7 +259,7 @@ def evaluate(
 
     from hdsumo.converters.highd import HighDFormatError, parse_recording_spec
     from hdsumo.converters.scenario import ScenarioError
-    from hdsumo.evaluate import EvalConfig, EvaluationError
+    from hdsumo.evaluate import ERRORS_FILE, EvalConfig, EvaluationError, failure_summary
     from hdsumo.evaluate import evaluate as run_evaluation
     from hdsumo.metrics import summary_table
     from hdsumo.simulation import SumoError
@@ -307,14 +307,17 @@ def evaluate(
         f"policies drove {result.km:.1f} km; {result.wall_s:.1f} s",
         highlight=False,
     )
-    if result.failed:
-        err.print(f"[yellow]{result.failed} episode(s) failed; see {out_dir / 'errors.json'}[/]")
     if len(result.episodes):
         summary = summary_table(result.episodes)
         table = Table("policy", *_EVAL_COLUMNS.values())
         for _, row in summary.iterrows():
             table.add_row(str(row["policy"]), *(f"{row[n]:.3g}" for n in _EVAL_COLUMNS))
         out.print(table)
+    if result.failed:  # a policy whose every episode failed is absent from the table: say so, and fail
+        err.print(f"[bold red]{result.failed} episode(s) failed[/] (all in {out_dir / ERRORS_FILE}):")
+        for line in failure_summary(result.failures):
+            err.print(f"  {line}", highlight=False, markup=False)
+        raise typer.Exit(code=1)
 
 
 _EVAL_COLUMNS = {  # summary column -> short header (the full table: `hdsumo report`)

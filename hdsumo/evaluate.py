@@ -10,23 +10,30 @@ driving and a rerun of the same command skips every finished (policy, recording,
 
 Results folder::
 
-    manifest.json                 policies (label, folder, algo, env settings), recordings, egos, seed
+    manifest.json                 policies (label, folder, algo, env settings, sha256 of their files),
+                                  recordings (sha256 of their scenario files), egos, seed
+    .lock                         held (flock) by the evaluation writing into the folder
     episodes/part-*.parquet       one row per episode (see :func:`_record`), one file per finished task
     episodes/journal-*.jsonl      the episodes of a task that was cut short (read like the parts)
     summary.csv                   one row per policy (and Human): :data:`hdsumo.metrics.AGGREGATES`
     summary_by_recording.csv      the same per (policy, recording)
+    errors.json                   the episodes that failed in the last run (none: no file)
 
 Every episode's result depends only on (policy, recording, ego, seed): ego selection and environment seeds
-are derived from them with a stable hash, never from the order in which workers pick up tasks.
+are derived from them with a stable hash, never from the order in which workers pick up tasks. A rerun
+refuses a policy or scenario whose files changed since, so that one label never mixes two policies.
 """
 
 from __future__ import annotations
 
+import fcntl
 import hashlib
 import importlib
+import ipaddress
 import json
 import os
 import queue
+import socket
 import sys
 import time
 import zlib
@@ -48,6 +55,8 @@ import hdsumo
 from hdsumo.metrics import HUMAN, Trace, episode_record, summary_table
 
 MANIFEST = "manifest.json"
+LOCK_FILE = ".lock"
+ERRORS_FILE = "errors.json"
 PARTS_DIR = "episodes"
 KEY = ("policy", "recording", "ego_id")
 BACKENDS = ("local", "ray")
@@ -55,6 +64,10 @@ BACKENDS = ("local", "ray")
 
 class EvaluationError(RuntimeError):
     """The evaluation cannot run (bad policies, a results folder made with other settings, a dead worker)."""
+
+
+class ResultsError(EvaluationError):
+    """A file of a results folder is damaged; the message names it (and the line)."""
 
 
 @dataclass(frozen=True)
@@ -103,6 +116,7 @@ class PolicySpec:
     algo: str
     env_kwargs: dict[str, Any] = field(hash=False)
     module: str = ""  # where its class lives, imported by workers before load_policy
+    files: dict[str, str] = field(default_factory=dict, hash=False)  # file name -> sha256 of its bytes
 
 
 @dataclass(frozen=True)
@@ -116,6 +130,7 @@ class EvalResult:
     failed: int  # episodes that raised (recorded with status "error"; a rerun retries them)
     wall_s: float
     km: float  # simulated by the policies now
+    failures: tuple[dict[str, Any], ...] = ()  # the failed episodes: policy, recording, ego_id, error
 
 
 # ------------------------------------------------------------------------------------------ the plan
@@ -155,8 +170,28 @@ def policy_specs(folders: Iterable[str]) -> list[PolicySpec]:
         except (FileNotFoundError, ValueError) as e:
             raise EvaluationError(str(e)) from None
         kwargs = {k: list(v) if isinstance(v, tuple) else v for k, v in policy.env_kwargs.items()}
-        specs.append(PolicySpec(label, str(path), policy.algo, kwargs, type(policy).__module__))
+        files = fingerprint(path, policy.saved_files(path))
+        specs.append(PolicySpec(label, str(path), policy.algo, kwargs, type(policy).__module__, files))
     return specs
+
+
+def fingerprint(folder: Path, names: Iterable[str]) -> dict[str, str]:
+    """sha256 of each named file of ``folder`` that exists, by name."""
+    out = {}
+    for name in sorted(names):
+        path = folder / name
+        if path.is_file():
+            digest = hashlib.sha256()
+            with path.open("rb") as f:
+                while chunk := f.read(1 << 20):
+                    digest.update(chunk)
+            out[name] = digest.hexdigest()
+    return out
+
+
+def _changed(old: dict[str, str], new: dict[str, str]) -> str:
+    """The files that differ between two fingerprints, as text; '' when none does."""
+    return ", ".join(sorted(n for n in set(old) | set(new) if old.get(n) != new.get(n)))
 
 
 # ------------------------------------------------------------------------------------------ tasks
@@ -184,7 +219,7 @@ class _TaskResult:
     episodes: int
     failed: int
     km: float
-    first_error: str | None = None
+    failures: tuple[dict[str, Any], ...] = ()  # policy, recording, ego_id, error of each failed episode
     reported: bool = False  # its episodes were already counted one by one (see _WorkerState.tick)
     worker: int = field(default_factory=os.getpid)  # the process that ran it
 
@@ -260,18 +295,20 @@ def _env(scenario_root: str, env_kwargs: str, egos_at_once: int = 1):
 class _Prepared:
     recording: str
     eligible: list[int]  # its eligible egos
+    files: dict[str, str]  # sha256 of its scenario files (see fingerprint)
     worker: int = field(default_factory=os.getpid)  # the process that loaded it
 
 
 def _prepare_recording(args: tuple[int, str, str | None, str]) -> _Prepared:
     """Convert a recording if needed and list its eligible egos (no SUMO started), with the environment
     of the first policy group, which then keeps the scenario loaded for its episodes."""
-    from hdsumo.converters.scenario import ensure_scenarios
+    from hdsumo.converters.scenario import SCENARIO_FILE, ensure_scenarios
 
     rid, root, highd_dir, env_kwargs = args
-    ensure_scenarios([rid], highd_dir, root)
+    (scenario,) = ensure_scenarios([rid], highd_dir, root)
     name = recording_name(rid)
-    return _Prepared(name, [int(e) for e in _env(root, env_kwargs).eligible_egos(name)])
+    files = fingerprint(scenario.folder, [SCENARIO_FILE, *scenario.info["files"].values()])
+    return _Prepared(name, [int(e) for e in _env(root, env_kwargs).eligible_egos(name)], files)
 
 
 def _drive(env: Any, policy: Any, recording: str, ego: int, seed: int, deterministic: bool):
@@ -461,7 +498,7 @@ def _run_task(task: _Task) -> _TaskResult:
     humans = [ego for label, ego in task.episodes if label == HUMAN]
     if humans:  # all at once: egos deciding at the same frame share its snapshot
         _human_data(task.recording, task.scenario_root, humans)
-    rows, failed, km, first_error, reported = [], 0, 0.0, None, True
+    rows, failed, km, failures, reported = [], 0, 0.0, [], True
     journal = _part_path(Path(task.out_dir), task, "journal-", ".jsonl")
     journal.parent.mkdir(parents=True, exist_ok=True)
     log = journal.open("a")
@@ -487,24 +524,16 @@ def _run_task(task: _Task) -> _TaskResult:
             )
         except Exception as e:  # noqa: BLE001 - one failed episode must not lose the others
             failed += 1
-            first_error = first_error or f"{label} {task.recording} ego {ego}: {type(e).__name__}: {e}"
-            rows.append(
-                {
-                    "policy": label,
-                    "recording": task.recording,
-                    "ego_id": int(ego),
-                    "seed": seed,
-                    "status": "error",
-                    "error": f"{type(e).__name__}: {e}",
-                }
-            )
+            failure = {"policy": label, "recording": task.recording, "ego_id": int(ego)}
+            failures.append(failure | {"error": f"{type(e).__name__}: {e}"})
+            rows.append(failure | {"seed": seed, "status": "error", "error": failures[-1]["error"]})
         log.write(json.dumps(rows[-1], default=_json_value) + "\n")
         log.flush()  # on disk before it is counted: a crash from here on loses only later episodes
         reported = _STATE.tick() and reported
     log.close()
     _write_part(_part_path(Path(task.out_dir), task, "part-", ".parquet"), rows)
     journal.unlink()
-    return _TaskResult(len(rows), failed, km, first_error, reported)
+    return _TaskResult(len(rows), failed, km, tuple(failures), reported)
 
 
 def _json_value(value: Any) -> Any:
@@ -532,13 +561,29 @@ def _write_part(path: Path, rows: list[dict[str, Any]]) -> None:
 
 
 def _read_journal(path: Path) -> pa.Table | None:
-    """The episodes of a task's journal; a line cut short by a crash is ignored."""
+    """The episodes of a task's journal.
+
+    Every line but the last ends in a newline; a last line without one may have been cut short by a crash,
+    and is ignored if it does not parse. Any other damage is an error naming the line (the file is left
+    as it is: its other lines are intact).
+    """
+    lines = path.read_bytes().split(b"\n")  # the last item: b"" after a complete line, else a cut one
     rows = []
-    for line in path.read_text().splitlines():
-        try:
-            rows.append(json.loads(line))
-        except json.JSONDecodeError:
+    for n, line in enumerate(lines, 1):
+        last = n == len(lines)
+        if last and not line:
             break
+        try:
+            row = json.loads(line)
+        except ValueError as err:
+            if last:
+                break
+            raise ResultsError(f"{path}, line {n}: corrupt ({err}); repair or delete that line") from None
+        if not isinstance(row, dict) or not {*KEY, "status"} <= set(row):
+            raise ResultsError(
+                f"{path}, line {n}: expected an episode (a JSON object with {', '.join(KEY)} and status)"
+            )
+        rows.append(row)
     if not rows:
         return None
     df = pd.DataFrame(rows)
@@ -651,6 +696,48 @@ def _local_pool(workers: int) -> Iterator[Mapper]:
         yield map_
 
 
+RAY_CONNECT_TIMEOUT_S = 5.0
+"""How long ``--ray-address`` may take to accept a connection (Ray itself retries for minutes)."""
+
+
+def _start_local_ray(ray: Any, workers: int) -> None:
+    """A Ray of this machine only, every server of it on 127.0.0.1.
+
+    Ray binds its gRPC servers to the node's IP, which it looks up on the network unless it believes
+    clusters are off (``RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER=0``: the loopback address); the setting is read
+    at import, so it is switched for the start only. Refuses to go on if Ray took another address.
+    """
+    constants = importlib.import_module("ray._private.ray_constants")
+    cluster = constants.ENABLE_RAY_CLUSTER
+    constants.ENABLE_RAY_CLUSTER = False
+    try:
+        ray.init(
+            num_cpus=workers,
+            include_dashboard=False,
+            log_to_driver=False,
+            _node_ip_address="127.0.0.1",
+        )
+    finally:
+        constants.ENABLE_RAY_CLUSTER = cluster
+    ip = ray.util.get_node_ip_address()
+    if not ipaddress.ip_address(ip).is_loopback:
+        ray.shutdown()
+        raise EvaluationError(f"the local Ray started on {ip}, not on 127.0.0.1 only: refusing to use it")
+
+
+def _check_reachable(address: str) -> None:
+    """Refuse a Ray address that does not accept a TCP connection within :data:`RAY_CONNECT_TIMEOUT_S`."""
+    if address == "auto":  # Ray's own lookup of a cluster running here: fails fast by itself
+        return
+    host, sep, port = address.removeprefix("ray://").rpartition(":")
+    if not sep or not port.isdigit():
+        raise EvaluationError(f"--ray-address {address!r}: expected HOST:PORT, ray://HOST:PORT or auto")
+    try:
+        socket.create_connection((host.strip("[]"), int(port)), timeout=RAY_CONNECT_TIMEOUT_S).close()
+    except OSError as err:
+        raise EvaluationError(f"--ray-address {address}: no Ray cluster answers there ({err})") from None
+
+
 @contextmanager
 def _ray_cluster(workers: int, address: str | None) -> Iterator[Mapper]:
     try:
@@ -658,9 +745,11 @@ def _ray_cluster(workers: int, address: str | None) -> Iterator[Mapper]:
     except ImportError:
         raise EvaluationError("--backend ray needs Ray: pip install 'hdsumo[ray]'") from None
     started = not ray.is_initialized()
-    if started:
-        kwargs = {"num_cpus": workers} if address is None else {}
-        ray.init(address=address, include_dashboard=False, log_to_driver=False, **kwargs)
+    if started and address in (None, "local"):  # "local": Ray's name for a new one on this machine
+        _start_local_ray(ray, workers)
+    elif started:
+        _check_reachable(address)
+        ray.init(address=address, include_dashboard=False, log_to_driver=False)
 
     def map_(fn: Callable, items: list) -> Iterator:
         remote = ray.remote(num_cpus=1, max_retries=0)(fn)
@@ -702,10 +791,25 @@ def _backend(config: EvalConfig) -> Iterator[Mapper]:
 # ------------------------------------------------------------------------------------------ results
 
 
+def _read_part(path: Path) -> pa.Table:
+    try:
+        table = pq.read_table(path)
+    except (OSError, pa.ArrowException) as err:
+        reason = f"unreadable Parquet part ({err}); delete it to rerun its episodes"
+        raise ResultsError(f"{path}: {reason}") from None
+    if missing := sorted({*KEY, "status"} - set(table.column_names)):
+        raise ResultsError(f"{path}: not an episode part (no column {', '.join(missing)})")
+    return table
+
+
 def load_episodes(out_dir: Path | str, *, include_errors: bool = False) -> pd.DataFrame:
-    """Every episode row of a results folder, one per key (an ok row beats a failed try), sorted by key."""
+    """Every episode row of a results folder, one per key (an ok row beats a failed try), sorted by key.
+
+    Raises:
+        ResultsError: a part or a journal is damaged.
+    """
     folder = Path(out_dir) / PARTS_DIR
-    tables = [pq.read_table(p) for p in sorted(folder.glob("part-*.parquet"))]
+    tables = [_read_part(p) for p in sorted(folder.glob("part-*.parquet"))]
     tables += [t for t in map(_read_journal, sorted(folder.glob("journal-*.jsonl"))) if t is not None]
     if not tables:
         return pd.DataFrame(columns=[*KEY, "status"])
@@ -735,11 +839,11 @@ def _check_manifest(out_dir: Path, config: EvalConfig, specs: list[PolicySpec]) 
         "policies": [asdict(s) for s in specs],
         "recordings": [recording_name(r) for r in config.recordings],
         "egos": {},
+        "scenarios": {},
     }
-    path = out_dir / MANIFEST
-    if not path.is_file():
+    if not (out_dir / MANIFEST).is_file():
         return manifest
-    old = json.loads(path.read_text())
+    old = read_manifest(out_dir)
     for k in ("seed", "egos_per_recording", "deterministic", "traffic", "egos_at_once"):
         if old.get(k, {"traffic": "replay", "egos_at_once": 1}.get(k)) != manifest[k]:
             raise EvaluationError(
@@ -752,11 +856,50 @@ def _check_manifest(out_dir: Path, config: EvalConfig, specs: list[PolicySpec]) 
             raise EvaluationError(
                 f"{out_dir} holds policy {s.label!r} from {known[s.label]['folder']}, not {s.folder}"
             )
+        # a manifest of an older hdsumo has no fingerprints: nothing to compare
+        if s.label in known and (changed := _changed(known[s.label].get("files", s.files), s.files)):
+            raise EvaluationError(
+                f"{out_dir} holds episodes of policy {s.label!r} made with other files: {changed} in "
+                f"{s.folder} changed since; use another --out (or restore those files)"
+            )
         known[s.label] = asdict(s)
     manifest["policies"] = list(known.values())
     manifest["recordings"] = sorted(set(old.get("recordings", [])) | set(manifest["recordings"]))
     manifest["egos"] = old.get("egos", {})
+    manifest["scenarios"] = old.get("scenarios", {})
     return manifest
+
+
+def read_manifest(out_dir: Path | str) -> dict[str, Any]:
+    """A results folder's ``manifest.json``.
+
+    Raises:
+        ResultsError: it is missing, not JSON or not an object.
+    """
+    path = Path(out_dir) / MANIFEST
+    try:
+        manifest = json.loads(path.read_text())
+    except (OSError, ValueError) as err:
+        raise ResultsError(f"{path}: unreadable ({err})") from None
+    if not isinstance(manifest, dict) or not isinstance(manifest.get("policies", []), list):
+        raise ResultsError(f"{path}: not a results manifest (expected a JSON object with a policies list)")
+    return manifest
+
+
+@contextmanager
+def _results_lock(out_dir: Path) -> Iterator[None]:
+    """Hold the results folder (created) while an evaluation writes into it: two at once would run the
+    same episodes twice and interleave their journals."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    with (out_dir / LOCK_FILE).open("a") as lock:
+        try:
+            fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise EvaluationError(
+                f"{out_dir} is in use by another evaluation (it holds {out_dir / LOCK_FILE}): "
+                "wait for it to end, or use another --out"
+            ) from None
+        yield
 
 
 def _write_json(path: Path, data: Any) -> None:
@@ -783,11 +926,10 @@ def evaluate(
     t_start = time.perf_counter()
     out_dir = Path(out_dir)
     specs = policy_specs(config.policies)
-    manifest = _check_manifest(out_dir, config, specs)
-    out_dir.mkdir(parents=True, exist_ok=True)
-
-    with _backend(config) as map_:
-        return _evaluate(config, out_dir, specs, manifest, map_, on_progress, t_start)
+    with _results_lock(out_dir):
+        manifest = _check_manifest(out_dir, config, specs)
+        with _backend(config) as map_:
+            return _evaluate(config, out_dir, specs, manifest, map_, on_progress, t_start)
 
 
 def _env_key(spec: PolicySpec, config: EvalConfig) -> str:
@@ -805,7 +947,13 @@ def _evaluate(config, out_dir, specs, manifest, map_: Mapper, on_progress, t_sta
         egos[name] = select_egos(np.array(prepared.eligible), config.egos_per_recording, config.seed, name)
         if name in manifest["egos"] and manifest["egos"][name] != egos[name]:
             raise EvaluationError(f"{out_dir}: the egos of {name} differ from the earlier run's")
+        if changed := _changed(manifest["scenarios"].get(name, prepared.files), prepared.files):
+            raise EvaluationError(
+                f"{out_dir} holds episodes of {name} made from other scenario files: {changed} under "
+                f"{config.scenario_root} changed since; use another --out (or the earlier scenario)"
+            )
         manifest["egos"][name] = egos[name]
+        manifest["scenarios"][name] = prepared.files
     _write_json(out_dir / MANIFEST, manifest)
 
     # Phase 2: the episodes not done yet, grouped by environment settings, recording and ego batches.
@@ -841,7 +989,7 @@ def _evaluate(config, out_dir, specs, manifest, map_: Mapper, on_progress, t_sta
     total = sum(len(t.episodes) for t in tasks)
     ran = failed = 0
     km = 0.0
-    first_error = None
+    failures: list[dict[str, Any]] = []
     shown = 0  # episodes the progress callback has been told of
 
     def show(n: int) -> None:
@@ -859,7 +1007,7 @@ def _evaluate(config, out_dir, specs, manifest, map_: Mapper, on_progress, t_sta
         ran += result.episodes
         failed += result.failed
         km += result.km
-        first_error = first_error or result.first_error
+        failures += result.failures
         if not result.reported:  # Ray tasks report when they end
             show(result.episodes)
     show(ran - shown)  # ticks still queued when the last task returned
@@ -868,6 +1016,22 @@ def _evaluate(config, out_dir, specs, manifest, map_: Mapper, on_progress, t_sta
     if len(episodes):
         summary_table(episodes).to_csv(out_dir / "summary.csv", index=False)
         summary_table(episodes, by_recording=True).to_csv(out_dir / "summary_by_recording.csv", index=False)
-    if first_error:
-        _write_json(out_dir / "errors.json", {"failed": failed, "first": first_error})
-    return EvalResult(out_dir, episodes, ran, skipped, failed, time.perf_counter() - t_start, km)
+    errors = out_dir / ERRORS_FILE
+    if failures:
+        _write_json(errors, {"failed": failed, "first": failure_summary(failures)[0], "episodes": failures})
+    else:
+        errors.unlink(missing_ok=True)  # an earlier run's, whose failed episodes have now run
+    wall = time.perf_counter() - t_start
+    return EvalResult(out_dir, episodes, ran, skipped, failed, wall, km, tuple(failures))
+
+
+def failure_summary(failures: Iterable[dict[str, Any]]) -> list[str]:
+    """One line per policy with failed episodes: how many, and the first one's error."""
+    by_policy: dict[str, list[dict[str, Any]]] = {}
+    for f in failures:
+        by_policy.setdefault(str(f["policy"]), []).append(f)
+    return [
+        f"{label}: {len(fs)} episode(s) failed, first {fs[0]['recording']} ego {fs[0]['ego_id']}: "
+        + (str(fs[0]["error"]).splitlines() or [""])[0]
+        for label, fs in by_policy.items()
+    ]

@@ -16,7 +16,7 @@ import numpy as np
 import pandas as pd
 
 import hdsumo
-from hdsumo.evaluate import MANIFEST, load_episodes
+from hdsumo.evaluate import MANIFEST, ResultsError, load_episodes, read_manifest
 from hdsumo.metrics import AGGREGATES, HISTOGRAM_BINS, HUMAN, pooled, summary_table
 
 TABLE_ROWS = (  # the paper's rows first, then what the field reports now
@@ -67,8 +67,10 @@ def load_runs(folders: Iterable[Path | str]) -> tuple[pd.DataFrame, list[str]]:
     for folder in map(Path, folders):
         if not (folder / MANIFEST).is_file():
             raise ReportError(f"{folder}: not a results folder (no {MANIFEST}; run `hdsumo evaluate` first)")
-        manifest = json.loads((folder / MANIFEST).read_text())
-        episodes = load_episodes(folder)
+        try:
+            manifest, episodes = read_manifest(folder), load_episodes(folder)
+        except ResultsError as e:  # a damaged file, named
+            raise ReportError(str(e)) from None
         if not len(episodes):
             continue
         rename = {}

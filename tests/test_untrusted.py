@@ -3,14 +3,21 @@ followed out of their folder, and a damaged or concurrent results folder is refu
 
 from __future__ import annotations
 
+import fcntl
 import json
+import os
 import shutil
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
+from test_evaluate import HardBrake, _config, _identity
 
+from hdsumo.agents.common import ActionSpec, Normaliser
 from hdsumo.converters.scenario import SCENARIO_FILE, TRAJECTORY_FILE, ScenarioError, load_scenario
+from hdsumo.evaluate import LOCK_FILE, EvaluationError, ResultsError, evaluate, load_episodes
 
 
 @pytest.fixture
@@ -46,7 +53,7 @@ def test_scenario_files_stay_in_their_folder(scenario_copy: Path, tmp_path: Path
 
 
 def test_policy_weights_stay_in_their_folder(tmp_path: Path) -> None:
-    from hdsumo.agents.common import WEIGHTS_FILE, ActionSpec, Normaliser, load_policy
+    from hdsumo.agents.common import WEIGHTS_FILE, load_policy
     from hdsumo.agents.gail import GAILPolicy
     from hdsumo.observation import OBS_DIM
 
@@ -59,3 +66,123 @@ def test_policy_weights_stay_in_their_folder(tmp_path: Path) -> None:
     (mine / WEIGHTS_FILE).symlink_to(other / WEIGHTS_FILE)  # loadable weights, but someone else's file
     with pytest.raises(ValueError, match="leads out of"):
         load_policy(mine)
+
+
+# ----------------------------------------------------------------------------------------- evaluations
+
+
+def _brake(folder: Path) -> Path:
+    return HardBrake({}, _identity(), ActionSpec()).save(folder)
+
+
+def _cli(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "hdsumo", *args], capture_output=True, text=True, timeout=240,
+        env=os.environ | {"OMP_NUM_THREADS": "1"},
+    )  # fmt: skip
+
+
+def test_a_rerun_refuses_changed_policy_or_scenario_files(scenario_copy: Path, tmp_path: Path) -> None:
+    root = scenario_copy.parent
+    brake = _brake(tmp_path / "brake")
+    config = _config(root, [brake], egos_per_recording=1)
+    out = tmp_path / "out"
+    evaluate(config, out)
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert set(manifest["policies"][0]["files"]) == {"policy.json"}
+    assert {"scenario.json", "trajectories.parquet"} <= set(manifest["scenarios"]["track_07"])
+    assert evaluate(config, out).ran == 0  # same files: resumed
+
+    kept = (brake / "policy.json").read_text()
+    HardBrake({"other": 1}, _identity(), ActionSpec()).save(brake)  # another policy, same folder name
+    with pytest.raises(EvaluationError, match=r"policy 'brake' made with other files: policy\.json"):
+        evaluate(config, out)
+    (brake / "policy.json").write_text(kept)
+    info = json.loads((scenario_copy / "scenario.json").read_text())
+    (scenario_copy / "scenario.json").write_text(json.dumps(info | {"note": "edited"}))
+    with pytest.raises(EvaluationError, match=r"track_07 made from other scenario files: scenario\.json"):
+        evaluate(config, out)
+
+
+def test_failed_episodes_fail_the_command(nets: Path, tmp_path: Path) -> None:
+    from hdsumo.agents.gail import GAILPolicy
+    from hdsumo.observation import OBS_DIM
+
+    config = {"obs_dim": OBS_DIM, "hidden": [8], "activation": "tanh", "log_std_init": -1.0}
+    nan = Normaliser(np.zeros(OBS_DIM, np.float32), np.full(OBS_DIM, np.nan, np.float32))
+    policy = GAILPolicy(config, nan, ActionSpec()).save(tmp_path / "nan")  # every action NaN
+    out = tmp_path / "out"
+    res = _cli("evaluate", "-p", str(policy), "-r", "7", "-n", "2", "--root", str(nets), "--out", str(out))
+    assert res.returncode == 1, res.stderr
+    assert "2 episode(s) failed" in res.stderr and "nan: 2 episode(s) failed" in res.stderr
+    assert "ValueError" in res.stderr and "Traceback" not in res.stderr
+    errors = json.loads((out / "errors.json").read_text())
+    assert errors["failed"] == 2 and {e["policy"] for e in errors["episodes"]} == {"nan"}
+
+
+def test_one_evaluation_at_a_time_per_folder(nets: Path, tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    out.mkdir()
+    with (out / LOCK_FILE).open("a") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)  # another evaluation writing here
+        res = _cli("evaluate", "-r", "7", "-n", "1", "--root", str(nets), "--out", str(out))
+        assert res.returncode == 2 and "in use by another evaluation" in res.stderr, res.stderr
+        assert "Traceback" not in res.stderr and not (out / "manifest.json").exists()
+    assert evaluate(_config(nets, [], egos_per_recording=1), out).ran == 1  # free again
+
+
+@pytest.fixture
+def interrupted(nets: Path, tmp_path: Path) -> Path:
+    """A results folder with a finished Human part and a journal of 3 of 4 policy episodes."""
+    out = tmp_path / "results"
+    seen = []
+
+    def stop(n: int, total: int) -> None:
+        seen.append(n)
+        if len(seen) == 4 + 3:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        evaluate(_config(nets, [_brake(tmp_path / "brake")], egos_per_recording=4), out, on_progress=stop)
+    assert len(list((out / "episodes").glob("journal-*.jsonl"))) == 1
+    return out
+
+
+def _journal(out: Path) -> Path:
+    (journal,) = (out / "episodes").glob("journal-*.jsonl")
+    return journal
+
+
+def test_only_a_cut_last_journal_line_is_ignored(interrupted: Path) -> None:
+    journal = _journal(interrupted)
+    lines = journal.read_text().splitlines()
+    assert len(lines) == 3 and len(load_episodes(interrupted)) == 7
+    journal.write_text("\n".join(lines) + "\n" + lines[2][:25])  # a crash while writing a 4th line
+    assert len(load_episodes(interrupted)) == 7
+
+    for bad, what in (("{not json", "corrupt"), ("[1, 2, 3]", "expected an"), ('{"a": 1}', "expected an")):
+        journal.write_text("\n".join([lines[0], bad, lines[2]]) + "\n")
+        with pytest.raises(ResultsError, match=rf"journal-.*\.jsonl, line 2: {what}"):
+            load_episodes(interrupted)
+        res = _cli("report", str(interrupted))
+        assert res.returncode == 2 and "line 2" in res.stderr and "Traceback" not in res.stderr, res.stderr
+        assert journal.read_text().splitlines()[2] == lines[2]  # nothing dropped from the file
+
+
+def test_damaged_results_files_are_named(interrupted: Path) -> None:
+    (part,) = (interrupted / "episodes").glob("part-*.parquet")
+    data = part.read_bytes()
+    part.write_bytes(data[: len(data) // 2])  # a copy cut short
+    with pytest.raises(ResultsError, match=r"part-.*\.parquet: unreadable Parquet part"):
+        load_episodes(interrupted)
+    res = _cli("report", str(interrupted))
+    assert res.returncode == 2 and part.name in res.stderr and "Traceback" not in res.stderr, res.stderr
+    part.write_bytes(data)
+
+    manifest = interrupted / "manifest.json"
+    for text in ('{"seed": 0, "policies": ', "[]"):
+        manifest.write_text(text)
+        res = _cli("report", str(interrupted))
+        assert res.returncode == 2 and "manifest.json" in res.stderr and "Traceback" not in res.stderr
+    with pytest.raises(ResultsError, match="manifest.json"):
+        evaluate(_config(interrupted.parent, [], egos_per_recording=4), interrupted)
