@@ -4,11 +4,14 @@ followed out of their folder, and a damaged or concurrent results folder is refu
 from __future__ import annotations
 
 import fcntl
+import ipaddress
 import json
 import os
 import shutil
+import socket
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -17,7 +20,7 @@ from test_evaluate import HardBrake, _config, _identity
 
 from hdsumo.agents.common import ActionSpec, Normaliser
 from hdsumo.converters.scenario import SCENARIO_FILE, TRAJECTORY_FILE, ScenarioError, load_scenario
-from hdsumo.evaluate import LOCK_FILE, EvaluationError, ResultsError, evaluate, load_episodes
+from hdsumo.evaluate import LOCK_FILE, EvalConfig, EvaluationError, ResultsError, evaluate, load_episodes
 
 
 @pytest.fixture
@@ -186,3 +189,66 @@ def test_damaged_results_files_are_named(interrupted: Path) -> None:
         assert res.returncode == 2 and "manifest.json" in res.stderr and "Traceback" not in res.stderr
     with pytest.raises(ResultsError, match="manifest.json"):
         evaluate(_config(interrupted.parent, [], egos_per_recording=4), interrupted)
+
+
+# ----------------------------------------------------------------------------------------- Ray
+
+
+def _descendants(pid: int) -> set[int]:
+    children: dict[int, list[int]] = {}
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue  # ended meanwhile
+        children.setdefault(int(fields[1]), []).append(int(stat.parent.name))
+    out, todo = set(), [pid]
+    while todo:
+        p = todo.pop()
+        out.add(p)
+        todo += children.get(p, [])
+    return out
+
+
+def _listening(pids: set[int]) -> list[ipaddress.IPv4Address | ipaddress.IPv6Address]:
+    """The local addresses of the TCP sockets these processes listen on (from /proc, no tools needed)."""
+    inodes = set()
+    for pid in pids:
+        for fd in Path(f"/proc/{pid}/fd").glob("*"):
+            try:
+                target = os.readlink(fd)
+            except OSError:
+                continue
+            if target.startswith("socket:["):
+                inodes.add(target[8:-1])
+    out = []
+    for table in ("/proc/net/tcp", "/proc/net/tcp6"):
+        for line in Path(table).read_text().splitlines()[1:]:
+            cols = line.split()
+            if cols[3] == "0A" and cols[9] in inodes:  # LISTEN
+                raw = bytes.fromhex(cols[1].split(":")[0])
+                words = b"".join(raw[i : i + 4][::-1] for i in range(0, len(raw), 4))  # host-order words
+                out.append(ipaddress.ip_address(words))
+    return out
+
+
+def test_a_local_ray_listens_on_loopback_only() -> None:
+    pytest.importorskip("ray")
+    from hdsumo.evaluate import _ray_cluster
+
+    with _ray_cluster(1, None):
+        addresses = _listening(_descendants(os.getpid()))
+    assert addresses, "found none of Ray's sockets"
+    mapped = [getattr(a, "ipv4_mapped", None) or a for a in addresses]  # ::ffff:127.0.0.1 is loopback
+    assert all(a.is_loopback for a in mapped), addresses
+
+
+def test_an_unreachable_ray_address_fails_fast(tmp_path: Path) -> None:
+    pytest.importorskip("ray")
+    with socket.socket() as s:  # a port nothing listens on
+        s.bind(("127.0.0.1", 0))
+        address = f"127.0.0.1:{s.getsockname()[1]}"
+    t0 = time.monotonic()
+    with pytest.raises(EvaluationError, match=f"--ray-address {address}: no Ray cluster answers"):
+        evaluate(EvalConfig(recordings=(7,), backend="ray", ray_address=address), tmp_path / "out")
+    assert time.monotonic() - t0 < 10
