@@ -180,8 +180,8 @@ class Policy(ABC):
         try:
             policy._load_weights(directory)
         except (KeyError, RuntimeError) as err:  # tensors, but not this policy's (load_state_dict)
-            reason = (str(err).strip().splitlines() or [""])[0]
-            raise ValueError(f"{directory}: weights do not fit its {POLICY_FILE} ({reason})") from None
+            reason = f"weights do not fit its {POLICY_FILE} ({first_line(err)})"
+            raise ValueError(f"{directory}: {reason}") from None
         return policy
 
 
@@ -250,6 +250,11 @@ def save_torch(obj: Any, path: Path) -> None:
     os.replace(tmp, path)
 
 
+def first_line(err: BaseException) -> str:
+    """An exception's message, first line only (torch's run to pages), or its type's name."""
+    return (str(err).strip().splitlines() or [type(err).__name__])[0]
+
+
 def load_torch(path: Path) -> Any:
     """What :func:`save_torch` wrote: tensors and plain containers only.
 
@@ -265,8 +270,8 @@ def load_torch(path: Path) -> Any:
     except FileNotFoundError:
         raise
     except (pickle.UnpicklingError, RuntimeError, EOFError, OSError, ValueError, TypeError) as err:
-        reason = (str(err).strip().splitlines() or [type(err).__name__])[0]
-        raise ValueError(f"{path}: not loaded, expected tensors saved by hdsumo ({reason})") from None
+        reason = f"not loaded, expected tensors saved by hdsumo ({first_line(err)})"
+        raise ValueError(f"{path}: {reason}") from None
 
 
 class TorchPolicy(Policy):

@@ -34,6 +34,7 @@ from hdsumo.agents.common import (
     RunLogger,
     TorchPolicy,
     add_to_registry,
+    first_line,
     load_expert_data,
     load_torch,
     minibatches,
@@ -163,7 +164,11 @@ class Trainer(ABC):
 
     def load_state(self, directory: Path) -> None:
         self.policy._load_weights(directory)
-        self.load_state_dict(load_torch(directory / STATE_FILE))
+        try:
+            self.load_state_dict(load_torch(directory / STATE_FILE))
+        except (KeyError, TypeError, RuntimeError, AttributeError) as err:  # tensors, not this trainer's
+            reason = f"not a {self.algo} trainer state ({first_line(err)})"
+            raise ValueError(f"{directory / STATE_FILE}: {reason}") from None
 
     def validate(self, dataset: ExpertDataset) -> dict[str, float]:
         """Algorithm-specific held-out figures (e.g. the MDN's NLL); none by default."""

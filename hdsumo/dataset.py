@@ -90,7 +90,7 @@ class ExpertDataset:
     @classmethod
     def load(cls, path: Path | str) -> ExpertDataset:
         path = Path(path)
-        with np.load(path) as z:
+        with np.load(path, allow_pickle=False) as z:  # arrays only: a pickled object could run code
             arrays = {k: z[k] for k in z.files}
         meta = json.loads(path.with_suffix(".json").read_text())
         cfg = meta["config"]

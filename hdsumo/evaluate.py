@@ -881,8 +881,16 @@ def read_manifest(out_dir: Path | str) -> dict[str, Any]:
         manifest = json.loads(path.read_text())
     except (OSError, ValueError) as err:
         raise ResultsError(f"{path}: unreadable ({err})") from None
-    if not isinstance(manifest, dict) or not isinstance(manifest.get("policies", []), list):
-        raise ResultsError(f"{path}: not a results manifest (expected a JSON object with a policies list)")
+    shapes = {"policies": list, "recordings": list, "egos": dict, "scenarios": dict}
+    if (
+        not isinstance(manifest, dict)
+        or not all(isinstance(manifest.setdefault(k, t()), t) for k, t in shapes.items())
+        or not all(isinstance(p, dict) and {"label", "folder"} <= set(p) for p in manifest["policies"])
+    ):
+        raise ResultsError(
+            f"{path}: not a results manifest (expected an object with policies [{{label, folder, ...}}], "
+            "recordings [...], egos {...})"
+        )
     return manifest
 
 

@@ -183,7 +183,7 @@ def test_damaged_results_files_are_named(interrupted: Path) -> None:
     part.write_bytes(data)
 
     manifest = interrupted / "manifest.json"
-    for text in ('{"seed": 0, "policies": ', "[]"):
+    for text in ('{"seed": 0, "policies": ', "[]", '{"policies": [1]}'):
         manifest.write_text(text)
         res = _cli("report", str(interrupted))
         assert res.returncode == 2 and "manifest.json" in res.stderr and "Traceback" not in res.stderr
