@@ -501,6 +501,7 @@ def _run_task(task: _Task) -> _TaskResult:
     rows, failed, km, failures, reported = [], 0, 0.0, [], True
     journal = _part_path(Path(task.out_dir), task, "journal-", ".jsonl")
     journal.parent.mkdir(parents=True, exist_ok=True)
+    _drop_cut_line(journal)
     log = journal.open("a")
     for label, ego in task.episodes:
         seed = stable_seed(task.seed, label, task.recording, ego)
@@ -534,6 +535,16 @@ def _run_task(task: _Task) -> _TaskResult:
     _write_part(_part_path(Path(task.out_dir), task, "part-", ".parquet"), rows)
     journal.unlink()
     return _TaskResult(len(rows), failed, km, tuple(failures), reported)
+
+
+def _drop_cut_line(journal: Path) -> None:
+    """Drop a last line that a crash cut short from a journal about to be appended to (a rerun of the very
+    same task, none of whose episodes was saved): it would no longer be the last line."""
+    if journal.is_file():
+        data = journal.read_bytes()
+        if data and not data.endswith(b"\n"):
+            with journal.open("r+b") as f:
+                f.truncate(data.rfind(b"\n") + 1)
 
 
 def _json_value(value: Any) -> Any:

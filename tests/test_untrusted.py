@@ -252,3 +252,27 @@ def test_an_unreachable_ray_address_fails_fast(tmp_path: Path) -> None:
     with pytest.raises(EvaluationError, match=f"--ray-address {address}: no Ray cluster answers"):
         evaluate(EvalConfig(recordings=(7,), backend="ray", ray_address=address), tmp_path / "out")
     assert time.monotonic() - t0 < 10
+
+
+def test_a_rerun_appends_after_a_cut_line_cleanly(nets: Path, tmp_path: Path) -> None:
+    config = _config(nets, [], egos_per_recording=4)  # the Human task only: 4 episodes
+    out = tmp_path / "out"
+
+    def stop_after(k: int):
+        seen = []
+
+        def stop(n: int, total: int) -> None:
+            seen.append(n)
+            if len(seen) == k:
+                raise KeyboardInterrupt
+
+        return stop
+
+    with pytest.raises(KeyboardInterrupt):
+        evaluate(config, out, on_progress=stop_after(2))
+    journal = _journal(out)
+    journal.write_bytes(journal.read_bytes()[:30])  # a crash while writing its first line
+    assert len(load_episodes(out)) == 0
+    with pytest.raises(KeyboardInterrupt):  # the same task again, into the same journal
+        evaluate(config, out, on_progress=stop_after(1))
+    assert len(load_episodes(out)) == 1
