@@ -715,8 +715,9 @@ def _start_local_ray(ray: Any, workers: int) -> None:
     """A Ray of this machine only, every server of it on 127.0.0.1.
 
     Ray binds its gRPC servers to the node's IP, which it looks up on the network unless it believes
-    clusters are off (``RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER=0``: the loopback address); the setting is read
-    at import, so it is switched for the start only. Refuses to go on if Ray took another address.
+    clusters are off (``RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER=0``: the loopback address), and maps a
+    ``_node_ip_address`` of 127.0.0.1 to that IP too. The setting is read at import, so it is switched for
+    the start only; if Ray took another address all the same, it is shut down.
     """
     constants = importlib.import_module("ray._private.ray_constants")
     cluster = constants.ENABLE_RAY_CLUSTER
@@ -908,17 +909,25 @@ def read_manifest(out_dir: Path | str) -> dict[str, Any]:
 @contextmanager
 def _results_lock(out_dir: Path) -> Iterator[None]:
     """Hold the results folder (created) while an evaluation writes into it: two at once would run the
-    same episodes twice and interleave their journals."""
+    same episodes twice and interleave their journals. A folder it created is removed again if the
+    evaluation fails before writing anything (a bad --ray-address, a missing scenario)."""
+    created = not out_dir.exists()
     out_dir.mkdir(parents=True, exist_ok=True)
-    with (out_dir / LOCK_FILE).open("a") as lock:
-        try:
-            fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            raise EvaluationError(
-                f"{out_dir} is in use by another evaluation (it holds {out_dir / LOCK_FILE}): "
-                "wait for it to end, or use another --out"
-            ) from None
-        yield
+    try:
+        with (out_dir / LOCK_FILE).open("a") as lock:
+            try:
+                fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                raise EvaluationError(
+                    f"{out_dir} is in use by another evaluation (it holds {out_dir / LOCK_FILE}): "
+                    "wait for it to end, or use another --out"
+                ) from None
+            yield
+    except BaseException:
+        if created and [p.name for p in out_dir.iterdir()] == [LOCK_FILE]:
+            (out_dir / LOCK_FILE).unlink()
+            out_dir.rmdir()
+        raise
 
 
 def _write_json(path: Path, data: Any) -> None:

@@ -252,6 +252,7 @@ def test_an_unreachable_ray_address_fails_fast(tmp_path: Path) -> None:
     with pytest.raises(EvaluationError, match=f"--ray-address {address}: no Ray cluster answers"):
         evaluate(EvalConfig(recordings=(7,), backend="ray", ray_address=address), tmp_path / "out")
     assert time.monotonic() - t0 < 10
+    assert not (tmp_path / "out").exists()  # nothing written
 
 
 def test_a_rerun_appends_after_a_cut_line_cleanly(nets: Path, tmp_path: Path) -> None:
