@@ -23,6 +23,7 @@ import torch
 from torch import nn
 
 import hdsumo
+from hdsumo.paths import file_inside
 
 if TYPE_CHECKING:
     from hdsumo.dataset import ExpertDataset
@@ -169,6 +170,11 @@ class Policy(ABC):
         actions = self._act(self.normaliser(obs.reshape(1, -1) if single else obs), deterministic)
         return actions[0] if single else actions
 
+    def saved_files(self, directory: Path) -> list[str]:
+        """Names of the files in ``directory`` that :meth:`load` reads (evaluations fingerprint them); by
+        default every file there, as :meth:`_load_weights` may read any."""
+        return sorted(p.name for p in Path(directory).iterdir() if p.is_file())
+
     @abstractmethod
     def _save_weights(self, directory: Path) -> None: ...
 
@@ -283,15 +289,28 @@ def save_torch(obj: Any, path: Path) -> None:
     os.replace(tmp, path)
 
 
+def first_line(err: BaseException) -> str:
+    """An exception's message, first line only (torch's run to pages), or its type's name."""
+    return (str(err).strip().splitlines() or [type(err).__name__])[0]
+
+
 def load_torch(path: Path) -> Any:
-    """Raises ValueError naming a file that is truncated or corrupt."""
+    """What :func:`save_torch` wrote: tensors and plain containers only.
+
+    ``weights_only`` refuses pickled objects, which could run any code while loading (run folders travel
+    between people).
+
+    Raises:
+        FileNotFoundError: no such file.
+        ValueError: the file holds anything else, or is corrupt; the message names it.
+    """
     try:
         return torch.load(path, map_location="cpu", weights_only=True)
-    except (RuntimeError, EOFError, pickle.UnpicklingError) as err:
-        # torch's own texts say little here (and suggest weights_only=False, which must not be done)
-        raise ValueError(
-            f"{path}: not a readable torch file, truncated or corrupt ({type(err).__name__})"
-        ) from None
+    except FileNotFoundError:
+        raise
+    except (pickle.UnpicklingError, RuntimeError, EOFError, OSError, ValueError, TypeError) as err:
+        reason = f"not loaded, expected tensors saved by hdsumo ({first_line(err)})"
+        raise ValueError(f"{path}: {reason}") from None
 
 
 class TorchPolicy(Policy):
@@ -324,16 +343,19 @@ class TorchPolicy(Policy):
     def seed(self, seed: int) -> None:
         self.generator.manual_seed(int(seed))
 
+    def saved_files(self, directory: Path) -> list[str]:
+        return [POLICY_FILE, WEIGHTS_FILE]
+
     def _save_weights(self, directory: Path) -> None:
         save_torch(self.net.state_dict(), directory / WEIGHTS_FILE)
 
     def _load_weights(self, directory: Path) -> None:
-        weights = directory / WEIGHTS_FILE
+        weights = file_inside(directory, WEIGHTS_FILE, directory)
         try:
             self.net.load_state_dict(load_torch(weights))
-        except (RuntimeError, TypeError) as err:  # other layer names or sizes than policy.json's config
+        except (RuntimeError, TypeError, KeyError) as err:  # other layer names or sizes than policy.json's
             lines = str(err).strip().splitlines()  # torch: a heading line, then one line per mismatch
-            detail = lines[min(1, len(lines) - 1)].strip()
+            detail = lines[min(1, len(lines) - 1)].strip() if lines else type(err).__name__
             raise ValueError(
                 f"{weights}: does not fit the network {POLICY_FILE} describes ({detail})"
             ) from None

@@ -4,7 +4,7 @@ A run folder (``runs/NAME``) holds::
 
     config.json            resolved run and algorithm config, hdsumo version
     policy.json, weights.pt the policy (:meth:`Policy.save`, normaliser inside): ``load_policy(run_dir)``
-    trainer_state.pt       optimisers, progress and RNG state for ``--resume`` (GAIL adds ppo.zip)
+    trainer_state.pt       optimisers, progress and RNG state for ``--resume`` (GAIL: and PPO's), tensors only
     tb/                    TensorBoard event files
     validation.json        held-out summary: offline action errors, closed-loop episodes
 
@@ -21,7 +21,7 @@ import json
 import time
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Sequence
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
 from typing import Any, ClassVar
 
@@ -35,6 +35,7 @@ from hdsumo.agents.common import (
     RunLogger,
     TorchPolicy,
     add_to_registry,
+    first_line,
     load_expert_data,
     load_torch,
     minibatches,
@@ -170,7 +171,11 @@ class Trainer(ABC):
 
     def load_state(self, directory: Path) -> None:
         self.policy._load_weights(directory)
-        self.load_state_dict(load_torch(directory / STATE_FILE))
+        try:
+            self.load_state_dict(load_torch(directory / STATE_FILE))
+        except (KeyError, TypeError, RuntimeError, AttributeError) as err:  # tensors, not this trainer's
+            reason = f"not a {self.algo} trainer state ({first_line(err)})"
+            raise ValueError(f"{directory / STATE_FILE}: {reason}") from None
 
     def validate(self, dataset: ExpertDataset) -> dict[str, float]:
         """Algorithm-specific held-out figures (e.g. the MDN's NLL); none by default."""
@@ -415,8 +420,12 @@ def action_spec_for(cfg: TrainConfig, train: ExpertDataset) -> ActionSpec:
 
 def read_run_config(out: Path) -> tuple[TrainConfig, dict[str, Any]]:
     """The run config and the algorithm config fields saved in ``out/config.json``."""
-    saved = json.loads((out / CONFIG_FILE).read_text())
-    return TrainConfig(**saved["run"]), dict(saved["algo"])
+    path = out / CONFIG_FILE
+    try:
+        saved = json.loads(path.read_text())
+        return TrainConfig(**saved["run"]), dict(saved["algo"])
+    except (OSError, ValueError, KeyError, TypeError) as err:
+        raise ValueError(f"{path}: not a run config ({type(err).__name__}: {err})") from None
 
 
 def run_training(
@@ -431,7 +440,8 @@ def run_training(
     """Train ``cfg.algo`` into the run folder ``out`` and validate it; returns the validation summary.
 
     Args:
-        cfg: the run config (ignored with ``resume``: the saved one is used).
+        cfg: the run config; with ``resume`` only its machine-local paths (``highd_dir``,
+            ``scenario_root``) are used, never those the run folder's config.json names.
         algo_overrides: algorithm config fields; with ``resume`` they update the saved ones (e.g. a larger
             ``epochs`` budget, which counts from the run's start).
         out: the run folder.
@@ -452,7 +462,9 @@ def run_training(
     if resume:
         if not (out / STATE_FILE).is_file():
             raise FileNotFoundError(f"{out}: no checkpoint to resume (no {STATE_FILE})")
-        cfg, algo_fields = read_run_config(out)
+        saved, algo_fields = read_run_config(out)
+        # a run folder may come from elsewhere: the folders it reads and writes are this caller's
+        cfg = replace(saved, highd_dir=cfg.highd_dir, scenario_root=cfg.scenario_root)
     elif (out / CONFIG_FILE).exists():
         raise FileExistsError(f"{out} already holds a run: pass --resume, or choose another --out")
     trainer_cls = get_trainer(cfg.algo)

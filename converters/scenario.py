@@ -37,6 +37,7 @@ import pyarrow.parquet as pq
 import hdsumo
 from hdsumo.converters.highd import Recording, sumo_lane_index
 from hdsumo.converters.network import Carriageway, edge_id, write_network
+from hdsumo.paths import file_inside
 
 TRAJECTORY_FILE = "trajectories.parquet"
 SCENARIO_FILE = "scenario.json"
@@ -402,10 +403,13 @@ def load_scenario(name_or_path: str | Path, root: Path | str = "sumo_nets") -> S
             f"{info_file}: missing or corrupt ({err}); re-run `hdsumo convert --force`"
         ) from None
     _check_info(info_file, info)
-    files = info["files"]
+    files = dict(info["files"])
+    for key in sorted(files):  # every file it names lies in this folder (SUMO opens them too)
+        file_inside(folder, files[key], f"{info_file} (files.{key})", ScenarioError)
     for key in ("net", "trajectories"):
-        if not (folder / files[key]).is_file():
-            raise ScenarioError(f"{folder / files[key]}: file missing; re-run `hdsumo convert --force`")
+        if key not in files or not (folder / files[key]).is_file():
+            missing = folder / files.get(key, f"<{key}>")
+            raise ScenarioError(f"{missing}: file missing; re-run `hdsumo convert --force`")
     try:
         traj = pq.read_table(folder / files["trajectories"]).to_pandas()
     except (OSError, pa.ArrowException) as err:

@@ -18,7 +18,7 @@ import numpy as np
 import pandas as pd
 
 import hdsumo
-from hdsumo.evaluate import MANIFEST, load_episodes
+from hdsumo.evaluate import MANIFEST, ResultsError, load_episodes, read_manifest
 from hdsumo.metrics import AGGREGATES, HISTOGRAM_BINS, HUMAN, pooled, summary_table
 from hdsumo.paper_table import HUMAN_ALL, paper_table
 from hdsumo.paper_table import figure as paper_figure
@@ -101,8 +101,11 @@ def load_runs(folders: Iterable[Path | str]) -> tuple[pd.DataFrame, list[str]]:
     for folder in map(Path, folders):
         if not (folder / MANIFEST).is_file():
             raise ReportError(f"{folder}: not a results folder (no {MANIFEST}; run `hdsumo evaluate` first)")
-        manifest = json.loads((folder / MANIFEST).read_text())
-        loaded.append((folder, manifest, load_episodes(folder)))
+        try:
+            manifest, episodes = read_manifest(folder), load_episodes(folder)
+        except ResultsError as e:  # a damaged file, named
+            raise ReportError(str(e)) from None
+        loaded.append((folder, manifest, episodes))
     # every (label, folder) an identity: the policy folder (None for Human) and its settings
     seen: dict[str, list[tuple[str | None, dict]]] = {}
     for _, manifest, _ in loaded:
@@ -303,7 +306,7 @@ def paper_sections(
         if human_all is not None and len(human_all):
             episodes = pd.concat([episodes, human_all], ignore_index=True)
             order = [HUMAN, HUMAN_ALL, *(p for p in order if p != HUMAN)]
-        manifest = json.loads((folder / MANIFEST).read_text())
+        manifest = read_manifest(folder)  # load_runs read it safely just before
         table = paper_table(episodes, order)
         published = reference.values if reference is not None else None
         source = reference.source if reference is not None else ""

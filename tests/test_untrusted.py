@@ -1,0 +1,279 @@
+"""Files that travel between people (scenario folders, policies, results folders): nothing they name is
+followed out of their folder, and a damaged or concurrent results folder is refused by name."""
+
+from __future__ import annotations
+
+import fcntl
+import ipaddress
+import json
+import os
+import shutil
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from test_evaluate import HardBrake, _config, _identity
+
+from hdsumo.agents.common import ActionSpec, Normaliser
+from hdsumo.converters.scenario import SCENARIO_FILE, TRAJECTORY_FILE, ScenarioError, load_scenario
+from hdsumo.evaluate import LOCK_FILE, EvalConfig, EvaluationError, ResultsError, evaluate, load_episodes
+
+
+@pytest.fixture
+def scenario_copy(nets: Path, tmp_path: Path) -> Path:
+    """A private copy of track_07, to edit its scenario.json."""
+    folder = tmp_path / "nets" / "track_07"
+    shutil.copytree(nets / "track_07", folder)
+    return folder
+
+
+def _point(folder: Path, key: str, entry: str) -> None:
+    info = json.loads((folder / SCENARIO_FILE).read_text())
+    info["files"][key] = entry
+    (folder / SCENARIO_FILE).write_text(json.dumps(info))
+
+
+def test_scenario_files_stay_in_their_folder(scenario_copy: Path, tmp_path: Path) -> None:
+    assert load_scenario(scenario_copy).num_frames > 0
+    outside = tmp_path / "outside.parquet"  # a readable trajectory file, but not this scenario's
+    shutil.copy(scenario_copy / TRAJECTORY_FILE, outside)
+    for entry in ("../../outside.parquet", str(outside), "/etc/hostname", ""):
+        _point(scenario_copy, "trajectories", entry)
+        with pytest.raises(ScenarioError, match=r"scenario\.json \(files\.trajectories\)"):
+            load_scenario(scenario_copy)
+    _point(scenario_copy, "trajectories", "link.parquet")
+    (scenario_copy / "link.parquet").symlink_to(outside)
+    with pytest.raises(ScenarioError, match="leads out of"):
+        load_scenario(scenario_copy)
+    _point(scenario_copy, "trajectories", TRAJECTORY_FILE)
+    _point(scenario_copy, "config", "../../../../etc/hostname")  # not read by load_scenario, still refused
+    with pytest.raises(ScenarioError, match=r"files\.config"):
+        load_scenario(scenario_copy)
+
+
+def test_policy_weights_stay_in_their_folder(tmp_path: Path) -> None:
+    from hdsumo.agents.common import WEIGHTS_FILE, load_policy
+    from hdsumo.agents.gail import GAILPolicy
+    from hdsumo.observation import OBS_DIM
+
+    config = {"obs_dim": OBS_DIM, "hidden": [8], "activation": "tanh", "log_std_init": -1.0}
+    norm = Normaliser(np.zeros(OBS_DIM, np.float32), np.ones(OBS_DIM, np.float32))
+    mine = GAILPolicy(config, norm, ActionSpec()).save(tmp_path / "mine")
+    other = GAILPolicy(config, norm, ActionSpec()).save(tmp_path / "other")
+    assert load_policy(mine).algo == "gail"
+    (mine / WEIGHTS_FILE).unlink()
+    (mine / WEIGHTS_FILE).symlink_to(other / WEIGHTS_FILE)  # loadable weights, but someone else's file
+    with pytest.raises(ValueError, match="leads out of"):
+        load_policy(mine)
+
+
+# ----------------------------------------------------------------------------------------- evaluations
+
+
+def _brake(folder: Path) -> Path:
+    return HardBrake({}, _identity(), ActionSpec()).save(folder)
+
+
+def _cli(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "hdsumo", *args], capture_output=True, text=True, timeout=240,
+        env=os.environ | {"OMP_NUM_THREADS": "1"},
+    )  # fmt: skip
+
+
+def test_a_rerun_refuses_changed_policy_or_scenario_files(scenario_copy: Path, tmp_path: Path) -> None:
+    root = scenario_copy.parent
+    brake = _brake(tmp_path / "brake")
+    config = _config(root, [brake], egos_per_recording=1)
+    out = tmp_path / "out"
+    evaluate(config, out)
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert set(manifest["policies"][0]["files"]) == {"policy.json"}
+    assert {"scenario.json", "trajectories.parquet"} <= set(manifest["scenarios"]["track_07"])
+    assert evaluate(config, out).ran == 0  # same files: resumed
+
+    kept = (brake / "policy.json").read_text()
+    HardBrake({"other": 1}, _identity(), ActionSpec()).save(brake)  # another policy, same folder name
+    with pytest.raises(EvaluationError, match=r"policy 'brake' made with other files: policy\.json"):
+        evaluate(config, out)
+    (brake / "policy.json").write_text(kept)
+    info = json.loads((scenario_copy / "scenario.json").read_text())
+    (scenario_copy / "scenario.json").write_text(json.dumps(info | {"note": "edited"}))
+    with pytest.raises(EvaluationError, match=r"track_07 made from other scenario files: scenario\.json"):
+        evaluate(config, out)
+
+
+def test_failed_episodes_fail_the_command(nets: Path, tmp_path: Path) -> None:
+    from hdsumo.agents.gail import GAILPolicy
+    from hdsumo.observation import OBS_DIM
+
+    config = {"obs_dim": OBS_DIM, "hidden": [8], "activation": "tanh", "log_std_init": -1.0}
+    nan = Normaliser(np.zeros(OBS_DIM, np.float32), np.full(OBS_DIM, np.nan, np.float32))
+    policy = GAILPolicy(config, nan, ActionSpec()).save(tmp_path / "nan")  # every action NaN
+    out = tmp_path / "out"
+    res = _cli("evaluate", "-p", str(policy), "-r", "7", "-n", "2", "--root", str(nets), "--out", str(out))
+    assert res.returncode == 1, res.stderr
+    assert "2 episode(s) failed" in res.stderr and "nan: 2 episode(s) failed" in res.stderr
+    assert "ValueError" in res.stderr and "Traceback" not in res.stderr
+    errors = json.loads((out / "errors.json").read_text())
+    assert errors["failed"] == 2 and {e["policy"] for e in errors["episodes"]} == {"nan"}
+
+
+def test_one_evaluation_at_a_time_per_folder(nets: Path, tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    out.mkdir()
+    with (out / LOCK_FILE).open("a") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)  # another evaluation writing here
+        res = _cli("evaluate", "-r", "7", "-n", "1", "--root", str(nets), "--out", str(out))
+        assert res.returncode == 2 and "in use by another evaluation" in res.stderr, res.stderr
+        assert "Traceback" not in res.stderr and not (out / "manifest.json").exists()
+    assert evaluate(_config(nets, [], egos_per_recording=1), out).ran == 1  # free again
+
+
+@pytest.fixture
+def interrupted(nets: Path, tmp_path: Path) -> Path:
+    """A results folder with a finished Human part and a journal of 3 of 4 policy episodes."""
+    out = tmp_path / "results"
+    seen = []
+
+    def stop(n: int, total: int) -> None:
+        seen.append(n)
+        if len(seen) == 4 + 3:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        evaluate(_config(nets, [_brake(tmp_path / "brake")], egos_per_recording=4), out, on_progress=stop)
+    assert len(list((out / "episodes").glob("journal-*.jsonl"))) == 1
+    return out
+
+
+def _journal(out: Path) -> Path:
+    (journal,) = (out / "episodes").glob("journal-*.jsonl")
+    return journal
+
+
+def test_only_a_cut_last_journal_line_is_ignored(interrupted: Path) -> None:
+    journal = _journal(interrupted)
+    lines = journal.read_text().splitlines()
+    assert len(lines) == 3 and len(load_episodes(interrupted)) == 7
+    journal.write_text("\n".join(lines) + "\n" + lines[2][:25])  # a crash while writing a 4th line
+    assert len(load_episodes(interrupted)) == 7
+
+    for bad, what in (("{not json", "corrupt"), ("[1, 2, 3]", "expected an"), ('{"a": 1}', "expected an")):
+        journal.write_text("\n".join([lines[0], bad, lines[2]]) + "\n")
+        with pytest.raises(ResultsError, match=rf"journal-.*\.jsonl, line 2: {what}"):
+            load_episodes(interrupted)
+        res = _cli("report", str(interrupted))
+        assert res.returncode == 2 and "line 2" in res.stderr and "Traceback" not in res.stderr, res.stderr
+        assert journal.read_text().splitlines()[2] == lines[2]  # nothing dropped from the file
+
+
+def test_damaged_results_files_are_named(interrupted: Path) -> None:
+    (part,) = (interrupted / "episodes").glob("part-*.parquet")
+    data = part.read_bytes()
+    part.write_bytes(data[: len(data) // 2])  # a copy cut short
+    with pytest.raises(ResultsError, match=r"part-.*\.parquet: unreadable Parquet part"):
+        load_episodes(interrupted)
+    res = _cli("report", str(interrupted))
+    assert res.returncode == 2 and part.name in res.stderr and "Traceback" not in res.stderr, res.stderr
+    part.write_bytes(data)
+
+    manifest = interrupted / "manifest.json"
+    for text in ('{"seed": 0, "policies": ', "[]", '{"policies": [1]}'):
+        manifest.write_text(text)
+        res = _cli("report", str(interrupted))
+        assert res.returncode == 2 and "manifest.json" in res.stderr and "Traceback" not in res.stderr
+    with pytest.raises(ResultsError, match="manifest.json"):
+        evaluate(_config(interrupted.parent, [], egos_per_recording=4), interrupted)
+
+
+# ----------------------------------------------------------------------------------------- Ray
+
+
+def _descendants(pid: int) -> set[int]:
+    children: dict[int, list[int]] = {}
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue  # ended meanwhile
+        children.setdefault(int(fields[1]), []).append(int(stat.parent.name))
+    out, todo = set(), [pid]
+    while todo:
+        p = todo.pop()
+        out.add(p)
+        todo += children.get(p, [])
+    return out
+
+
+def _listening(pids: set[int]) -> list[ipaddress.IPv4Address | ipaddress.IPv6Address]:
+    """The local addresses of the TCP sockets these processes listen on (from /proc, no tools needed)."""
+    inodes = set()
+    for pid in pids:
+        for fd in Path(f"/proc/{pid}/fd").glob("*"):
+            try:
+                target = os.readlink(fd)
+            except OSError:
+                continue
+            if target.startswith("socket:["):
+                inodes.add(target[8:-1])
+    out = []
+    for table in ("/proc/net/tcp", "/proc/net/tcp6"):
+        for line in Path(table).read_text().splitlines()[1:]:
+            cols = line.split()
+            if cols[3] == "0A" and cols[9] in inodes:  # LISTEN
+                raw = bytes.fromhex(cols[1].split(":")[0])
+                words = b"".join(raw[i : i + 4][::-1] for i in range(0, len(raw), 4))  # host-order words
+                out.append(ipaddress.ip_address(words))
+    return out
+
+
+def test_a_local_ray_listens_on_loopback_only() -> None:
+    pytest.importorskip("ray")
+    from hdsumo.evaluate import _ray_cluster
+
+    with _ray_cluster(1, None):
+        addresses = _listening(_descendants(os.getpid()))
+    assert addresses, "found none of Ray's sockets"
+    mapped = [getattr(a, "ipv4_mapped", None) or a for a in addresses]  # ::ffff:127.0.0.1 is loopback
+    assert all(a.is_loopback for a in mapped), addresses
+
+
+def test_an_unreachable_ray_address_fails_fast(tmp_path: Path) -> None:
+    pytest.importorskip("ray")
+    with socket.socket() as s:  # a port nothing listens on
+        s.bind(("127.0.0.1", 0))
+        address = f"127.0.0.1:{s.getsockname()[1]}"
+    t0 = time.monotonic()
+    with pytest.raises(EvaluationError, match=f"--ray-address {address}: no Ray cluster answers"):
+        evaluate(EvalConfig(recordings=(7,), backend="ray", ray_address=address), tmp_path / "out")
+    assert time.monotonic() - t0 < 10
+    assert not (tmp_path / "out").exists()  # nothing written
+
+
+def test_a_rerun_appends_after_a_cut_line_cleanly(nets: Path, tmp_path: Path) -> None:
+    config = _config(nets, [], egos_per_recording=4)  # the Human task only: 4 episodes
+    out = tmp_path / "out"
+
+    def stop_after(k: int):
+        seen = []
+
+        def stop(n: int, total: int) -> None:
+            seen.append(n)
+            if len(seen) == k:
+                raise KeyboardInterrupt
+
+        return stop
+
+    with pytest.raises(KeyboardInterrupt):
+        evaluate(config, out, on_progress=stop_after(2))
+    journal = _journal(out)
+    journal.write_bytes(journal.read_bytes()[:30])  # a crash while writing its first line
+    assert len(load_episodes(out)) == 0
+    with pytest.raises(KeyboardInterrupt):  # the same task again, into the same journal
+        evaluate(config, out, on_progress=stop_after(1))
+    assert len(load_episodes(out)) == 1
