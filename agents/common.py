@@ -309,8 +309,11 @@ def load_torch(path: Path) -> Any:
     except FileNotFoundError:
         raise
     except (pickle.UnpicklingError, RuntimeError, EOFError, OSError, ValueError, TypeError) as err:
-        reason = f"not loaded, expected tensors saved by hdsumo ({first_line(err)})"
-        raise ValueError(f"{path}: {reason}") from None
+        # torch's own text says little here and suggests weights_only=False, which must never be done
+        raise ValueError(
+            f"{path}: not loaded: truncated or corrupt, or holding other objects than the tensors hdsumo "
+            f"saves ({type(err).__name__})"
+        ) from None
 
 
 class TorchPolicy(Policy):
