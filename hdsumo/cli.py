@@ -260,6 +260,23 @@ def evaluate(
             "Gaussian) instead of acting on its mode; recorded in the results.",
         ),
     ] = False,
+    rollouts: Annotated[
+        int,
+        typer.Option(
+            "--rollouts",
+            help="Episodes per (stochastic policy, ego), each with its own seed, for the realism score "
+            "(a deterministic policy runs once).",
+            min=1,
+        ),
+    ] = 1,
+    constant_velocity: Annotated[
+        bool,
+        typer.Option(
+            "--constant-velocity",
+            help="Also evaluate the built-in constant-velocity driver (OUT/reference/ConstantVelocity), "
+            "the realism score's floor.",
+        ),
+    ] = False,
 ) -> None:
     """Drive every selected ego of every recording with every policy, headless, in the replayed traffic.
 
@@ -276,10 +293,20 @@ def evaluate(
     from hdsumo.metrics import summary_table
     from hdsumo.simulation import SumoError
 
+    if out_dir is None:
+        out_dir = Path("results") / ("-".join(p.resolve().name for p in policies or ()) or "human")
+    folders = [str(p) for p in policies or ()]
+    if constant_velocity:
+        from hdsumo.agents.constant import save_reference
+
+        try:
+            folders.append(str(save_reference(out_dir / "reference", folders)))
+        except (EvaluationError, OSError) as e:
+            raise _fail(str(e)) from None
     try:
         ids = parse_recording_spec(recordings)
         config = EvalConfig(
-            policies=tuple(str(p) for p in policies or ()),
+            policies=tuple(folders),
             recordings=tuple(ids),
             egos_per_recording=None if all_egos else egos_per_recording,
             seed=seed,
@@ -290,12 +317,12 @@ def evaluate(
             highd_dir=str(highd_dir) if highd_dir else None,
             traffic=traffic,
             egos_at_once=egos_at_once,
-            deterministic=not stochastic,
+            # the constant-velocity reference acts the same either way: it never samples (runs once)
+            stochastic=tuple(str(p) for p in policies or ()) if stochastic else (),
+            rollouts=rollouts,
         )
     except ValueError as e:
         raise _fail(str(e)) from None
-    if out_dir is None:
-        out_dir = Path("results") / ("-".join(p.resolve().name for p in policies or ()) or "human")
     progress = Progress(
         TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
         TextColumn("{task.fields[rate]} episodes/s"), TimeElapsedColumn(), TextColumn("ETA"),
@@ -323,7 +350,7 @@ def evaluate(
     if result.failed:
         err.print(f"[yellow]{result.failed} episode(s) failed; see {out_dir / 'errors.json'}[/]")
     if len(result.episodes):
-        summary = summary_table(result.episodes)
+        summary = summary_table(result.episodes[result.episodes["rollout"] == 0])
         table = Table("policy", *_EVAL_COLUMNS.values())
         for _, row in summary.iterrows():
             table.add_row(str(row["policy"]), *(f"{row[n]:.3g}" for n in _EVAL_COLUMNS))

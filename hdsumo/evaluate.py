@@ -6,7 +6,9 @@ cluster; each task is one recording and a few egos of one group of policies that
 configuration, so that a worker rarely restarts SUMO. Each finished episode is appended at once to its
 task's journal (one JSON line, flushed), and a finished task turns its journal into one Parquet part file
 (atomically: a temporary file renamed into place), so a crashed worker loses only the episode it was
-driving and a rerun of the same command skips every finished (policy, recording, ego) key.
+driving and a rerun of the same command skips every finished (policy, recording, ego, rollout) key.
+With ``rollouts`` R a stochastic policy drives each ego R times (the realism score's distributions,
+:mod:`hdsumo.realism`); a deterministic one, and the recorded driver, once (rollout 0).
 
 Results folder::
 
@@ -16,8 +18,9 @@ Results folder::
     summary.csv                   one row per policy (and Human): :data:`hdsumo.metrics.AGGREGATES`
     summary_by_recording.csv      the same per (policy, recording)
 
-Every episode's result depends only on (policy, recording, ego, seed): ego selection and environment seeds
-are derived from them with a stable hash, never from the order in which workers pick up tasks.
+Every episode's result depends only on (policy, recording, ego, rollout, seed): ego selection and environment
+seeds are derived from them with a stable hash (:func:`episode_seed`), never from the order in which
+workers pick up tasks.
 """
 
 from __future__ import annotations
@@ -50,7 +53,7 @@ from hdsumo.metrics import HUMAN, V_LAT, V_LON, Trace, episode_record, summary_t
 
 MANIFEST = "manifest.json"
 PARTS_DIR = "episodes"
-KEY = ("policy", "recording", "ego_id")
+KEY = ("policy", "recording", "ego_id", "rollout")
 BACKENDS = ("local", "ray")
 
 
@@ -76,6 +79,7 @@ class EvalConfig:
     stochastic: tuple[str, ...] = ()  # policy folders that sample their actions whatever `deterministic` says
     traffic: str = "replay"  # "replay" | "reactive" (followers in the ego's way handed over to SUMO's IDM)
     egos_at_once: int = 1  # each evaluated ego drives with up to K - 1 other policy-driven cars of its window
+    rollouts: int = 1  # episodes per (stochastic policy, ego), each with its own seed; a deterministic one: 1
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "policies", tuple(str(p) for p in self.policies))
@@ -99,6 +103,8 @@ class EvalConfig:
             raise ValueError(f"traffic must be 'replay' or 'reactive', got {self.traffic!r}")
         if self.egos_at_once < 1:
             raise ValueError(f"egos_at_once must be >= 1, got {self.egos_at_once}")
+        if self.rollouts < 1:
+            raise ValueError(f"rollouts must be >= 1, got {self.rollouts}")
 
 
 @dataclass(frozen=True)
@@ -137,6 +143,14 @@ def recording_name(rid: int) -> str:
 def stable_seed(*parts: object) -> int:
     """A 31-bit seed from the parts' text (Python's ``hash`` differs between processes)."""
     return zlib.crc32(":".join(str(p) for p in parts).encode()) & 0x7FFFFFFF
+
+
+def episode_seed(seed: int, label: str, recording: str, ego: int, rollout: int) -> int:
+    """The seed of one rollout of one (policy, ego): rollout 0 keeps the seed of an episode before rollouts
+    existed, so that older results folders resume with the same episodes."""
+    if rollout == 0:
+        return stable_seed(seed, label, recording, ego)
+    return stable_seed(seed, label, recording, ego, rollout)
 
 
 def select_egos(eligible: np.ndarray, n: int | None, seed: int, recording: str) -> list[int]:
@@ -203,7 +217,7 @@ class _Task:
     """Episodes of one recording, all run by one worker with one environment configuration."""
 
     recording: str
-    episodes: tuple[tuple[str, int], ...]  # (policy label, ego id); label HUMAN: the recorded driver
+    episodes: tuple[tuple[str, int, int], ...]  # (policy label, ego id, rollout); HUMAN: the recorded driver
     policies: tuple[PolicySpec, ...]  # the specs of the labels above (none for a HUMAN task)
     env_kwargs: str  # JSON of the group's EnvConfig overrides
     scenario_root: str
@@ -470,7 +484,7 @@ def _run_task(task: _Task) -> _TaskResult:
     _prepare_worker(task.modules, task.sys_path)
     specs = {s.label: s for s in task.policies}
     env = _env(task.scenario_root, task.env_kwargs, task.egos_at_once) if specs else None
-    humans = [ego for label, ego in task.episodes if label == HUMAN]
+    humans = [ego for label, ego, _ in task.episodes if label == HUMAN]
     k_human = task.human_frames_per_action
     if humans:  # all at once: egos deciding at the same frame share its snapshot
         _human_data(task.recording, task.scenario_root, humans, k_human)
@@ -478,8 +492,8 @@ def _run_task(task: _Task) -> _TaskResult:
     journal = _part_path(Path(task.out_dir), task, "journal-", ".jsonl")
     journal.parent.mkdir(parents=True, exist_ok=True)
     log = journal.open("a")
-    for label, ego in task.episodes:
-        seed = stable_seed(task.seed, label, task.recording, ego)
+    for label, ego, rollout in task.episodes:
+        seed = episode_seed(task.seed, label, task.recording, ego, rollout)
         t0 = time.perf_counter()
         try:
             if label == HUMAN:
@@ -495,9 +509,8 @@ def _run_task(task: _Task) -> _TaskResult:
                 trace, events = _drive(env, policy, task.recording, ego, seed, spec.deterministic)
                 algo = spec.algo
                 km += trace.distance / 1000.0
-            rows.append(
-                _record(label, algo, task.recording, ego, seed, trace, events, time.perf_counter() - t0)
-            )
+            row = _record(label, algo, task.recording, ego, seed, trace, events, time.perf_counter() - t0)
+            rows.append({**row, "rollout": rollout})
         except Exception as e:  # noqa: BLE001 - one failed episode must not lose the others
             failed += 1
             first_error = first_error or f"{label} {task.recording} ego {ego}: {type(e).__name__}: {e}"
@@ -506,6 +519,7 @@ def _run_task(task: _Task) -> _TaskResult:
                     "policy": label,
                     "recording": task.recording,
                     "ego_id": int(ego),
+                    "rollout": rollout,
                     "seed": seed,
                     "status": "error",
                     "error": f"{type(e).__name__}: {e}",
@@ -531,7 +545,7 @@ def _json_value(value: Any) -> Any:
 
 def _part_path(out_dir: Path, task: _Task, prefix: str, suffix: str) -> Path:
     digest = hashlib.sha1(repr(task.episodes).encode()).hexdigest()[:10]
-    labels = "-".join(sorted({label for label, _ in task.episodes}))
+    labels = "-".join(sorted({episode[0] for episode in task.episodes}))
     safe = "".join(c if c.isalnum() or c in "-_" else "_" for c in labels)[:60]
     return out_dir / PARTS_DIR / f"{prefix}{task.recording}-{safe}-{digest}{suffix}"
 
@@ -723,6 +737,8 @@ def load_episodes(out_dir: Path | str, *, include_errors: bool = False) -> pd.Da
     if not tables:
         return pd.DataFrame(columns=[*KEY, "status"])
     df = pa.concat_tables(tables, promote_options="permissive").to_pandas()
+    # rows written before rollouts existed are rollout 0
+    df["rollout"] = (df["rollout"] if "rollout" in df else pd.Series(0, index=df.index)).fillna(0).astype(int)
     df["_ok"] = df["status"] == "ok"
     df = df.sort_values([*KEY, "_ok"]).drop_duplicates(list(KEY), keep="last").drop(columns="_ok")
     if not include_errors:
@@ -730,9 +746,9 @@ def load_episodes(out_dir: Path | str, *, include_errors: bool = False) -> pd.Da
     return df.reset_index(drop=True)
 
 
-def _done_keys(out_dir: Path) -> set[tuple[str, str, int]]:
+def _done_keys(out_dir: Path) -> set[tuple[str, str, int, int]]:
     done = load_episodes(out_dir)
-    return {(str(p), str(r), int(e)) for p, r, e in done[list(KEY)].itertuples(index=False)}
+    return {(str(p), str(r), int(e), int(k)) for p, r, e, k in done[list(KEY)].itertuples(index=False)}
 
 
 def human_frames_per_action(specs: Iterable[PolicySpec]) -> int:
@@ -756,6 +772,7 @@ def _check_manifest(out_dir: Path, config: EvalConfig, specs: list[PolicySpec]) 
         "egos_per_recording": config.egos_per_recording,
         "traffic": config.traffic,
         "egos_at_once": config.egos_at_once,
+        "rollouts": config.rollouts,  # of the latest run: a rerun may add rollouts, each seeded on its own
         "human_frames_per_action": human_frames_per_action(specs),
         "scenario_root": str(Path(config.scenario_root).resolve()),
         "policies": [asdict(s) for s in specs],
@@ -864,7 +881,7 @@ def _evaluate(config, out_dir, specs, manifest, map_: Mapper, on_progress, t_sta
     tasks: list[_Task] = []
     skipped = 0
     for name in sorted(egos):
-        todo = [(HUMAN, e) for e in egos[name] if (HUMAN, name, e) not in done]
+        todo = [(HUMAN, e, 0) for e in egos[name] if (HUMAN, name, e, 0) not in done]
         skipped += len(egos[name]) - len(todo)
         if todo:  # the recorded drivers of a recording are cheap: one task, one pass over its log
             tasks.append(_Task(name, tuple(todo), (), "{}", **common))
@@ -872,8 +889,11 @@ def _evaluate(config, out_dir, specs, manifest, map_: Mapper, on_progress, t_sta
         for name in sorted(egos):
             for i in range(0, len(egos[name]), config.batch_size):
                 batch = egos[name][i : i + config.batch_size]
-                todo = [(s.label, e) for e in batch for s in group if (s.label, name, e) not in done]
-                skipped += len(batch) * len(group) - len(todo)
+                # a deterministic policy's rollouts would all be the same episode: it runs once
+                every = [(s.label, e, k) for e in batch for s in group
+                         for k in range(1 if s.deterministic else config.rollouts)]  # fmt: skip
+                todo = [ep for ep in every if (ep[0], name, *ep[1:]) not in done]
+                skipped += len(every) - len(todo)
                 if todo:
                     tasks.append(_Task(name, tuple(todo), tuple(group), env_kwargs, **common))
     total = sum(len(t.episodes) for t in tasks)
@@ -903,9 +923,10 @@ def _evaluate(config, out_dir, specs, manifest, map_: Mapper, on_progress, t_sta
     show(ran - shown)  # ticks still queued when the last task returned
 
     episodes = load_episodes(out_dir)
-    if len(episodes):
-        summary_table(episodes).to_csv(out_dir / "summary.csv", index=False)
-        summary_table(episodes, by_recording=True).to_csv(out_dir / "summary_by_recording.csv", index=False)
+    first = episodes[episodes["rollout"] == 0]  # one episode per (policy, ego), as the tables count them
+    if len(first):
+        summary_table(first).to_csv(out_dir / "summary.csv", index=False)
+        summary_table(first, by_recording=True).to_csv(out_dir / "summary_by_recording.csv", index=False)
     if first_error:
         _write_json(out_dir / "errors.json", {"failed": failed, "first": first_error})
     return EvalResult(out_dir, episodes, ran, skipped, failed, time.perf_counter() - t_start, km)

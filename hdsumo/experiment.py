@@ -10,6 +10,8 @@ A protocol is a small TOML file (see ``experiments/yildirim2023.toml``)::
     seeds = [0, 1, 2]                # training seeds of every driver
     egos_per_recording = 50          # or "all"
     traffic = ["replay"]             # "replay" and/or "reactive"
+    rollouts = 1                     # episodes per (stochastic driver, ego) for the realism score; above 1
+                                     #   the constant-velocity reference (its floor) is evaluated too
     action_type = "continuous"       # or "discrete" (a grid fitted to the expert labels)
     [[drivers]]
     label = "BC"                     # its column; run folders are LABEL-sSEED
@@ -102,6 +104,7 @@ class Protocol:
     human_all_vehicles: bool = False  # also report Human over every vehicle of every listed recording
     workers: int = 2  # evaluation workers
     eval_seed: int = 0  # ego selection and episode seeds
+    rollouts: int = 1  # episodes per (stochastic driver, ego): the realism score's rollouts
     reference: dict[str, Any] = field(default_factory=dict)  # source, note, values[driver][row]
 
     def __post_init__(self) -> None:
@@ -126,6 +129,8 @@ class Protocol:
             raise ProtocolError('egos_per_recording must be >= 1 or "all"')
         if self.workers < 1:
             raise ProtocolError("workers must be >= 1")
+        if not isinstance(self.rollouts, int) or isinstance(self.rollouts, bool) or self.rollouts < 1:
+            raise ProtocolError(f"rollouts must be a whole number >= 1, got {self.rollouts!r}")
         values = self.reference.get("values", {})
         if not isinstance(values, Mapping) or not all(isinstance(v, Mapping) for v in values.values()):
             raise ProtocolError("reference.values must be tables of figures per driver")
@@ -274,6 +279,8 @@ def _check_protocol(paths: StudyPaths, saved: dict[str, Any]) -> None:
             old = json.loads(file.read_text())
         except ValueError as e:
             raise ProtocolError(f"{file}: {e}") from None
+        if isinstance(old, dict) and isinstance(old.get("protocol"), dict):
+            old["protocol"].setdefault("rollouts", 1)  # studies from before the key: one episode each
         if changed := _differences(old, saved):
             raise ProtocolError(
                 f"{paths.root} holds a study made with another protocol ({'; '.join(changed)}): "
@@ -395,6 +402,10 @@ def run_experiment(
         folder = paths.evaluation(traffic)
         policies = [str(paths.run(d, s)) for d, s in runs]
         stochastic = [str(paths.run(d, s)) for d, s in runs if d.stochastic]
+        if protocol.rollouts > 1:  # a realism study: its floor beside the drivers
+            from hdsumo.agents.constant import save_reference
+
+            policies.append(str(save_reference(paths.root / "reference", policies)))
         config = EvalConfig(
             policies=tuple(policies),
             recordings=protocol.test_recordings,
@@ -405,6 +416,7 @@ def run_experiment(
             highd_dir=highd_dir,
             traffic=traffic,
             stochastic=tuple(stochastic),
+            rollouts=protocol.rollouts,
         )
         status(f"[4/{stages}] evaluate, {traffic} traffic: {len(policies)} policies + Human ...")
         result = evaluate(config, folder, on_progress, warn=lambda m: status(f"warning: {m}"))

@@ -4,7 +4,10 @@ paper, speed / acceleration / jerk / headway distributions, collision rate per r
 
 Written into the report folder: ``report.md``, ``comparison.csv``, ``comparison.json``, ``table3.json``
 (the seed paper's Table 3 of each results folder, with intervals: :mod:`hdsumo.paper_table`),
-``per_recording.csv`` and ``*.png``.
+``realism.csv`` (the realism score per driver: :mod:`hdsumo.realism`), ``per_recording.csv`` and ``*.png``.
+
+Every table but the realism score counts one episode per (policy, ego): rollout 0 (``--rollouts`` adds
+episodes of the same egos for the realism score's distributions, which would otherwise be counted R times).
 """
 
 from __future__ import annotations
@@ -23,6 +26,7 @@ from hdsumo.metrics import AGGREGATES, HISTOGRAM_BINS, HUMAN, pooled, summary_ta
 from hdsumo.paper_table import HUMAN_ALL, paper_table
 from hdsumo.paper_table import figure as paper_figure
 from hdsumo.paper_table import markdown as paper_markdown
+from hdsumo.realism import FEATURES, REALISM, driver_table
 
 TABLE_ROWS = (  # the paper's rows first, then what the field reports now
     "episodes",
@@ -134,9 +138,44 @@ def load_runs(folders: Iterable[Path | str]) -> tuple[pd.DataFrame, list[str]]:
         raise ReportError("no finished episodes in " + ", ".join(map(str, folders)))
     df = pd.concat(frames, ignore_index=True)
     # the same label is now the same policy with the same settings: its episodes are the same
-    df = df.drop_duplicates(["policy", "recording", "ego_id"], keep="first").reset_index(drop=True)
+    df = df.drop_duplicates(["policy", "recording", "ego_id", "rollout"], keep="first").reset_index(drop=True)
     order = [p for p in order if p in set(df["policy"])]
     return df, order
+
+
+def first_rollouts(episodes: pd.DataFrame) -> pd.DataFrame:
+    """One episode per (policy, ego): rollout 0, what every table but the realism score counts."""
+    return episodes[episodes["rollout"] == 0].reset_index(drop=True) if "rollout" in episodes else episodes
+
+
+def realism_lines(episodes: pd.DataFrame, order: list[str]) -> tuple[list[str], pd.DataFrame]:
+    """The realism section of the report (Markdown lines) and its table; none without ``realism_*``."""
+    from hdsumo.agents.constant import LABEL as FLOOR
+
+    table = driver_table(episodes, order)
+    if not len(table):
+        return [], table
+    names = [f.name for f in FEATURES]
+    lines = [
+        "## Realism: how likely are the human logs under each driver's rollouts?",
+        "",
+        "WOSAC's realism meta-metric adapted to highway driving (`hdsumo/realism.py`, where the features, "
+        "bins and weights are tabled): per ego a histogram of each feature over the driver's rollouts, the "
+        "human's logged values scored by their likelihood under it, a weighted sum of the features' "
+        "likelihoods, between 0 and 1; mean over test recordings, with a 95 % bootstrap interval over them. "
+        f"`{HUMAN}` is the logs scored against themselves (the upper bound: even the logs score below 1); "
+        f"`{FLOOR}` (where evaluated, `--constant-velocity`) holds its speed and lane: a floor. A "
+        "deterministic driver has one rollout per ego; `--rollouts R --stochastic` gives a sampler R.",
+        "",
+        "| driver | realism [95 % CI] | " + " | ".join(names) + " |",
+        "|---|---|" + "---:|" * len(names),
+    ]
+    for _, row in table.iterrows():
+        who = f"{row['policy']} (upper bound)" if row["policy"] == HUMAN else str(row["policy"])
+        who = f"{who} (floor)" if row["policy"] == FLOOR else who
+        cells = " | ".join(f"{row[n]:.3f}" if np.isfinite(row[n]) else "–" for n in names)
+        lines.append(f"| {who} | {row[REALISM]:.3f} [{row['low']:.3f}, {row['high']:.3f}] | {cells} |")
+    return [*lines, ""], table
 
 
 def comparison_table(episodes: pd.DataFrame, order: list[str]) -> pd.DataFrame:
@@ -299,6 +338,7 @@ def paper_sections(
         lines += [reference.note, ""]
     for folder in results:
         episodes, order = load_runs([folder])
+        episodes = first_rollouts(episodes)
         if human_all is not None and len(human_all):
             episodes = pd.concat([episodes, human_all], ignore_index=True)
             order = [HUMAN, HUMAN_ALL, *(p for p in order if p != HUMAN)]
@@ -333,9 +373,12 @@ def write_report(
     results = [Path(r) for r in results]
     if not results:
         raise ReportError("give at least one results folder")
-    episodes, order = load_runs(results)
+    every, order = load_runs(results)
+    episodes = first_rollouts(every)
     out = Path(out_dir) if out_dir is not None else results[0] / "report"
     out.mkdir(parents=True, exist_ok=True)
+    realism, realism_table = realism_lines(every, order)
+    realism_table.to_csv(out / "realism.csv", index=False)
     table = comparison_table(episodes, order)
     table.to_csv(out / "comparison.csv")
     json_table = {
@@ -365,6 +408,7 @@ def write_report(
         f"({', '.join(r.replace('track_', '') for r in recs)}); hdsumo {hdsumo.__version__}.",
         "",
         *paper_lines,
+        *realism,
         "## Every metric",
         "",
         "Pooled over every episode of a column (a driver's seeds are separate columns here).",
@@ -384,6 +428,7 @@ def write_report(
         out / "comparison.csv",
         out / "comparison.json",
         out / "table3.json",
+        out / "realism.csv",
         out / "per_recording.csv",
         *paper_pngs,
         *pngs,

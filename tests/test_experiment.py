@@ -87,6 +87,8 @@ def test_yildirim_protocol_is_the_papers() -> None:
         ('name = "x"\ntrain_recordings = "1"\ntest_recordings = "2"\n[[drivers]]\nlabel = "BC"\nalgo = "bc"\n'
          '[reference.values.BC]\ncollisions = 3\n', "unknown rows"),
         ('name = "x"\ntrain_recordings = "1"\ntest_recordings = "2"\n', "at least one"),
+        ('name = "x"\ntrain_recordings = "1"\ntest_recordings = "2"\nrollouts = 0\n'
+         '[[drivers]]\nlabel = "BC"\nalgo = "bc"\n', "rollouts must be a whole number >= 1"),
         ("name = \n", "study.toml"),
     ],
 )  # fmt: skip
@@ -185,3 +187,28 @@ def test_cli_runs_the_paper_protocol_quick(tmp_path: Path) -> None:
     assert "**34.67**" in report and "not the result" in report
     again = subprocess.run(cmd, capture_output=True, text=True, timeout=600, cwd=tmp_path)
     assert again.returncode == 0 and again.stderr.count("done before") >= 5, again.stderr[-3000:]
+
+
+def test_rollouts_reach_the_evaluation_with_the_floor(highd_dir: Path, tmp_path: Path) -> None:
+    from hdsumo.agents.constant import LABEL as FLOOR
+    from hdsumo.evaluate import load_episodes
+
+    test = first_recording_with(2)
+    assert load_protocol(_write(tmp_path, _tiny(test))).rollouts == 1  # the default
+    text = _tiny(test).replace("seeds = [0, 1]", "seeds = [0]")
+    text = text.replace("human_all_vehicles = true", "human_all_vehicles = false\nrollouts = 2")
+    protocol = load_protocol(_write(tmp_path, text))
+    assert protocol.rollouts == 2
+    out = tmp_path / "study"
+    kw = dict(scenario_root=str(tmp_path / "nets"), highd_dir=str(highd_dir), status=lambda m: None)
+    run_experiment(protocol, out, **kw)
+    counts = load_episodes(out / "eval" / "replay").groupby("policy").size()
+    # the sampling driver twice per ego, the deterministic one and the constant-velocity floor once
+    assert counts["MDN-s0"] == 2 * counts["BC-s0"] and counts["BC-s0"] == counts[FLOOR] == counts["Human"]
+    assert "## Realism" in (out / "report" / "report.md").read_text()
+    # a study folder from before the key (no "rollouts" in protocol.json) is one of rollouts = 1
+    saved = json.loads((out / "protocol.json").read_text())
+    del saved["protocol"]["rollouts"]
+    (out / "protocol.json").write_text(json.dumps(saved))
+    with pytest.raises(ProtocolError, match="rollouts: 1 -> 2"):
+        run_experiment(protocol, out, **kw)

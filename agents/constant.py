@@ -1,0 +1,61 @@
+"""The constant-velocity driver: the realism score's floor (:mod:`hdsumo.realism`), evaluated like any policy.
+
+It holds the speed and the lateral position the ego starts with: no longitudinal acceleration, and a lateral
+one that cancels its lateral speed (clipped to the action range), so that it keeps to its lane instead of
+drifting across the road with the lateral speed its first recorded state had. It neither brakes for the
+vehicle ahead nor changes lanes: the simplest driver whose statistics a learned one should beat.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from hdsumo.agents.common import ActionSpec, Normaliser, Policy, register_policy
+from hdsumo.metrics import V_LAT
+from hdsumo.observation import OBS_DIM
+
+FRAME_S = 0.04  # [s] highD's 25 Hz frames: the environment's step length
+LABEL = "ConstantVelocity"
+"""Its label (results folder name) in evaluations and reports."""
+
+
+@register_policy
+class ConstantVelocityPolicy(Policy):
+    """a_lon = 0; a_lat = -v_lat / (decision interval): the ego's speed and lane, held."""
+
+    algo = "constant-velocity"
+
+    @classmethod
+    def create(cls, frames_per_action: int = 5) -> ConstantVelocityPolicy:
+        """One deciding every ``frames_per_action`` frames (the other policies' interval), on raw
+        observations."""
+        identity = Normaliser(np.zeros(OBS_DIM, np.float32), np.ones(OBS_DIM, np.float32))
+        return cls({"frames_per_action": int(frames_per_action)}, identity, ActionSpec())
+
+    @property
+    def env_kwargs(self) -> dict[str, Any]:
+        return {**super().env_kwargs, "frames_per_action": int(self.config.get("frames_per_action", 5))}
+
+    def _act(self, obs: np.ndarray, deterministic: bool) -> np.ndarray:
+        dt = int(self.config.get("frames_per_action", 5)) * FRAME_S
+        acc = np.zeros((len(obs), 2), dtype=np.float64)
+        acc[:, 1] = -obs[:, V_LAT] / dt  # the identity normaliser: raw lateral speed
+        return self.action_spec.to_env(acc)
+
+    def _save_weights(self, directory: Path) -> None:
+        pass  # nothing learned
+
+    def _load_weights(self, directory: Path) -> None:
+        pass
+
+
+def save_reference(directory: Path | str, policies: list[str]) -> Path:
+    """Save the constant-velocity driver as ``directory/ConstantVelocity``, deciding at ``policies``' own
+    interval (they share one: the Human baseline's), to be evaluated beside them."""
+    from hdsumo.evaluate import human_frames_per_action, policy_specs
+
+    k = human_frames_per_action(policy_specs(policies))
+    return ConstantVelocityPolicy.create(k).save(Path(directory) / LABEL)
