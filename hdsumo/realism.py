@@ -285,22 +285,27 @@ def log_self_scores(log_rows: pd.DataFrame) -> dict[str, float]:
 
 
 def driver_table(episodes: pd.DataFrame, order: list[str]) -> pd.DataFrame:
-    """Per driver in ``order`` (Human first: the logs against themselves, the upper bound): the meta-metric
-    with its 95 % bootstrap interval over the test recordings (:func:`hdsumo.stats.bootstrap` of the mean
-    over recordings) and each feature's likelihood (mean over recordings). Empty without ``realism_*``."""
-    from hdsumo.stats import bootstrap, mean_over_recordings
+    """Per driver (policies ``NAME-sK`` are seed K of driver NAME, as in :mod:`hdsumo.paper_table`; Human
+    first: the logs against themselves, the upper bound): the meta-metric, the mean over recordings of each
+    seed's score and then over seeds, with its 95 % bootstrap interval over seeds and test recordings
+    (:func:`hdsumo.stats.bootstrap`), and each feature's likelihood averaged the same way. Empty without
+    ``realism_*`` lists."""
+    from hdsumo.paper_table import drivers_of
+    from hdsumo.stats import bootstrap, mean_over_recordings, point
 
     per_rec = score_table(episodes)
-    cols = ["policy", REALISM, "low", "high", "recordings", *(f.name for f in FEATURES)]
+    names = [REALISM, *(f.name for f in FEATURES)]
+    cols = ["driver", "seeds", "recordings", REALISM, "low", "high", *names[1:]]
+    recordings = sorted(per_rec["recording"].unique())
     rows = []
-    for policy in order:
-        sub = per_rec[per_rec["policy"] == policy]
-        if not len(sub):
-            continue
-        values = sub[REALISM].to_numpy(dtype=np.float64)
-        ci = bootstrap(mean_over_recordings(REALISM), {REALISM: values[None, :]})
-        components = {f.name: float(np.nanmean(sub[f.name])) if sub[f.name].notna().any() else float("nan")
-                      for f in FEATURES}  # fmt: skip
-        rows.append({"policy": policy, REALISM: ci.value, "low": ci.low, "high": ci.high,
-                     "recordings": len(sub), **components})  # fmt: skip
+    for driver, labels in drivers_of([p for p in order if p in set(per_rec["policy"])]).items():
+        # cells (S seeds, R recordings), NaN where a seed has no score on a recording
+        grid = per_rec[per_rec["policy"].isin(labels)].set_index(["policy", "recording"])
+        cells = {n: np.array([[grid[n].get((label, r), np.nan) for r in recordings] for label in labels],
+                             dtype=np.float64) for n in names}  # fmt: skip
+        ci = bootstrap(mean_over_recordings(REALISM), {REALISM: cells[REALISM]})
+        components = {n: point(mean_over_recordings(n), {n: cells[n]}) for n in names[1:]}
+        scored = int(np.isfinite(cells[REALISM]).any(axis=0).sum())
+        rows.append({"driver": driver, "seeds": len(labels), "recordings": scored, REALISM: ci.value,
+                     "low": ci.low, "high": ci.high, **components})  # fmt: skip
     return pd.DataFrame(rows, columns=cols)

@@ -162,7 +162,8 @@ def realism_lines(episodes: pd.DataFrame, order: list[str]) -> tuple[list[str], 
         "WOSAC's realism meta-metric adapted to highway driving (`hdsumo/realism.py`, where the features, "
         "bins and weights are tabled): per ego a histogram of each feature over the driver's rollouts, the "
         "human's logged values scored by their likelihood under it, a weighted sum of the features' "
-        "likelihoods, between 0 and 1; mean over test recordings, with a 95 % bootstrap interval over them. "
+        "likelihoods, between 0 and 1; mean over test recordings (and a driver's seeds), with a 95 % "
+        "bootstrap interval over them. "
         f"`{HUMAN}` is the logs scored against themselves (the upper bound: even the logs score below 1); "
         f"`{FLOOR}` (where evaluated, `--constant-velocity`) holds its speed and lane: a floor. A "
         "deterministic driver has one rollout per ego; `--rollouts R --stochastic` gives a sampler R.",
@@ -171,8 +172,9 @@ def realism_lines(episodes: pd.DataFrame, order: list[str]) -> tuple[list[str], 
         "|---|---|" + "---:|" * len(names),
     ]
     for _, row in table.iterrows():
-        who = f"{row['policy']} (upper bound)" if row["policy"] == HUMAN else str(row["policy"])
-        who = f"{who} (floor)" if row["policy"] == FLOOR else who
+        who = f"{row['driver']} (upper bound)" if row["driver"] == HUMAN else str(row["driver"])
+        who = f"{who} (floor)" if row["driver"] == FLOOR else who
+        who = f"{who} ({row['seeds']} seeds)" if row["seeds"] > 1 else who
         cells = " | ".join(f"{row[n]:.3f}" if np.isfinite(row[n]) else "–" for n in names)
         lines.append(f"| {who} | {row[REALISM]:.3f} [{row['low']:.3f}, {row['high']:.3f}] | {cells} |")
     return [*lines, ""], table

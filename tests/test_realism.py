@@ -122,6 +122,12 @@ def test_the_logs_against_themselves_are_the_documented_upper_bound() -> None:
     twin = twin.set_index("policy")
     assert twin.loc["twin", REALISM] == pytest.approx(scores[REALISM])
     assert twin.loc[HUMAN, REALISM] == pytest.approx(scores[REALISM])
+    # seeds NAME-sK are one driver, its score the mean over seeds of each seed's mean over recordings
+    seeds = pd.concat([logs, logs.assign(policy="X-s0"), logs.assign(policy="X-s1", collision=1.0)])
+    table = driver_table(seeds.reset_index(drop=True), [HUMAN, "X-s0", "X-s1"]).set_index("driver")
+    assert list(table.index) == [HUMAN, "X"] and table.loc["X", "seeds"] == 2
+    crashing = score_table(seeds.reset_index(drop=True)).set_index("policy").loc["X-s1", REALISM]
+    assert table.loc["X", REALISM] == pytest.approx((scores[REALISM] + crashing) / 2)
 
 
 BUCKETS = ("kinematic", "interactive", "map")
@@ -183,7 +189,7 @@ def test_stochastic_drivers_run_r_times_deterministic_once(rollouts) -> None:
 def test_following_the_logs_scores_above_braking_and_the_brackets_hold(rollouts, tmp_path: Path) -> None:
     out = rollouts[0]
     episodes = load_episodes(out)  # with the rollout another test may have added
-    table = driver_table(episodes, [HUMAN, "replay", "noisy", "brake", FLOOR]).set_index("policy")
+    table = driver_table(episodes, [HUMAN, "replay", "noisy", "brake", FLOOR]).set_index("driver")
     realism = table[REALISM]
     assert ((realism > 0) & (realism < 1)).all(), realism
     assert realism["replay"] > realism["brake"], realism
@@ -196,7 +202,7 @@ def test_following_the_logs_scores_above_braking_and_the_brackets_hold(rollouts,
     text = (tmp_path / "report" / "report.md").read_text()
     assert "## Realism" in text and "Human (upper bound)" in text and f"{FLOOR} (floor)" in text
     assert tmp_path / "report" / "realism.csv" in files
-    csv = pd.read_csv(tmp_path / "report" / "realism.csv").set_index("policy")
+    csv = pd.read_csv(tmp_path / "report" / "realism.csv").set_index("driver")
     assert csv.loc["noisy", REALISM] == pytest.approx(realism["noisy"])
     comparison = pd.read_csv(tmp_path / "report" / "comparison.csv", index_col="metric")
     assert comparison.loc["episodes", "noisy"] == EGOS
