@@ -220,3 +220,16 @@ def test_cli_rollouts_and_the_constant_velocity_reference(nets: Path, policies, 
     episodes = load_episodes(tmp_path / "ok")
     counts = episodes.groupby("policy").size()
     assert counts["brake"] == 2 and counts[FLOOR] == 1 and counts[HUMAN] == 1  # the reference never samples
+
+
+def test_a_results_folder_from_before_rollouts_resumes(nets: Path, policies, tmp_path: Path) -> None:  # noqa: F811
+    import pyarrow.parquet as pq
+
+    config = _config(nets, [policies["brake"]], egos_per_recording=2)
+    first = evaluate(config, tmp_path / "old")
+    for part in (tmp_path / "old" / "episodes").glob("part-*.parquet"):  # as written before rollouts
+        table = pq.read_table(part)
+        pq.write_table(table.drop(["rollout"]), part)
+    again = evaluate(config, tmp_path / "old")
+    assert again.ran == 0 and again.skipped == len(first.episodes)
+    assert (again.episodes["rollout"] == 0).all()
