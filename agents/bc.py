@@ -43,6 +43,10 @@ class BCPolicy(TorchPolicy):
         out = self.action_spec.n_discrete if discrete else 2
         return mlp(self.config["obs_dim"], self.config["hidden"], out, self.config["activation"])
 
+    @property
+    def samples(self) -> bool:
+        return self.action_spec.action_type == "discrete"  # a regression has nothing to sample from
+
     @torch.no_grad()
     def _act(self, obs: np.ndarray, deterministic: bool) -> np.ndarray:
         out = self.net(torch.from_numpy(obs))

@@ -162,6 +162,12 @@ class Policy(ABC):
     def _act(self, obs: np.ndarray, deterministic: bool) -> np.ndarray:
         """Normalised observations (B, OBS_DIM) -> environment actions, (B, 2) float32 or (B,) int64."""
 
+    @property
+    def samples(self) -> bool:
+        """Whether ``act(deterministic=False)`` draws from a distribution; a policy that acts the same either
+        way is evaluated as deterministic (one rollout per ego, its distribution a point)."""
+        return True
+
     def act(self, obs: np.ndarray, deterministic: bool = True) -> np.ndarray:
         """Actions for raw observations of shape (OBS_DIM,) or (B, OBS_DIM)."""
         obs = np.asarray(obs, dtype=np.float32)

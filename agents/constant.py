@@ -39,6 +39,10 @@ class ConstantVelocityPolicy(Policy):
     def env_kwargs(self) -> dict[str, Any]:
         return {**super().env_kwargs, "frames_per_action": int(self.config.get("frames_per_action", 5))}
 
+    @property
+    def samples(self) -> bool:
+        return False
+
     def _act(self, obs: np.ndarray, deterministic: bool) -> np.ndarray:
         dt = int(self.config.get("frames_per_action", 5)) * FRAME_S
         acc = np.zeros((len(obs), 2), dtype=np.float64)

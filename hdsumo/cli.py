@@ -317,8 +317,7 @@ def evaluate(
             highd_dir=str(highd_dir) if highd_dir else None,
             traffic=traffic,
             egos_at_once=egos_at_once,
-            # the constant-velocity reference acts the same either way: it never samples (runs once)
-            stochastic=tuple(str(p) for p in policies or ()) if stochastic else (),
+            deterministic=not stochastic,
             rollouts=rollouts,
         )
     except ValueError as e:

@@ -185,7 +185,8 @@ def overlap_warnings(specs: Iterable[PolicySpec], recordings: Iterable[int]) -> 
 
 def policy_specs(folders: Iterable[str], stochastic: Collection[str] = ()) -> list[PolicySpec]:
     """Load every policy once (through :func:`hdsumo.agents.common.load_policy`), to check it and learn
-    its environment settings before any worker starts; those in ``stochastic`` (folders) sample."""
+    its environment settings before any worker starts; those in ``stochastic`` (folders) sample, where they
+    can (:attr:`~hdsumo.agents.common.Policy.samples`)."""
     from hdsumo.agents.common import load_policy
 
     sampled = {str(Path(p).resolve()) for p in stochastic}
@@ -203,7 +204,7 @@ def policy_specs(folders: Iterable[str], stochastic: Collection[str] = ()) -> li
         specs.append(
             PolicySpec(
                 label, str(path), policy.algo, kwargs, type(policy).__module__,
-                deterministic=str(path) not in sampled, trained_on=_trained_on(path),
+                deterministic=str(path) not in sampled or not policy.samples, trained_on=_trained_on(path),
             )
         )  # fmt: skip
     return specs

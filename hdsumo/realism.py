@@ -211,27 +211,25 @@ def bernoulli_log_likelihood(log_value: bool, sim_values: np.ndarray, pseudocoun
 # ---------------------------------------------------------------------------------------------- scoring
 
 
-def _series(row: pd.Series, name: str) -> np.ndarray:
-    v = row.get(f"{COLUMN}{name}")
-    return np.zeros(0) if v is None or not hasattr(v, "__len__") else np.asarray(v, dtype=np.float64)
+def _as_array(value: object) -> np.ndarray:
+    return np.asarray(value, dtype=np.float64) if hasattr(value, "__len__") else np.zeros(0)
 
 
 def ego_log_likelihoods(log: pd.Series, rollouts: pd.DataFrame) -> dict[str, np.ndarray]:
     """Per feature, the log-likelihoods of one ego's scored log values under its rollouts (1-D arrays,
     possibly empty): its log steps that a rollout reached, its collision and off-road (one value each)."""
     out: dict[str, np.ndarray] = {}
-    lengths = [len(_series(r, "speed")) for _, r in rollouts.iterrows()]
-    t_log = len(_series(log, "speed"))
-    t = min(t_log, max(lengths, default=0))  # steps both have
+    t_log = len(_as_array(log[f"{COLUMN}speed"]))
+    t = min(t_log, max((len(_as_array(v)) for v in rollouts[f"{COLUMN}speed"]), default=0))  # both have
     for feature in FEATURES:
         if feature.bernoulli:
             ll = bernoulli_log_likelihood(bool(log[feature.name]), rollouts[feature.name].to_numpy(),
                                           feature.pseudocount)  # fmt: skip
             out[feature.name] = np.array([ll])
             continue
-        sims = [_series(r, feature.name)[:t_log] for _, r in rollouts.iterrows()]
-        sim = np.concatenate(sims) if sims else np.zeros(0)
-        ll = histogram_log_likelihood(_series(log, feature.name)[:t], sim, feature)
+        column = f"{COLUMN}{feature.name}"
+        sim = np.concatenate([np.zeros(0), *(_as_array(v)[:t_log] for v in rollouts[column])])
+        ll = histogram_log_likelihood(_as_array(log[column])[:t], sim, feature)
         out[feature.name] = ll[np.isfinite(ll)]
     return out
 

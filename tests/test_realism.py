@@ -213,13 +213,25 @@ def test_cli_rollouts_and_the_constant_velocity_reference(nets: Path, policies, 
                                    "--rollouts", "0", "--out", str(tmp_path / "bad")])  # fmt: skip
     assert bad.exit_code == 2 and "--rollouts" in bad.output
     assert not (tmp_path / "bad").exists()
-    ok = CliRunner().invoke(app, ["evaluate", "-p", str(policies["brake"]), "-r", "7", "--root", str(nets),
-                                  "-n", "1", "--rollouts", "2", "--stochastic", "--constant-velocity",
-                                  "--out", str(tmp_path / "ok")])  # fmt: skip
+    from hdsumo.agents.bc import BCPolicy
+    from hdsumo.agents.common import ActionSpec, Normaliser
+    from hdsumo.observation import OBS_DIM
+
+    # a continuous BC is a regression: nothing to sample, so it runs once whatever --stochastic says
+    identity = Normaliser(np.zeros(OBS_DIM, np.float32), np.ones(OBS_DIM, np.float32))
+    bc = BCPolicy({"obs_dim": OBS_DIM, "hidden": [8], "activation": "relu"}, identity, ActionSpec())
+    bc_dir = bc.save(tmp_path / "bc")
+    ok = CliRunner().invoke(app, ["evaluate", "-p", str(policies["brake"]), "-p", str(bc_dir), "-r", "7",
+                                  "--root", str(nets), "-n", "1", "--rollouts", "2", "--stochastic",
+                                  "--constant-velocity", "--out", str(tmp_path / "ok")])  # fmt: skip
     assert ok.exit_code == 0, ok.output
     episodes = load_episodes(tmp_path / "ok")
     counts = episodes.groupby("policy").size()
-    assert counts["brake"] == 2 and counts[FLOOR] == 1 and counts[HUMAN] == 1  # the reference never samples
+    assert counts["brake"] == 2 and counts["bc"] == counts[FLOOR] == counts[HUMAN] == 1
+    manifest = pd.read_json(tmp_path / "ok" / "manifest.json", typ="series")
+    assert {p["label"]: p["deterministic"] for p in manifest["policies"]} == {
+        "brake": False, "bc": True, FLOOR: True
+    }  # fmt: skip
 
 
 def test_a_results_folder_from_before_rollouts_resumes(nets: Path, policies, tmp_path: Path) -> None:  # noqa: F811
