@@ -293,7 +293,7 @@ def driver_table(episodes: pd.DataFrame, order: list[str]) -> pd.DataFrame:
 
     per_rec = score_table(episodes)
     names = [REALISM, *(f.name for f in FEATURES)]
-    cols = ["driver", "seeds", "recordings", REALISM, "low", "high", *names[1:]]
+    cols = ["driver", "seeds", "recordings", "rollouts", REALISM, "low", "high", *names[1:]]
     recordings = sorted(per_rec["recording"].unique())
     rows = []
     for driver, labels in drivers_of([p for p in order if p in set(per_rec["policy"])]).items():
@@ -304,6 +304,9 @@ def driver_table(episodes: pd.DataFrame, order: list[str]) -> pd.DataFrame:
         ci = bootstrap(mean_over_recordings(REALISM), {REALISM: cells[REALISM]})
         components = {n: point(mean_over_recordings(n), {n: cells[n]}) for n in names[1:]}
         scored = int(np.isfinite(cells[REALISM]).any(axis=0).sum())
-        rows.append({"driver": driver, "seeds": len(labels), "recordings": scored, REALISM: ci.value,
+        mine = episodes[episodes["policy"].isin(labels)]
+        per_ego = float(mine.groupby(["policy", "recording", "ego_id"]).size().mean())  # rollouts per ego
+        rows.append({"driver": driver, "seeds": len(labels), "recordings": scored, "rollouts": per_ego,
+                     REALISM: ci.value,
                      "low": ci.low, "high": ci.high, **components})  # fmt: skip
     return pd.DataFrame(rows, columns=cols)

@@ -168,15 +168,16 @@ def realism_lines(episodes: pd.DataFrame, order: list[str]) -> tuple[list[str], 
         f"`{FLOOR}` (where evaluated, `--constant-velocity`) holds its speed and lane: a floor. A "
         "deterministic driver has one rollout per ego; `--rollouts R --stochastic` gives a sampler R.",
         "",
-        "| driver | realism [95 % CI] | " + " | ".join(names) + " |",
-        "|---|---|" + "---:|" * len(names),
+        "| driver | rollouts per ego | realism [95 % CI] | " + " | ".join(names) + " |",
+        "|---|---:|---|" + "---:|" * len(names),
     ]
     for _, row in table.iterrows():
         who = f"{row['driver']} (upper bound)" if row["driver"] == HUMAN else str(row["driver"])
         who = f"{who} (floor)" if row["driver"] == FLOOR else who
         who = f"{who} ({row['seeds']} seeds)" if row["seeds"] > 1 else who
         cells = " | ".join(f"{row[n]:.3f}" if np.isfinite(row[n]) else "–" for n in names)
-        lines.append(f"| {who} | {row[REALISM]:.3f} [{row['low']:.3f}, {row['high']:.3f}] | {cells} |")
+        interval = f"{row[REALISM]:.3f} [{row['low']:.3f}, {row['high']:.3f}]"
+        lines.append(f"| {who} | {row['rollouts']:.3g} | {interval} | {cells} |")
     return [*lines, ""], table
 
 

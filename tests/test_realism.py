@@ -204,6 +204,7 @@ def test_following_the_logs_scores_above_braking_and_the_brackets_hold(rollouts,
     assert tmp_path / "report" / "realism.csv" in files
     csv = pd.read_csv(tmp_path / "report" / "realism.csv").set_index("driver")
     assert csv.loc["noisy", REALISM] == pytest.approx(realism["noisy"])
+    assert csv.loc["noisy", "rollouts"] == ROLLOUTS + 1 and csv.loc["brake", "rollouts"] == 1
     comparison = pd.read_csv(tmp_path / "report" / "comparison.csv", index_col="metric")
     assert comparison.loc["episodes", "noisy"] == EGOS
 
