@@ -33,7 +33,10 @@ Which steps are scored (WOSAC's validity mask, adapted):
 
 Even the logs score below 1 against themselves (:func:`log_self_scores`: one "rollout" that is the log,
 which the smoothing and the bins' width keep from certainty): that is the upper bound a report prints beside
-the drivers, as WOSAC reports its logged-oracle score.
+the drivers, as WOSAC reports its logged-oracle score. The floor is a driver that holds its speed and lane
+(:class:`hdsumo.agents.constant.ConstantVelocityPolicy`), evaluated like any policy (``hdsumo evaluate
+--constant-velocity``; ``hdsumo experiment`` with ``rollouts > 1``) rather than computed from the logged
+first state: its headways, gaps and collisions depend on the traffic it actually meets.
 """
 
 from __future__ import annotations
