@@ -296,6 +296,23 @@ def evaluate(
     videos: Annotated[
         int, typer.Option(help="Then film N episodes per policy (and Human) into <out>/videos/.", min=0)
     ] = 0,
+    rollouts: Annotated[
+        int,
+        typer.Option(
+            "--rollouts",
+            help="Episodes per (stochastic policy, ego), each with its own seed, for the realism score "
+            "(a deterministic policy runs once).",
+            min=1,
+        ),
+    ] = 1,
+    constant_velocity: Annotated[
+        bool,
+        typer.Option(
+            "--constant-velocity",
+            help="Also evaluate the built-in constant-velocity driver (OUT/reference/ConstantVelocity), "
+            "the realism score's floor.",
+        ),
+    ] = False,
 ) -> None:
     """Drive every selected ego of every recording with every policy, headless, in the replayed traffic.
 
@@ -312,10 +329,20 @@ def evaluate(
     from hdsumo.metrics import summary_table
     from hdsumo.simulation import SumoError
 
+    if out_dir is None:
+        out_dir = Path("results") / ("-".join(p.resolve().name for p in policies or ()) or "human")
+    folders = [str(p) for p in policies or ()]
+    if constant_velocity:
+        from hdsumo.agents.constant import save_reference
+
+        try:
+            folders.append(str(save_reference(out_dir / "reference", folders)))
+        except (EvaluationError, OSError) as e:
+            raise _fail(str(e)) from None
     try:
         ids = parse_recording_spec(recordings)
         config = EvalConfig(
-            policies=tuple(str(p) for p in policies or ()),
+            policies=tuple(folders),
             recordings=tuple(ids),
             egos_per_recording=None if all_egos else egos_per_recording,
             seed=seed,
@@ -327,11 +354,10 @@ def evaluate(
             traffic=traffic,
             egos_at_once=egos_at_once,
             deterministic=not stochastic,
+            rollouts=rollouts,
         )
     except ValueError as e:
         raise _fail(str(e)) from None
-    if out_dir is None:
-        out_dir = Path("results") / ("-".join(p.resolve().name for p in policies or ()) or "human")
     progress = Progress(
         TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
         TextColumn("{task.fields[rate]} episodes/s"), TimeElapsedColumn(), TextColumn("ETA"),
@@ -357,7 +383,7 @@ def evaluate(
         highlight=False,
     )
     if len(result.episodes):
-        summary = summary_table(result.episodes)
+        summary = summary_table(result.episodes[result.episodes["rollout"] == 0])
         table = Table("policy", *_EVAL_COLUMNS.values())
         for _, row in summary.iterrows():
             table.add_row(str(row["policy"]), *(f"{row[n]:.3g}" for n in _EVAL_COLUMNS))

@@ -30,6 +30,7 @@ def write_videos(results: Path | str, n: int) -> list[Path]:
     results = Path(results)
     manifest = json.loads((results / MANIFEST).read_text())
     episodes = load_episodes(results)
+    episodes = episodes[episodes["rollout"] == 0]  # the episodes the tables count
     specs = {p["label"]: p for p in manifest["policies"]}
     written: list[Path] = []
     for label in [HUMAN, *specs]:
