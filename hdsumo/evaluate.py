@@ -63,6 +63,7 @@ LOCK_FILE = ".lock"
 ERRORS_FILE = "errors.json"
 PARTS_DIR = "episodes"
 KEY = ("policy", "recording", "ego_id", "rollout")
+REQUIRED = ("policy", "recording", "ego_id", "status")  # in every episode row (older rows lack "rollout")
 BACKENDS = ("local", "ray")
 
 
@@ -617,9 +618,9 @@ def _read_journal(path: Path) -> pa.Table | None:
             if last:
                 break
             raise ResultsError(f"{path}, line {n}: corrupt ({err}); repair or delete that line") from None
-        if not isinstance(row, dict) or not {*KEY, "status"} <= set(row):
+        if not isinstance(row, dict) or not set(REQUIRED) <= set(row):
             raise ResultsError(
-                f"{path}, line {n}: expected an episode (a JSON object with {', '.join(KEY)} and status)"
+                f"{path}, line {n}: expected an episode (a JSON object with {', '.join(REQUIRED)})"
             )
         rows.append(row)
     if not rows:
@@ -836,7 +837,7 @@ def _read_part(path: Path) -> pa.Table:
     except (OSError, pa.ArrowException) as err:
         reason = f"unreadable Parquet part ({err}); delete it to rerun its episodes"
         raise ResultsError(f"{path}: {reason}") from None
-    if missing := sorted({*KEY, "status"} - set(table.column_names)):
+    if missing := sorted(set(REQUIRED) - set(table.column_names)):
         raise ResultsError(f"{path}: not an episode part (no column {', '.join(missing)})")
     return table
 
