@@ -69,7 +69,9 @@ class GAILConfig:
     disc_lr: float = 3e-4
     disc_updates: int = 10  # discriminator minibatch steps per PPO iteration
     disc_batch_size: int = 512
-    bc_epochs: int = 2  # behaviour-cloning warm start (0: none)
+    # behaviour-cloning warm start (0: none); 10, not 2: PPO starts with a std nearer the expert's spread, so
+    # D wins later and the held-out error stays lower (benchmarks/README.md, "GAIL: what it learns")
+    bc_epochs: int = 10
     bc_lr: float = 1e-3
     bc_batch_size: int = 512
     checkpoint_seconds: float = 60.0  # [s] between checkpoints (also at the end and on Ctrl-C)
