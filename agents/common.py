@@ -99,18 +99,27 @@ class ActionSpec:
         return (i * len(self.discrete_acc_lat) + j).astype(np.int64)
 
     @classmethod
-    def fitted(cls, acc: np.ndarray, n_lon: int = 7, n_lat: int = 3, **fields: Any) -> ActionSpec:
+    def fitted(
+        cls, acc: np.ndarray, n_lon: int = 7, lat_quantiles: tuple[float, ...] = (0.9, 0.99), **fields: Any
+    ) -> ActionSpec:
         """A discrete spec whose grid fits expert accelerations ``acc`` (M, 2) [m/s^2].
 
         The fixed grid's 1 m/s^2 spacing snaps almost every highway label to (0, 0), so a discrete learner
         would learn to do nothing. Each axis instead gets the levels of a Lloyd-Max quantiser of the labels
-        (1-D k-means from their quantiles: the levels that minimise the squared snapping error), plus hard
-        braking at ``-max_acc_lon``, which the labels rarely show but a closed-loop driver must have.
+        (1-D k-means from their quantiles: the levels that minimise the squared snapping error). Along the
+        road the labels' own asymmetry is kept (drivers brake harder than they speed up), plus hard braking
+        at ``-max_acc_lon``, which the labels rarely show but a closed-loop driver must have. Across the road
+        the levels are 0 and the ``lat_quantiles`` of the labels' magnitudes, mirrored: the small corrections
+        of lane keeping (90th percentile) and the peaks of lane changes (99th). A quantiser there would
+        spend its levels on the pile of near-zero labels and leave lane changes out of reach (one fitted as
+        the labels are gave -0.55 and +0.09 m/s^2: steering one way only).
         """
         spec = cls("discrete", **fields)
         acc = np.asarray(acc, dtype=np.float64).reshape(-1, 2)
         lon = _lloyd_max(np.clip(acc[:, 0], -spec.max_acc_lon, spec.max_acc_lon), n_lon)
-        lat = _lloyd_max(np.clip(acc[:, 1], -spec.max_acc_lat, spec.max_acc_lat), n_lat)
+        reach = np.quantile(np.abs(np.clip(acc[:, 1], -spec.max_acc_lat, spec.max_acc_lat)), lat_quantiles)
+        folded = {round(float(v), 3) for v in reach} - {0.0}
+        lat = sorted({0.0, *folded, *(-v for v in folded)})
         lon = sorted({-spec.max_acc_lon, *lon})
         return cls("discrete", **(fields | {"discrete_acc_lon": tuple(lon), "discrete_acc_lat": tuple(lat)}))
 
@@ -125,7 +134,10 @@ def _lloyd_max(x: np.ndarray, n: int, iterations: int = 100) -> list[float]:
     merged), started from the quantiles at (i + 0.5) / n."""
     if n < 1 or len(x) == 0:
         raise ValueError(f"a fitted grid needs n >= 1 levels and some labels (n={n}, {len(x)} labels)")
-    levels = np.quantile(x, (np.arange(n) + 0.5) / n)
+    levels = np.unique(np.quantile(x, (np.arange(n) + 0.5) / n))
+    if len(levels) < n:  # labels piled on a few values (highD rounds speeds): spread the rest evenly
+        levels = np.unique(np.concatenate([levels, np.linspace(x.min(), x.max(), n - len(levels) + 2)[1:-1]]))
+    n = len(levels)
     for _ in range(iterations):
         cell = np.searchsorted((levels[1:] + levels[:-1]) / 2, x)
         sums = np.bincount(cell, weights=x, minlength=n)

@@ -177,6 +177,11 @@ def test_fitted_grid_keeps_what_the_fixed_grid_snaps_away(expert_300s: ExpertDat
     err = np.abs(fitted.from_env(fitted.to_env(expert_300s.actions)) - expert_300s.actions).mean(axis=0)
     assert err[0] < 0.5 * np.abs(snapped - expert_300s.actions).mean(axis=0)[0]
     assert list(fitted.discrete_acc_lon) == sorted(set(fitted.discrete_acc_lon))
+    # steering both ways alike: the lateral levels mirror each other, with enough reach for a lane change
+    lat = np.array(fitted.discrete_acc_lat)
+    np.testing.assert_array_equal(lat, -lat[::-1])
+    assert 0.0 in lat and len(lat) == 5
+    assert lat.max() >= np.quantile(np.abs(expert_300s.actions[:, 1]), 0.99)  # reaches the lane changes
 
 
 def test_discrete_bc_brakes_and_accelerates_with_the_expert(expert_300s: ExpertDataset) -> None:
