@@ -52,7 +52,7 @@ collisions_per_recording = 11.43
 """
 
 
-@pytest.mark.parametrize("name", ["yildirim2023", "demo"])
+@pytest.mark.parametrize("name", ["yildirim2023", "yildirim2023-1seed", "demo"])
 def test_shipped_protocols_load(name: str) -> None:
     full = load_protocol(REPO / "experiments" / f"{name}.toml")
     quick = load_protocol(REPO / "experiments" / f"{name}.toml", quick=True)
@@ -69,6 +69,15 @@ def test_yildirim_protocol_is_the_papers() -> None:
     assert p.action_type == "discrete" and p.expert_classes == ("Car",)
     values = p.reference["values"]
     assert values["GAIL"]["velocity"] == 122.90 and values["Human"]["lane_changes_per_driver"] == 0.17
+
+
+def test_one_seed_protocol_is_the_papers_but_its_seeds() -> None:
+    from dataclasses import asdict
+
+    full = asdict(load_protocol(REPO / "experiments" / "yildirim2023.toml"))
+    one = asdict(load_protocol(REPO / "experiments" / "yildirim2023-1seed.toml"))
+    assert one.pop("seeds") == (0,) and full.pop("seeds") == (0, 1, 2)
+    assert one.pop("name") != full.pop("name") and one == full
 
 
 @pytest.mark.parametrize(
