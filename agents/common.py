@@ -380,6 +380,10 @@ def load_expert_data(
     root: str | Path = "sumo_nets",
     frames_per_action: int = 5,
     classes: Sequence[str] = ("Car",),
+    *,
+    workers: int = 1,
+    backend: str = "local",
+    ray_address: str | None = None,
 ) -> ExpertDataset:
     """Expert pairs of the given recordings, converting (and, built-in, generating) missing scenarios.
 
@@ -389,13 +393,15 @@ def load_expert_data(
         root: scenario root that holds (or receives) ``track_NN/``.
         frames_per_action: decision interval [frames], as the environment's.
         classes: the vehicle classes whose pairs are kept (the experts; egos are cars).
+        workers, backend, ray_address: where the recordings' pairs are computed, one recording per
+            worker (see :func:`hdsumo.dataset.build_dataset`); conversions run here.
     """
     from hdsumo.converters.scenario import ensure_scenarios
     from hdsumo.dataset import DatasetConfig, build_dataset
 
     scenarios = ensure_scenarios(list(recording_ids), highd_dir, root)
     config = DatasetConfig(frames_per_action=frames_per_action, classes=tuple(classes))
-    return build_dataset(scenarios, config, root)
+    return build_dataset(scenarios, config, root, workers=workers, backend=backend, ray_address=ray_address)
 
 
 def split_by_vehicle(

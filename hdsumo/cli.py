@@ -360,12 +360,16 @@ def evaluate(
         raise _fail(str(e)) from None
     progress = Progress(
         TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
-        TextColumn("{task.fields[rate]} episodes/s"), TimeElapsedColumn(), TextColumn("ETA"),
-        TimeRemainingColumn(), console=err, transient=False,
+        TextColumn("{task.fields[rate]} episodes/s"), TextColumn("{task.fields[retried]} retried"),
+        TimeElapsedColumn(), TextColumn("ETA"), TimeRemainingColumn(), console=err, transient=False,
     )  # fmt: skip
     t0 = time.perf_counter()
     with progress:
-        task = progress.add_task("evaluate", total=None, rate="-")
+        task = progress.add_task("evaluate", total=None, rate="-", retried=0)
+
+        def on_retry(line: str) -> None:  # a Ray task lost with its worker or node, run again
+            progress.update(task, retried=progress.tasks[0].fields["retried"] + 1)
+            progress.console.print(f"retry: {line}", highlight=False, markup=False)
 
         def on_progress(n: int, total: int) -> None:
             progress.update(task, total=total, advance=n)
@@ -373,13 +377,14 @@ def evaluate(
             progress.update(task, rate=f"{done / max(time.perf_counter() - t0, 1e-9):.1f}")
 
         try:
-            result = run_evaluation(config, out_dir, on_progress, warn=_warn)
+            result = run_evaluation(config, out_dir, on_progress, warn=_warn, on_retry=on_retry)
         except (EvaluationError, ScenarioError, HighDFormatError, SumoError) as e:
             progress.stop()
             raise _fail(str(e)) from None
     out.print(
         f"{out_dir}: {result.ran} episodes run ({result.failed} failed), {result.skipped} already done; "
-        f"policies drove {result.km:.1f} km; {result.wall_s:.1f} s",
+        f"policies drove {result.km:.1f} km; {result.wall_s:.1f} s"
+        + (f"; {result.retried} Ray task(s) retried" if result.retried else ""),
         highlight=False,
     )
     if len(result.episodes):

@@ -13,6 +13,7 @@ import json
 from collections.abc import Iterable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -195,23 +196,85 @@ def scenario_pairs(
     return {n: np.concatenate(v) if v else np.zeros((0,)) for n, v in out.items()}
 
 
+def _recording_pairs(sc: Scenario, config: DatasetConfig) -> dict[str, np.ndarray]:
+    """One scenario's pairs as the dataset holds them: by vehicle and frame, with the recording id."""
+    pairs = scenario_pairs(sc, config)
+    order = np.lexsort((pairs["frame"], pairs["vehicle"]))
+    pairs = {n: v[order] for n, v in pairs.items()}
+    pairs["recording"] = np.full(len(order), int(sc.info["recording_id"]), dtype=np.int16)
+    return pairs
+
+
+@dataclass(frozen=True)
+class _PairsJob:
+    """One scenario's pairs, computed by a worker: from its folder, or (Ray) from its shipped files."""
+
+    index: int  # its place in the dataset
+    folder: str
+    config: DatasetConfig
+    shipped: Any = None  # hdsumo.evaluate._Files on Ray
+
+
+def _job_pairs(job: _PairsJob) -> tuple[int, dict[str, np.ndarray]]:
+    from hdsumo.evaluate import _materialise
+
+    folder = _materialise(job.shipped) if job.shipped is not None else Path(job.folder)
+    return job.index, _recording_pairs(load_scenario(folder), job.config)
+
+
+def _parallel_pairs(
+    scenarios: list[str | Path | Scenario],
+    config: DatasetConfig,
+    root: str | Path,
+    backend: str,
+    workers: int,
+    ray_address: str | None,
+) -> list[dict[str, np.ndarray]]:
+    """Each scenario's pairs computed by a worker of ``backend``, returned in the order given."""
+    from hdsumo.converters.scenario import resolve_scenario
+    from hdsumo.evaluate import _RayMapper, backend_mapper, scenario_files
+
+    parts: dict[int, dict[str, np.ndarray]] = {}
+    with backend_mapper(backend, workers, ray_address) as map_:
+        jobs = []
+        for i, item in enumerate(scenarios):
+            folder = item.folder if isinstance(item, Scenario) else resolve_scenario(item, root)
+            shipped = None
+            if isinstance(map_, _RayMapper):  # the scenario lives here only: its files travel with the job
+                sc = item if isinstance(item, Scenario) else load_scenario(folder)
+                shipped = map_.ship(sc.folder, scenario_files(sc))
+            jobs.append(_PairsJob(i, str(folder), config, shipped))
+        for result in map_(_job_pairs, jobs):
+            if isinstance(result, tuple):  # a local pool also yields progress ticks
+                parts[result[0]] = result[1]
+    return [parts[i] for i in range(len(scenarios))]
+
+
 def build_dataset(
     scenarios: Iterable[str | Path | Scenario],
     config: DatasetConfig | None = None,
     root: str | Path = "sumo_nets",
+    *,
+    workers: int = 1,
+    backend: str = "local",
+    ray_address: str | None = None,
 ) -> ExpertDataset:
-    """Expert pairs of every vehicle of the given scenarios, ordered by recording, vehicle and frame."""
+    """Expert pairs of every vehicle of the given scenarios, ordered by recording, vehicle and frame.
+
+    With ``workers`` > 1 or ``backend="ray"`` each scenario's pairs are computed by a worker (a local
+    process pool, or Ray at ``ray_address``, to which each scenario's files are shipped) and joined in the
+    order given: the same dataset as a serial build.
+    """
     config = config or DatasetConfig()
-    parts = []
-    for item in scenarios:
-        sc = item if isinstance(item, Scenario) else load_scenario(item, root)
-        pairs = scenario_pairs(sc, config)
-        order = np.lexsort((pairs["frame"], pairs["vehicle"]))
-        pairs = {n: v[order] for n, v in pairs.items()}
-        pairs["recording"] = np.full(len(order), int(sc.info["recording_id"]), dtype=np.int16)
-        parts.append(pairs)
-    if not parts:
+    items = list(scenarios)
+    if not items:
         raise ValueError("build_dataset needs at least one scenario")
+    if workers > 1 or backend != "local":
+        parts = _parallel_pairs(items, config, root, backend, workers, ray_address)
+    else:
+        parts = [
+            _recording_pairs(i if isinstance(i, Scenario) else load_scenario(i, root), config) for i in items
+        ]
     cat = {n: np.concatenate([p[n] for p in parts]) for n in parts[0]}
     obs = cat["obs"].astype(np.float32)
     return ExpertDataset(

@@ -3,7 +3,10 @@ the replayed traffic, plus the recorded (human) drivers of the same egos.
 
 Work runs on a local process pool (one libsumo per worker process, started with ``forkserver``) or on a Ray
 cluster; each task is one recording and a few egos of one group of policies that share an environment
-configuration, so that a worker rarely restarts SUMO. Each finished episode is appended at once to its
+configuration, so that a worker rarely restarts SUMO. On Ray nothing but this process needs the data: the
+policy and scenario files go to the cluster once, through Ray's object store (:class:`_Files`), each node
+writes them into its own cache, tasks return their episode rows and this process writes them; a task lost
+with its worker or node is run again (:data:`RAY_RETRIES`). Each finished episode is appended at once to its
 task's journal (one JSON line, flushed), and a finished task turns its journal into one Parquet part file
 (atomically: a temporary file renamed into place), so a crashed worker loses only the episode it was
 driving and a rerun of the same command skips every finished (policy, recording, ego, rollout) key.
@@ -36,6 +39,7 @@ import ipaddress
 import json
 import os
 import queue
+import shutil
 import socket
 import sys
 import time
@@ -147,6 +151,7 @@ class EvalResult:
     wall_s: float
     km: float  # simulated by the policies now
     failures: tuple[dict[str, Any], ...] = ()  # the failed episodes: policy, recording, ego_id, error
+    retried: int = 0  # Ray tasks run again after their worker or node was lost
 
 
 # ------------------------------------------------------------------------------------------ the plan
@@ -246,6 +251,64 @@ def _changed(old: dict[str, str], new: dict[str, str]) -> str:
     return ", ".join(sorted(n for n in set(old) | set(new) if old.get(n) != new.get(n)))
 
 
+# ------------------------------------------------------------------------------------------ inputs on Ray
+
+INPUTS_CACHE = "ray-inputs"
+"""Folder of the node-local cache (under :func:`hdsumo.builtin.cache_root`) of files shipped through Ray."""
+
+
+@dataclass(frozen=True)
+class _Files:
+    """A folder's files in Ray's object store, for workers that cannot see the driver's disk: one object
+    (name -> bytes) per content, written by each node once into its cache (:func:`_materialise`)."""
+
+    key: str  # sha256 of the folder's name and its files' sha256: the cache folder's name
+    name: str  # the folder's name (a recording, a policy label)
+    files: dict[str, str] = field(hash=False, compare=False)  # file name -> sha256 (see fingerprint)
+    ref: Any = field(hash=False, compare=False, repr=False)  # ray.ObjectRef of {file name: bytes}
+
+
+def _files_key(name: str, files: dict[str, str]) -> str:
+    return hashlib.sha256(json.dumps([name, sorted(files.items())]).encode()).hexdigest()
+
+
+def _ship(ray: Any, folder: Path, files: dict[str, str]) -> _Files:
+    """Put a folder's fingerprinted files into the object store (read once, here, where they are)."""
+    blobs = {}
+    for name, digest in files.items():
+        blobs[name] = (folder / name).read_bytes()
+        if hashlib.sha256(blobs[name]).hexdigest() != digest:
+            raise EvaluationError(f"{folder / name} changed while the evaluation started; run it again")
+    return _Files(_files_key(folder.name, files), folder.name, dict(files), ray.put(blobs))
+
+
+def _materialise(shipped: _Files) -> Path:
+    """The shipped folder in this node's cache: written on first use (into a temporary folder renamed into
+    place, so that a folder there is complete), found there by later tasks of any worker of the node."""
+    from hdsumo.builtin import cache_root
+    from hdsumo.paths import file_inside
+
+    base = cache_root() / INPUTS_CACHE / shipped.key
+    if not base.is_dir():
+        import ray
+
+        blobs: dict[str, bytes] = ray.get(shipped.ref)
+        tmp = base.with_name(f".{shipped.key}.{os.getpid()}.tmp")
+        shutil.rmtree(tmp, ignore_errors=True)
+        (tmp / shipped.name).mkdir(parents=True)
+        for name, blob in blobs.items():
+            if hashlib.sha256(blob).hexdigest() != shipped.files.get(name):  # the key promises these bytes
+                raise EvaluationError(f"{shipped.name}/{name}: the shipped bytes differ from their sha256")
+            path = file_inside(tmp / shipped.name, name, shipped.name, EvaluationError)
+            path.parent.mkdir(parents=True, exist_ok=True)
+            path.write_bytes(blob)
+        try:
+            tmp.rename(base)
+        except OSError:  # another worker of this node was first; its copy holds the same bytes
+            shutil.rmtree(tmp, ignore_errors=True)
+    return base / shipped.name
+
+
 # ------------------------------------------------------------------------------------------ tasks
 
 
@@ -261,9 +324,11 @@ class _Task:
     egos_at_once: int
     seed: int
     human_frames_per_action: int  # the recorded drivers decide at the policies' interval
-    out_dir: str
+    out_dir: str  # where its journal and part go; "" (Ray): its rows go back with its result
     modules: tuple[str, ...]
     sys_path: tuple[str, ...]
+    scenario: _Files | None = None  # Ray: the recording's scenario folder, shipped (scenario_root unused)
+    policy_files: tuple[_Files, ...] = ()  # Ray: the folders of `policies`, shipped, in the same order
 
 
 @dataclass(frozen=True)
@@ -274,6 +339,8 @@ class _TaskResult:
     failures: tuple[dict[str, Any], ...] = ()  # policy, recording, ego_id, error of each failed episode
     reported: bool = False  # its episodes were already counted one by one (see _WorkerState.tick)
     worker: int = field(default_factory=os.getpid)  # the process that ran it
+    rows: tuple[dict[str, Any], ...] = ()  # Ray: its episode rows, for the driver to write
+    part: str = ""  # Ray: the file name of its part
 
 
 @dataclass(frozen=True)
@@ -351,15 +418,27 @@ class _Prepared:
     worker: int = field(default_factory=os.getpid)  # the process that loaded it
 
 
-def _prepare_recording(args: tuple[int, str, str | None, str]) -> _Prepared:
-    """Convert a recording if needed and list its eligible egos (no SUMO started), with the environment
-    of the first policy group, which then keeps the scenario loaded for its episodes."""
-    from hdsumo.converters.scenario import SCENARIO_FILE, ensure_scenarios
+def scenario_files(scenario: Any) -> dict[str, str]:
+    """sha256 of a loaded scenario's files that the environment reads: scenario.json and those it names."""
+    from hdsumo.converters.scenario import SCENARIO_FILE
 
-    rid, root, highd_dir, env_kwargs = args
+    return fingerprint(scenario.folder, [SCENARIO_FILE, *scenario.info["files"].values()])
+
+
+def _prepare_recording(
+    args: tuple[int, str, str | None, str] | tuple[int, str, str | None, str, _Files],
+) -> _Prepared:
+    """Convert a recording if needed and list its eligible egos (no SUMO started), with the environment
+    of the first policy group, which then keeps the scenario loaded for its episodes. With a fifth item,
+    the scenario shipped through Ray, converted by the driver already: it is read from this node's cache."""
+    from hdsumo.converters.scenario import ensure_scenarios
+
+    rid, root, highd_dir, env_kwargs = args[:4]
+    if len(args) == 5:
+        root = str(_materialise(args[4]).parent)
     (scenario,) = ensure_scenarios([rid], highd_dir, root)
     name = recording_name(rid)
-    files = fingerprint(scenario.folder, [SCENARIO_FILE, *scenario.info["files"].values()])
+    files = scenario_files(scenario)
     return _Prepared(name, [int(e) for e in _env(root, env_kwargs).eligible_egos(name)], files)
 
 
@@ -452,15 +531,16 @@ def _human_data(recording: str, scenario_root: str, egos: Iterable[int], k: int)
     from hdsumo.converters.scenario import load_scenario
     from hdsumo.geometry import road_of
 
-    if recording not in _STATE.human:
+    key = f"{scenario_root}|{recording}"  # a Ray worker outlives an evaluation: the same name, other files
+    if key not in _STATE.human:
         sc = load_scenario(recording, scenario_root)
-        _STATE.human[recording] = {
+        _STATE.human[key] = {
             "scenario": sc,
             "pairs": {},
             "frames": sc.trajectories.groupby("id", sort=False).indices,
             "roads": {d: road_of(sc, d) for d in (1, 2)},
         }
-    h = _STATE.human[recording]
+    h = _STATE.human[key]
     pairs = h["pairs"].setdefault(k, {})
     missing = [int(e) for e in egos if int(e) not in pairs]
     if missing:
@@ -516,11 +596,25 @@ def _record(
     return row
 
 
+def _localised(task: _Task) -> _Task:
+    """A task whose inputs were shipped (Ray), reading them from this node's cache instead."""
+    from dataclasses import replace
+
+    if task.scenario is None:
+        return task
+    policies = tuple(
+        replace(spec, folder=str(_materialise(files)))
+        for spec, files in zip(task.policies, task.policy_files, strict=True)
+    )
+    return replace(task, scenario_root=str(_materialise(task.scenario).parent), policies=policies)
+
+
 def _run_task(task: _Task) -> _TaskResult:
-    """Run one task's episodes and write them as one part file."""
+    """Run one task's episodes and write them as one part file (Ray: return them)."""
     from hdsumo.agents.common import load_policy
 
     _prepare_worker(task.modules, task.sys_path)
+    task = _localised(task)
     specs = {s.label: s for s in task.policies}
     env = _env(task.scenario_root, task.env_kwargs, task.egos_at_once) if specs else None
     humans = [ego for label, ego, _ in task.episodes if label == HUMAN]
@@ -529,9 +623,11 @@ def _run_task(task: _Task) -> _TaskResult:
         _human_data(task.recording, task.scenario_root, humans, k_human)
     rows, failed, km, failures, reported = [], 0, 0.0, [], True
     journal = _part_path(Path(task.out_dir), task, "journal-", ".jsonl")
-    journal.parent.mkdir(parents=True, exist_ok=True)
-    _drop_cut_line(journal)
-    log = journal.open("a")
+    log = None
+    if task.out_dir:  # Ray tasks keep their rows: the driver writes them (and retries a lost task)
+        journal.parent.mkdir(parents=True, exist_ok=True)
+        _drop_cut_line(journal)
+        log = journal.open("a")
     for label, ego, rollout in task.episodes:
         seed = episode_seed(task.seed, label, task.recording, ego, rollout)
         t0 = time.perf_counter()
@@ -541,9 +637,9 @@ def _run_task(task: _Task) -> _TaskResult:
                 algo = "human"
             else:
                 spec = specs[label]
-                if label not in _STATE.policies:
-                    _STATE.policies[label] = load_policy(spec.folder)
-                policy = _STATE.policies[label]
+                if spec.folder not in _STATE.policies:  # by folder: Ray's are named by their content
+                    _STATE.policies[spec.folder] = load_policy(spec.folder)
+                policy = _STATE.policies[spec.folder]
                 if callable(getattr(policy, "seed", None)):  # stochastic acting, repeatable per episode
                     policy.seed(seed)
                 trace, events = _drive(env, policy, task.recording, ego, seed, spec.deterministic)
@@ -556,11 +652,16 @@ def _run_task(task: _Task) -> _TaskResult:
             failure = {"policy": label, "recording": task.recording, "ego_id": int(ego), "rollout": rollout}
             failures.append(failure | {"error": f"{type(e).__name__}: {e}"})
             rows.append(failure | {"seed": seed, "status": "error", "error": failures[-1]["error"]})
+        if log is None:
+            continue
         log.write(json.dumps(rows[-1], default=_json_value) + "\n")
         log.flush()  # on disk before it is counted: a crash from here on loses only later episodes
         reported = _STATE.tick() and reported
+    part = _part_path(Path(task.out_dir), task, "part-", ".parquet")
+    if log is None:
+        return _TaskResult(len(rows), failed, km, tuple(failures), False, rows=tuple(rows), part=part.name)
     log.close()
-    _write_part(_part_path(Path(task.out_dir), task, "part-", ".parquet"), rows)
+    _write_part(part, rows)
     journal.unlink()
     return _TaskResult(len(rows), failed, km, tuple(failures), reported)
 
@@ -778,8 +879,87 @@ def _check_reachable(address: str) -> None:
         raise EvaluationError(f"--ray-address {address}: no Ray cluster answers there ({err})") from None
 
 
+RAY_RETRIES = 3
+"""How often a Ray task lost with its worker process or node is run again before the evaluation fails."""
+
+
+def _work_keys(item: Any) -> str:
+    """The episode keys (or the recording) a work item stands for, for an error message."""
+    if isinstance(item, _Task):
+        eps = ", ".join(
+            f"{label} ego {ego}" + (f" rollout {k}" if k else "") for label, ego, k in item.episodes
+        )
+        return f"{item.recording}: {eps}"
+    if isinstance(item, tuple) and item and isinstance(item[0], int):
+        return f"the preparation of {recording_name(item[0])}"
+    return repr(item)
+
+
+class _RayMapper:
+    """Runs work items as Ray tasks of one CPU and yields their results as they finish.
+
+    A task whose worker process or node was lost (a system failure, not an exception of its own) is
+    submitted again, up to :data:`RAY_RETRIES` times, here rather than by Ray's ``max_retries``, so that
+    retries are counted (``on_retry``) and a task that failed every time is named by its episodes. A
+    retried task cannot duplicate episodes: its rows come back once, with the one result that is read.
+    """
+
+    def __init__(self, ray: Any) -> None:
+        self.ray = ray
+        self.shipped: dict[str, _Files] = {}  # by key: each content goes to the object store once
+        self.retried = 0
+        self.on_retry: Callable[[str], None] | None = None
+        ex = ray.exceptions
+        self.system_failures = (ex.WorkerCrashedError, ex.NodeDiedError, ex.LocalRayletDiedError,
+                                ex.ObjectLostError, ex.OutOfMemoryError)  # fmt: skip
+
+    def ship(self, folder: Path, files: dict[str, str]) -> _Files:
+        key = _files_key(folder.name, files)
+        if key not in self.shipped:
+            self.shipped[key] = _ship(self.ray, folder, files)
+        return self.shipped[key]
+
+    def __call__(self, fn: Callable, items: list) -> Iterator:
+        ray = self.ray
+        remote = ray.remote(num_cpus=1, max_retries=0)(fn)
+        pending = {remote.remote(item): (item, 0) for item in items}
+        lost: list[str] = []
+        try:
+            while pending:
+                done, _ = ray.wait(list(pending), num_returns=1)
+                for ref in done:
+                    item, tries = pending.pop(ref)
+                    try:
+                        result = ray.get(ref)
+                    except self.system_failures as e:
+                        why = type(e).__name__
+                        if tries < RAY_RETRIES:
+                            self.retried += 1
+                            if self.on_retry is not None:
+                                self.on_retry(
+                                    f"{_work_keys(item)} lost ({why}): retry {tries + 1}/{RAY_RETRIES}"
+                                )
+                            pending[remote.remote(item)] = (item, tries + 1)
+                        else:
+                            lost.append(f"{_work_keys(item)} (lost {tries + 1} times, last: {why})")
+                        continue
+                    except ray.exceptions.RayError as e:  # the task's own error: running it again repeats it
+                        cause = getattr(e, "cause", None) or e
+                        lost.append(f"{_work_keys(item)} ({type(cause).__name__}: {cause})")
+                        continue
+                    yield result
+        finally:
+            for ref in pending:  # interrupted: leave no work running on the cluster
+                ray.cancel(ref)
+        if lost:
+            raise EvaluationError(
+                "Ray tasks failed (the others' episodes are saved: rerun the same command to resume): "
+                + "; ".join(lost)
+            )
+
+
 @contextmanager
-def _ray_cluster(workers: int, address: str | None) -> Iterator[Mapper]:
+def _ray_cluster(workers: int, address: str | None) -> Iterator[_RayMapper]:
     try:
         import ray
     except ImportError:
@@ -790,22 +970,8 @@ def _ray_cluster(workers: int, address: str | None) -> Iterator[Mapper]:
     elif started:
         _check_reachable(address)
         ray.init(address=address, include_dashboard=False, log_to_driver=False)
-
-    def map_(fn: Callable, items: list) -> Iterator:
-        remote = ray.remote(num_cpus=1, max_retries=0)(fn)
-        pending = [remote.remote(item) for item in items]
-        while pending:
-            done, pending = ray.wait(pending, num_returns=1)
-            for ref in done:
-                try:
-                    yield ray.get(ref)
-                except ray.exceptions.RayError as e:
-                    raise EvaluationError(
-                        f"a Ray task failed ({e}); rerun the same command to resume"
-                    ) from None
-
     try:
-        yield map_
+        yield _RayMapper(ray)
     finally:
         if started:
             ray.shutdown()
@@ -814,11 +980,21 @@ def _ray_cluster(workers: int, address: str | None) -> Iterator[Mapper]:
 @contextmanager
 def _backend(config: EvalConfig) -> Iterator[Mapper]:
     """The mapper of the configured backend; one worker on the local backend runs in this process."""
-    if config.backend == "ray":
-        with _ray_cluster(config.workers, config.ray_address) as map_:
+    with backend_mapper(config.backend, config.workers, config.ray_address) as map_:
+        yield map_
+
+
+@contextmanager
+def backend_mapper(backend: str, workers: int, ray_address: str | None = None) -> Iterator[Mapper]:
+    """A :data:`Mapper` on ``backend`` ("local": a pool of ``workers`` processes, or this process for one;
+    "ray": the cluster at ``ray_address``, or a local Ray of ``workers`` CPUs)."""
+    if backend not in BACKENDS:
+        raise ValueError(f"backend must be one of {', '.join(BACKENDS)}, got {backend!r}")
+    if backend == "ray":
+        with _ray_cluster(workers, ray_address) as map_:
             yield map_
-    elif config.workers > 1:
-        with _local_pool(config.workers) as map_:
+    elif workers > 1:
+        with _local_pool(workers) as map_:
             yield map_
     else:
         try:
@@ -992,6 +1168,8 @@ def evaluate(
     out_dir: Path | str,
     on_progress: Callable[[int, int], None] | None = None,
     warn: Callable[[str], None] | None = None,
+    on_retry: Callable[[str], None] | None = None,
+    on_inputs_shipped: Callable[[], None] | None = None,
 ) -> EvalResult:
     """Run (or resume) an evaluation into ``out_dir``. See the module docstring.
 
@@ -1001,6 +1179,9 @@ def evaluate(
         on_progress: called as ``on_progress(episodes_done_now, episodes_to_run)`` after each task.
         warn: receives warnings (a policy evaluated on recordings it was trained or validated on); default
             :func:`warnings.warn`.
+        on_retry: Ray: receives one line per task run again after its worker or node was lost.
+        on_inputs_shipped: Ray: called once every policy and scenario file is in the object store, after
+            which this process reads neither folder again (they may be moved, or unmounted).
 
     Raises:
         EvaluationError: a policy does not load, the folder holds other settings, a worker died.
@@ -1013,7 +1194,9 @@ def evaluate(
         for line in overlap_warnings(specs, config.recordings):
             (warn or warnings.warn)(line)
         with _backend(config) as map_:
-            return _evaluate(config, out_dir, specs, manifest, map_, on_progress, t_start)
+            if isinstance(map_, _RayMapper):
+                map_.on_retry = on_retry
+            return _evaluate(config, out_dir, specs, manifest, map_, on_progress, t_start, on_inputs_shipped)
 
 
 def _env_key(spec: PolicySpec, config: EvalConfig) -> str:
@@ -1021,10 +1204,25 @@ def _env_key(spec: PolicySpec, config: EvalConfig) -> str:
     return json.dumps({**spec.env_kwargs, "traffic": config.traffic}, sort_keys=True)
 
 
-def _evaluate(config, out_dir, specs, manifest, map_: Mapper, on_progress, t_start: float) -> EvalResult:
+def _evaluate(
+    config, out_dir, specs, manifest, map_: Mapper, on_progress, t_start: float, on_inputs_shipped=None
+) -> EvalResult:
     # Phase 1: scenarios converted and eligible egos listed, in the workers (conversion is slow).
     first_group = _env_key(specs[0], config) if specs else "{}"
-    prep = [(r, config.scenario_root, config.highd_dir, first_group) for r in config.recordings]
+    prep: list[tuple] = [(r, config.scenario_root, config.highd_dir, first_group) for r in config.recordings]
+    shipped: dict[str, _Files] = {}  # Ray: recording name or policy label -> its shipped folder
+    if isinstance(map_, _RayMapper):
+        # The data lives here: convert here, then ship every scenario and policy folder once.
+        from hdsumo.converters.scenario import ensure_scenarios
+
+        scenarios = ensure_scenarios(list(config.recordings), config.highd_dir, config.scenario_root)
+        for rid, sc in zip(config.recordings, scenarios, strict=True):
+            shipped[recording_name(rid)] = map_.ship(sc.folder, scenario_files(sc))
+        for s in specs:
+            shipped[s.label] = map_.ship(Path(s.folder), s.files)
+        prep = [(*p, shipped[recording_name(p[0])]) for p in prep]
+        if on_inputs_shipped is not None:
+            on_inputs_shipped()
     egos: dict[str, list[int]] = {}
     for prepared in map_(_prepare_recording, prep):
         name = prepared.recording
@@ -1055,13 +1253,21 @@ def _evaluate(config, out_dir, specs, manifest, map_: Mapper, on_progress, t_sta
         modules=modules,
         sys_path=tuple(sys.path),
     )
+    if shipped:  # Ray: inputs travel with the tasks, rows come back with their results
+        common["out_dir"] = ""
+
+    def inputs(name: str, group: Iterable[PolicySpec]) -> dict[str, Any]:
+        if not shipped:
+            return {}
+        return {"scenario": shipped[name], "policy_files": tuple(shipped[s.label] for s in group)}
+
     tasks: list[_Task] = []
     skipped = 0
     for name in sorted(egos):
         todo = [(HUMAN, e, 0) for e in egos[name] if (HUMAN, name, e, 0) not in done]
         skipped += len(egos[name]) - len(todo)
         if todo:  # the recorded drivers of a recording are cheap: one task, one pass over its log
-            tasks.append(_Task(name, tuple(todo), (), "{}", **common))
+            tasks.append(_Task(name, tuple(todo), (), "{}", **common, **inputs(name, ())))
     for env_kwargs, group in groups.items():
         for name in sorted(egos):
             for i in range(0, len(egos[name]), config.batch_size):
@@ -1072,7 +1278,9 @@ def _evaluate(config, out_dir, specs, manifest, map_: Mapper, on_progress, t_sta
                 todo = [ep for ep in every if (ep[0], name, *ep[1:]) not in done]
                 skipped += len(every) - len(todo)
                 if todo:
-                    tasks.append(_Task(name, tuple(todo), tuple(group), env_kwargs, **common))
+                    tasks.append(
+                        _Task(name, tuple(todo), tuple(group), env_kwargs, **common, **inputs(name, group))
+                    )
     total = sum(len(t.episodes) for t in tasks)
     ran = failed = 0
     km = 0.0
@@ -1091,6 +1299,9 @@ def _evaluate(config, out_dir, specs, manifest, map_: Mapper, on_progress, t_sta
         if isinstance(result, _Tick):  # episodes a pool worker has finished
             show(result.episodes)
             continue
+        if result.part:  # a Ray task's rows, written here as a local worker writes its own
+            (out_dir / PARTS_DIR).mkdir(parents=True, exist_ok=True)
+            _write_part(out_dir / PARTS_DIR / result.part, list(result.rows))
         ran += result.episodes
         failed += result.failed
         km += result.km
@@ -1110,7 +1321,8 @@ def _evaluate(config, out_dir, specs, manifest, map_: Mapper, on_progress, t_sta
     else:
         errors.unlink(missing_ok=True)  # an earlier run's, whose failed episodes have now run
     wall = time.perf_counter() - t_start
-    return EvalResult(out_dir, episodes, ran, skipped, failed, wall, km, tuple(failures))
+    retried = map_.retried if isinstance(map_, _RayMapper) else 0
+    return EvalResult(out_dir, episodes, ran, skipped, failed, wall, km, tuple(failures), retried)
 
 
 def failure_summary(failures: Iterable[dict[str, Any]]) -> list[str]:

@@ -1,0 +1,176 @@
+"""Beyond one machine: a real two-node Ray cluster on this machine (every server on 127.0.0.1), whose
+workers get the policies and scenarios through Ray's object store and send their episodes back, survive a
+worker that dies, and build expert data; the local pool builds the same expert data.
+
+The folders an evaluation reads are moved away on the driver's side once they are shipped, so a task that
+opened a driver path would fail.
+"""
+
+from __future__ import annotations
+
+import importlib
+import os
+import shutil
+from collections.abc import Iterator
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pyarrow as pa
+import pyarrow.parquet as pq
+import pytest
+from test_evaluate import EGOS, HardBrake, _config, _identity, _stable, policies, reference  # noqa: F401
+from test_untrusted import _descendants, _listening
+
+from hdsumo.agents.common import ActionSpec, register_policy
+from hdsumo.converters.highd import load_recording
+from hdsumo.converters.scenario import convert_recording
+from hdsumo.dataset import build_dataset
+from hdsumo.evaluate import KEY, EvaluationError, evaluate, recording_name
+from hdsumo.metrics import HUMAN
+
+
+@register_policy
+class DiesOnce(HardBrake):
+    """:class:`HardBrake` whose worker process dies at its first step while the file ``config["marker"]``
+    exists: the process that manages to remove it dies, so exactly one does. With ``config["always"]``
+    every process that drives it dies."""
+
+    algo = "test-dies-once"
+
+    def _act(self, obs: np.ndarray, deterministic: bool) -> np.ndarray:
+        if self.config.get("always"):
+            os._exit(3)
+        try:
+            Path(self.config["marker"]).unlink()
+        except FileNotFoundError:
+            return super()._act(obs, deterministic)
+        os._exit(3)
+
+
+@pytest.fixture(scope="module")
+def cluster() -> Iterator[str]:
+    """A Ray cluster of a head and one more node, one CPU each, on loopback; yields its address."""
+    pytest.importorskip("ray")
+    from ray.cluster_utils import Cluster
+
+    mp = pytest.MonkeyPatch()
+    # Ray looks its node IP up on the network unless clusters are "off": then it is 127.0.0.1, for this
+    # process (read at call time) and for the processes it starts (read at their import)
+    mp.setattr(importlib.import_module("ray._private.ray_constants"), "ENABLE_RAY_CLUSTER", False)
+    mp.setenv("RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER", "0")
+    node = {"num_cpus": 1, "node_ip_address": "127.0.0.1", "include_dashboard": False}
+    ray_cluster = Cluster(initialize_head=True, head_node_args=node, enable_token_auth=False)
+    try:
+        ray_cluster.add_node(**node)
+        ray_cluster.wait_for_nodes()
+        addresses = _listening(_descendants(os.getpid()))
+        mapped = [getattr(a, "ipv4_mapped", None) or a for a in addresses]
+        assert addresses and all(a.is_loopback for a in mapped), addresses
+        assert ray_cluster.address.startswith("127.0.0.1:")
+        yield ray_cluster.address
+    finally:
+        ray_cluster.shutdown()
+        mp.undo()
+
+
+def _parts(out: Path) -> pd.DataFrame:
+    """Every row of every part file, duplicates included."""
+    tables = [pq.read_table(p) for p in sorted((out / "episodes").glob("part-*.parquet"))]
+    return pa.concat_tables(tables, promote_options="permissive").to_pandas()
+
+
+@pytest.mark.slow
+def test_inputs_travel_and_episodes_come_back(
+    cluster: str,
+    nets: Path,
+    policies: dict[str, Path],  # noqa: F811 - the fixture imported above
+    reference: pd.DataFrame,  # noqa: F811
+    tmp_path: Path,
+) -> None:
+    mine = tmp_path / "mine"  # private copies: the session's folders are not to be moved
+    shutil.copytree(nets / "track_07", mine / "nets" / "track_07")
+    for name in ("replay", "brake"):
+        shutil.copytree(policies[name], mine / "policies" / name)
+    away = tmp_path / "away"
+
+    def move_away() -> None:
+        mine.rename(away)
+
+    config = _config(mine / "nets", [mine / "policies" / "replay", mine / "policies" / "brake"],
+                     workers=2, batch_size=1, backend="ray", ray_address=cluster)  # fmt: skip
+    out = tmp_path / "ray"
+    result = evaluate(config, out, on_inputs_shipped=move_away)
+    assert not mine.exists() and (away / "nets" / "track_07").is_dir()  # gone for the whole run
+    assert result.failed == 0 and result.ran == 3 * EGOS and result.retried == 0
+    pd.testing.assert_frame_equal(_stable(result.episodes), _stable(reference))
+    assert not list((out / "episodes").glob("journal-*"))  # the driver wrote finished parts only
+    assert len(_parts(out)) == 3 * EGOS
+
+
+@pytest.mark.slow
+def test_a_lost_worker_is_retried(cluster: str, nets: Path, tmp_path: Path) -> None:
+    marker = tmp_path / "die-armed"
+    marker.touch()
+    dies = DiesOnce({"marker": str(marker)}, _identity(), ActionSpec()).save(tmp_path / "dies")
+    config = _config(nets, [dies], workers=2, batch_size=2, backend="ray", ray_address=cluster)
+    retries: list[str] = []
+    out = tmp_path / "ray"
+    result = evaluate(config, out, on_retry=retries.append)
+    assert not marker.exists(), "no worker died"
+    assert result.retried == 1 and len(retries) == 1, retries
+    assert "WorkerCrashedError" in retries[0] and "track_07: dies ego" in retries[0]
+    assert result.failed == 0 and result.ran == 2 * EGOS
+    rows = _parts(out)  # every episode exactly once
+    assert len(rows) == 2 * EGOS and not rows.duplicated(list(KEY[:3])).any()
+    clean = evaluate(_config(nets, [dies]), tmp_path / "clean")  # marker gone: an uninterrupted local run
+    pd.testing.assert_frame_equal(_stable(result.episodes), _stable(clean.episodes))
+
+
+@pytest.mark.slow
+def test_a_task_lost_on_every_try_is_named(cluster: str, nets: Path, tmp_path: Path) -> None:
+    dies = DiesOnce({"always": True}, _identity(), ActionSpec()).save(tmp_path / "dies")
+    config = _config(nets, [dies], egos_per_recording=1, backend="ray", ray_address=cluster)
+    out = tmp_path / "ray"
+    retries: list[str] = []
+    with pytest.raises(EvaluationError, match=r"track_07: dies ego \d+ \(lost 4 times, last: WorkerCrashed"):
+        evaluate(config, out, on_retry=retries.append)
+    assert len(retries) == 3
+    saved = pd.concat([pq.read_table(p).to_pandas() for p in (out / "episodes").glob("part-*.parquet")])
+    assert list(saved["policy"]) == [HUMAN]  # the task that ran is saved: a rerun resumes from it
+
+
+@pytest.fixture(scope="module")
+def two_recordings(
+    highd_dir: Path, nets: Path, tmp_path_factory: pytest.TempPathFactory
+) -> tuple[Path, list]:
+    """A scenario root with track_07 and the 2+2-lane recording, and both names, the 2+2 one first."""
+    root = tmp_path_factory.mktemp("two_nets")
+    shutil.copytree(nets / "track_07", root / "track_07")
+    other = next(
+        int(p.name[:2]) for p in sorted((highd_dir / "data").glob("*_tracks.csv")) if p.name[:2] != "07"
+    )
+    convert_recording(load_recording(highd_dir, other), root)
+    return root, [recording_name(other), "track_07"]
+
+
+def _same_dataset(a, b) -> None:
+    for name in ("obs", "actions", "episode_starts", "recording", "vehicle", "frame", "obs_mean", "obs_std"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
+
+
+def test_expert_data_on_a_local_pool_is_the_serial_data(two_recordings: tuple[Path, list]) -> None:
+    root, names = two_recordings
+    serial = build_dataset(names, root=root)
+    assert list(np.unique(serial.recording, return_index=True)[1]) != [0]  # two recordings
+    assert serial.recording[0] != 7  # in the order given, not sorted
+    _same_dataset(build_dataset(names, root=root, workers=2), serial)
+
+
+@pytest.mark.slow
+def test_expert_data_on_ray_is_the_serial_data(
+    cluster: str, two_recordings: tuple[Path, list], tmp_path: Path
+) -> None:
+    root, names = two_recordings
+    serial = build_dataset(names, root=root)
+    _same_dataset(build_dataset(names, root=root, backend="ray", ray_address=cluster), serial)
