@@ -401,12 +401,17 @@ def env_config_for(
     )
 
 
-def expert_data(cfg: TrainConfig) -> tuple[ExpertDataset, ExpertDataset | None]:
-    """The run's (training, held-out) expert pairs, converting missing scenarios."""
+def expert_data(
+    cfg: TrainConfig, workers: int = 1, backend: str = "local", ray_address: str | None = None
+) -> tuple[ExpertDataset, ExpertDataset | None]:
+    """The run's (training, held-out) expert pairs, converting missing scenarios; each recording's pairs
+    computed by a worker of ``backend`` when ``workers`` > 1 or on Ray (the same arrays)."""
 
     def build(ids: Sequence[int]) -> ExpertDataset:
         args = (ids, cfg.highd_dir, cfg.scenario_root, cfg.frames_per_action, cfg.expert_classes)
-        return load_expert_data(*args)
+        return load_expert_data(
+            *args, workers=min(workers, len(ids)), backend=backend, ray_address=ray_address
+        )
 
     return build(cfg.train_recordings), build(cfg.val_recordings) if cfg.val_recordings else None
 

@@ -440,6 +440,15 @@ def experiment(
         "sumo_nets"
     ),
     highd_dir: HighdDir = None,
+    backend: Annotated[
+        str,
+        typer.Option(
+            help="Expert data and evaluations on: local (process pool) or ray; training stays local."
+        ),
+    ] = "local",
+    ray_address: Annotated[
+        str | None, typer.Option(help="Ray cluster address (ray.init). Default: start a local Ray.")
+    ] = None,
 ) -> None:
     """Run a whole study from a protocol file: convert, expert data, train every driver for every seed,
     evaluate them and the Human baseline on the test recordings, and write the report (with the seed
@@ -475,6 +484,7 @@ def experiment(
             protocol, out_dir, quick=quick, workers=workers, scenario_root=str(root),
             highd_dir=str(highd_dir) if highd_dir else None,
             status=lambda m: err.print(m, highlight=False), on_progress=on_progress,
+            backend=backend, ray_address=ray_address,
         )  # fmt: skip
     except KeyboardInterrupt:
         progress.stop()

@@ -892,6 +892,8 @@ def _work_keys(item: Any) -> str:
         return f"{item.recording}: {eps}"
     if isinstance(item, tuple) and item and isinstance(item[0], int):
         return f"the preparation of {recording_name(item[0])}"
+    if isinstance(getattr(item, "folder", None), str):  # hdsumo.dataset's jobs
+        return f"the expert pairs of {Path(item.folder).name}"
     return repr(item)
 
 
@@ -1215,8 +1217,8 @@ def _evaluate(
         # The data lives here: convert here, then ship every scenario and policy folder once.
         from hdsumo.converters.scenario import ensure_scenarios
 
-        scenarios = ensure_scenarios(list(config.recordings), config.highd_dir, config.scenario_root)
-        for rid, sc in zip(config.recordings, scenarios, strict=True):
+        for rid in config.recordings:  # one at a time: a loaded scenario is tens of MB
+            (sc,) = ensure_scenarios([rid], config.highd_dir, config.scenario_root)
             shipped[recording_name(rid)] = map_.ship(sc.folder, scenario_files(sc))
         for s in specs:
             shipped[s.label] = map_.ship(Path(s.folder), s.files)

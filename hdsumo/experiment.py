@@ -327,6 +327,8 @@ def run_experiment(
     highd_dir: str | None = None,
     status: Callable[[str], None] = print,
     on_progress: Callable[[int, int], None] | None = None,
+    backend: str = "local",
+    ray_address: str | None = None,
 ) -> list[Path]:
     """Run (or resume) a study into ``out``; returns the report's files. See the module docstring.
 
@@ -339,6 +341,9 @@ def run_experiment(
         highd_dir: highD data (None: ``$HDSUMO_HIGHD_DIR``, else the built-in recordings).
         status: receives one line per stage and per finished step.
         on_progress: the evaluations' ``on_progress(episodes_done_now, episodes_to_run)``.
+        backend, ray_address: where the expert pairs and the evaluations are computed ("local": a pool of
+            ``workers``; "ray": the cluster at ``ray_address``, or a local Ray); training runs here. Not
+            part of what is compared on resume.
     """
     from hdsumo.agents.train import expert_data, run_training
     from hdsumo.converters.scenario import ensure_scenarios
@@ -365,7 +370,7 @@ def run_experiment(
         status(f"[2/{stages}] expert data: {len(train)} training pairs (built before)")
     else:
         status(f"[2/{stages}] expert data: building ...")
-        train, val = expert_data(first)
+        train, val = expert_data(first, workers or protocol.workers, backend, ray_address)
         if val is not None:
             val.save(files["val"])
         train.save(files["train"])  # last: its presence says the stage is done
@@ -417,6 +422,8 @@ def run_experiment(
             traffic=traffic,
             stochastic=tuple(stochastic),
             rollouts=protocol.rollouts,
+            backend=backend,
+            ray_address=ray_address,
         )
         status(f"[4/{stages}] evaluate, {traffic} traffic: {len(policies)} policies + Human ...")
         result = evaluate(config, folder, on_progress, warn=lambda m: status(f"warning: {m}"))

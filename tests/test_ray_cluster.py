@@ -9,6 +9,7 @@ opened a driver path would fail.
 from __future__ import annotations
 
 import importlib
+import json
 import os
 import shutil
 from collections.abc import Iterator
@@ -21,12 +22,15 @@ import pyarrow.parquet as pq
 import pytest
 from test_evaluate import EGOS, HardBrake, _config, _identity, _stable, policies, reference  # noqa: F401
 from test_untrusted import _descendants, _listening
+from typer.testing import CliRunner
 
 from hdsumo.agents.common import ActionSpec, register_policy
+from hdsumo.builtin import cache_root
+from hdsumo.cli import app
 from hdsumo.converters.highd import load_recording
 from hdsumo.converters.scenario import convert_recording
 from hdsumo.dataset import build_dataset
-from hdsumo.evaluate import KEY, EvaluationError, evaluate, recording_name
+from hdsumo.evaluate import INPUTS_CACHE, KEY, EvaluationError, _files_key, evaluate, recording_name
 from hdsumo.metrics import HUMAN
 
 
@@ -106,6 +110,18 @@ def test_inputs_travel_and_episodes_come_back(
     pd.testing.assert_frame_equal(_stable(result.episodes), _stable(reference))
     assert not list((out / "episodes").glob("journal-*"))  # the driver wrote finished parts only
     assert len(_parts(out)) == 3 * EGOS
+    # the nodes' cache holds each folder under the key of its fingerprints in the manifest
+    manifest = json.loads((out / "manifest.json").read_text())
+    keys = {_files_key("track_07", manifest["scenarios"]["track_07"])}
+    keys |= {_files_key(p["label"], p["files"]) for p in manifest["policies"]}
+    cached = cache_root() / INPUTS_CACHE
+    assert keys <= {p.name for p in cached.iterdir()}
+    assert (
+        cached / _files_key("brake", manifest["policies"][1]["files"]) / "brake" / "policy.json"
+    ).is_file()
+    away.rename(mine)  # back, for the driver to check them: a rerun resumes as locally, with nothing to do
+    again = evaluate(config, out)
+    assert again.ran == 0 and again.skipped == 3 * EGOS
 
 
 @pytest.mark.slow
@@ -125,6 +141,14 @@ def test_a_lost_worker_is_retried(cluster: str, nets: Path, tmp_path: Path) -> N
     assert len(rows) == 2 * EGOS and not rows.duplicated(list(KEY[:3])).any()
     clean = evaluate(_config(nets, [dies]), tmp_path / "clean")  # marker gone: an uninterrupted local run
     pd.testing.assert_frame_equal(_stable(result.episodes), _stable(clean.episodes))
+
+    marker.touch()  # the command line shows the retry and counts it
+    args = ["evaluate", "-p", str(dies), "-r", "7", "-n", "2", "--root", str(nets), "--backend", "ray",
+            "--ray-address", cluster, "--out", str(tmp_path / "cli")]  # fmt: skip
+    run = CliRunner().invoke(app, args)
+    assert run.exit_code == 0, run.output
+    assert "retry: track_07: dies ego" in run.output and "1 Ray task(s) retried" in run.output
+    assert "4 episodes run (0 failed)" in run.output
 
 
 @pytest.mark.slow
