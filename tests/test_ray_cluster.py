@@ -24,6 +24,7 @@ from test_evaluate import EGOS, HardBrake, _config, _identity, _stable, policies
 from test_untrusted import _descendants, _listening
 from typer.testing import CliRunner
 
+from conftest import first_recording_with
 from hdsumo.agents.common import ActionSpec, register_policy
 from hdsumo.builtin import cache_root
 from hdsumo.cli import app
@@ -160,8 +161,7 @@ def test_a_task_lost_on_every_try_is_named(cluster: str, nets: Path, tmp_path: P
     with pytest.raises(EvaluationError, match=r"track_07: dies ego \d+ \(lost 4 times, last: WorkerCrashed"):
         evaluate(config, out, on_retry=retries.append)
     assert len(retries) == 3
-    saved = pd.concat([pq.read_table(p).to_pandas() for p in (out / "episodes").glob("part-*.parquet")])
-    assert list(saved["policy"]) == [HUMAN]  # the task that ran is saved: a rerun resumes from it
+    assert list(_parts(out)["policy"]) == [HUMAN]  # the task that ran is saved: a rerun resumes from it
 
 
 @pytest.fixture(scope="module")
@@ -171,9 +171,7 @@ def two_recordings(
     """A scenario root with track_07 and the 2+2-lane recording, and both names, the 2+2 one first."""
     root = tmp_path_factory.mktemp("two_nets")
     shutil.copytree(nets / "track_07", root / "track_07")
-    other = next(
-        int(p.name[:2]) for p in sorted((highd_dir / "data").glob("*_tracks.csv")) if p.name[:2] != "07"
-    )
+    other = first_recording_with(2)
     convert_recording(load_recording(highd_dir, other), root)
     return root, [recording_name(other), "track_07"]
 
@@ -186,8 +184,7 @@ def _same_dataset(a, b) -> None:
 def test_expert_data_on_a_local_pool_is_the_serial_data(two_recordings: tuple[Path, list]) -> None:
     root, names = two_recordings
     serial = build_dataset(names, root=root)
-    assert list(np.unique(serial.recording, return_index=True)[1]) != [0]  # two recordings
-    assert serial.recording[0] != 7  # in the order given, not sorted
+    assert len(np.unique(serial.recording)) == 2 and serial.recording[0] != 7  # in the order given
     _same_dataset(build_dataset(names, root=root, workers=2), serial)
 
 
