@@ -1,6 +1,7 @@
-"""Beyond one machine: a real two-node Ray cluster on this machine (every server on 127.0.0.1), whose
-workers get the policies and scenarios through Ray's object store and send their episodes back, survive a
-worker that dies, and build expert data; the local pool builds the same expert data.
+"""Beyond one machine: a real Ray cluster on this machine (every server on 127.0.0.1; a head node that runs
+no tasks and two nodes of one CPU), whose workers get the policies and scenarios through Ray's object store
+and send their episodes back, survive a worker process that dies and a node taken away, and build expert
+data; the local pool builds the same expert data.
 
 The folders an evaluation reads are moved away on the driver's side once they are shipped, so a task that
 opened a driver path would fail.
@@ -12,8 +13,11 @@ import importlib
 import json
 import os
 import shutil
+import time
 from collections.abc import Iterator
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -53,9 +57,35 @@ class DiesOnce(HardBrake):
         os._exit(3)
 
 
+NODE = {"num_cpus": 1, "node_ip_address": "127.0.0.1"}  # every node of the test cluster
+
+
+@register_policy
+class StallsOnce(HardBrake):
+    """:class:`HardBrake` whose first step, while the file ``config["marker"]`` exists, takes it (one
+    process does), writes the id of the Ray node it runs on to ``config["where"]`` and stalls there, for the
+    test to take that node away."""
+
+    algo = "test-stalls-once"
+
+    def _act(self, obs: np.ndarray, deterministic: bool) -> np.ndarray:
+        marker = Path(self.config["marker"])
+        try:
+            marker.rename(marker.with_name(marker.name + ".taken"))
+        except FileNotFoundError:
+            return super()._act(obs, deterministic)
+        import ray
+
+        where = Path(self.config["where"])
+        where.with_name(where.name + ".tmp").write_text(ray.get_runtime_context().get_node_id())
+        where.with_name(where.name + ".tmp").rename(where)  # whole, when the test reads it
+        time.sleep(600)
+        raise AssertionError("the node of a stalled task was not taken away")
+
+
 @pytest.fixture(scope="module")
-def cluster() -> Iterator[str]:
-    """A Ray cluster of a head and one more node, one CPU each, on loopback; yields its address."""
+def cluster() -> Iterator[Any]:
+    """A Ray cluster on loopback: a head node that runs no tasks (the driver's) and two nodes of one CPU."""
     pytest.importorskip("ray")
     from ray.cluster_utils import Cluster
 
@@ -64,16 +94,19 @@ def cluster() -> Iterator[str]:
     # process (read at call time) and for the processes it starts (read at their import)
     mp.setattr(importlib.import_module("ray._private.ray_constants"), "ENABLE_RAY_CLUSTER", False)
     mp.setenv("RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER", "0")
-    node = {"num_cpus": 1, "node_ip_address": "127.0.0.1", "include_dashboard": False}
-    ray_cluster = Cluster(initialize_head=True, head_node_args=node, enable_token_auth=False)
+    # a node taken away is known dead within about a second, not Ray's default 30 s
+    health = {"health_check_period_ms": 200, "health_check_failure_threshold": 5}
+    head = NODE | {"num_cpus": 0, "include_dashboard": False, "_system_config": health}
+    ray_cluster = Cluster(initialize_head=True, head_node_args=head, enable_token_auth=False)
     try:
-        ray_cluster.add_node(**node)
+        for _ in range(2):
+            ray_cluster.add_node(**NODE)
         ray_cluster.wait_for_nodes()
         addresses = _listening(_descendants(os.getpid()))
         mapped = [getattr(a, "ipv4_mapped", None) or a for a in addresses]
         assert addresses and all(a.is_loopback for a in mapped), addresses
         assert ray_cluster.address.startswith("127.0.0.1:")
-        yield ray_cluster.address
+        yield ray_cluster
     finally:
         ray_cluster.shutdown()
         mp.undo()
@@ -87,7 +120,7 @@ def _parts(out: Path) -> pd.DataFrame:
 
 @pytest.mark.slow
 def test_inputs_travel_and_episodes_come_back(
-    cluster: str,
+    cluster: Any,
     nets: Path,
     policies: dict[str, Path],  # noqa: F811 - the fixture imported above
     reference: pd.DataFrame,  # noqa: F811
@@ -103,7 +136,7 @@ def test_inputs_travel_and_episodes_come_back(
         mine.rename(away)
 
     config = _config(mine / "nets", [mine / "policies" / "replay", mine / "policies" / "brake"],
-                     workers=2, batch_size=1, backend="ray", ray_address=cluster)  # fmt: skip
+                     workers=2, batch_size=1, backend="ray", ray_address=cluster.address)  # fmt: skip
     out = tmp_path / "ray"
     result = evaluate(config, out, on_inputs_shipped=move_away)
     assert not mine.exists() and (away / "nets" / "track_07").is_dir()  # gone for the whole run
@@ -126,11 +159,11 @@ def test_inputs_travel_and_episodes_come_back(
 
 
 @pytest.mark.slow
-def test_a_lost_worker_is_retried(cluster: str, nets: Path, tmp_path: Path) -> None:
+def test_a_lost_worker_is_retried(cluster: Any, nets: Path, tmp_path: Path) -> None:
     marker = tmp_path / "die-armed"
     marker.touch()
     dies = DiesOnce({"marker": str(marker)}, _identity(), ActionSpec()).save(tmp_path / "dies")
-    config = _config(nets, [dies], workers=2, batch_size=2, backend="ray", ray_address=cluster)
+    config = _config(nets, [dies], workers=2, batch_size=2, backend="ray", ray_address=cluster.address)
     retries: list[str] = []
     out = tmp_path / "ray"
     result = evaluate(config, out, on_retry=retries.append)
@@ -145,7 +178,7 @@ def test_a_lost_worker_is_retried(cluster: str, nets: Path, tmp_path: Path) -> N
 
     marker.touch()  # the command line shows the retry and counts it
     args = ["evaluate", "-p", str(dies), "-r", "7", "-n", "2", "--root", str(nets), "--backend", "ray",
-            "--ray-address", cluster, "--out", str(tmp_path / "cli")]  # fmt: skip
+            "--ray-address", cluster.address, "--out", str(tmp_path / "cli")]  # fmt: skip
     run = CliRunner().invoke(app, args)
     assert run.exit_code == 0, run.output
     assert "retry: track_07: dies ego" in run.output and "1 Ray task(s) retried" in run.output
@@ -153,9 +186,43 @@ def test_a_lost_worker_is_retried(cluster: str, nets: Path, tmp_path: Path) -> N
 
 
 @pytest.mark.slow
-def test_a_task_lost_on_every_try_is_named(cluster: str, nets: Path, tmp_path: Path) -> None:
+def test_a_lost_node_is_retried(cluster: Any, nets: Path, tmp_path: Path) -> None:
+    import ray
+
+    marker, where = tmp_path / "stall-armed", tmp_path / "stalled-on"
+    marker.touch()
+    stalls = StallsOnce({"marker": str(marker), "where": str(where)}, _identity(), ActionSpec())
+    config = _config(nets, [stalls.save(tmp_path / "stalls")], workers=2, batch_size=2, backend="ray",
+                     ray_address=cluster.address)  # fmt: skip
+    retries: list[str] = []
+    ray.init(address=cluster.address, log_to_driver=False)  # here: the evaluation runs in a thread
+    try:
+        with ThreadPoolExecutor(1) as pool:
+            running = pool.submit(evaluate, config, tmp_path / "ray", on_retry=retries.append)
+            deadline = time.monotonic() + 120
+            while not where.exists():
+                assert not running.done(), running.result()
+                assert time.monotonic() < deadline, "no task stalled"
+                time.sleep(0.05)
+            (node,) = [n for n in cluster.worker_nodes if n.node_id == where.read_text()]
+            cluster.remove_node(node)  # the node and the stalled task's worker with it
+            result = running.result(timeout=300)
+    finally:
+        ray.shutdown()
+        cluster.add_node(**NODE)  # two nodes again
+    assert result.retried == 1 and len(retries) == 1 and "track_07: stalls ego" in retries[0], retries
+    assert "lost (NodeDiedError)" in retries[0] or "lost (WorkerCrashedError)" in retries[0]
+    assert result.failed == 0 and result.ran == 2 * EGOS
+    rows = _parts(tmp_path / "ray")  # every episode exactly once
+    assert len(rows) == 2 * EGOS and not rows.duplicated(list(KEY[:3])).any()
+    clean = evaluate(_config(nets, [tmp_path / "stalls"]), tmp_path / "clean")  # marker taken: no stall
+    pd.testing.assert_frame_equal(_stable(result.episodes), _stable(clean.episodes))
+
+
+@pytest.mark.slow
+def test_a_task_lost_on_every_try_is_named(cluster: Any, nets: Path, tmp_path: Path) -> None:
     dies = DiesOnce({"always": True}, _identity(), ActionSpec()).save(tmp_path / "dies")
-    config = _config(nets, [dies], egos_per_recording=1, backend="ray", ray_address=cluster)
+    config = _config(nets, [dies], egos_per_recording=1, backend="ray", ray_address=cluster.address)
     out = tmp_path / "ray"
     retries: list[str] = []
     with pytest.raises(EvaluationError, match=r"track_07: dies ego \d+ \(lost 4 times, last: WorkerCrashed"):
@@ -190,8 +257,8 @@ def test_expert_data_on_a_local_pool_is_the_serial_data(two_recordings: tuple[Pa
 
 @pytest.mark.slow
 def test_expert_data_on_ray_is_the_serial_data(
-    cluster: str, two_recordings: tuple[Path, list], tmp_path: Path
+    cluster: Any, two_recordings: tuple[Path, list], tmp_path: Path
 ) -> None:
     root, names = two_recordings
     serial = build_dataset(names, root=root)
-    _same_dataset(build_dataset(names, root=root, backend="ray", ray_address=cluster), serial)
+    _same_dataset(build_dataset(names, root=root, backend="ray", ray_address=cluster.address), serial)
