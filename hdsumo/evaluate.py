@@ -87,7 +87,7 @@ class EvalConfig:
     recordings: tuple[int, ...] = ()  # recording ids
     egos_per_recording: int | None = 50  # egos drawn per recording; None: every eligible ego
     seed: int = 0  # ego selection and environment seeds derive from it
-    workers: int = 1  # parallel worker processes (Ray: concurrent tasks)
+    workers: int = 1  # parallel worker processes (Ray: the CPUs of a Ray it starts; a cluster: all of its)
     backend: str = "local"  # "local" (process pool) | "ray"
     ray_address: str | None = None  # ray.init(address=...); None starts a local Ray
     scenario_root: str = "sumo_nets"  # scenario folders; missing built-in recordings are converted here
