@@ -35,7 +35,15 @@ from hdsumo.cli import app
 from hdsumo.converters.highd import load_recording
 from hdsumo.converters.scenario import convert_recording
 from hdsumo.dataset import build_dataset
-from hdsumo.evaluate import INPUTS_CACHE, KEY, EvaluationError, _files_key, evaluate, recording_name
+from hdsumo.evaluate import (
+    INPUTS_CACHE,
+    KEY,
+    EvaluationError,
+    _files_key,
+    evaluate,
+    load_episodes,
+    recording_name,
+)
 from hdsumo.metrics import HUMAN
 
 
@@ -156,6 +164,30 @@ def test_inputs_travel_and_episodes_come_back(
     away.rename(mine)  # back, for the driver to check them: a rerun resumes as locally, with nothing to do
     again = evaluate(config, out)
     assert again.ran == 0 and again.skipped == 3 * EGOS
+
+
+@pytest.mark.slow
+def test_an_interrupted_ray_run_resumes(
+    cluster: Any,
+    nets: Path,
+    policies: dict[str, Path],  # noqa: F811
+    reference: pd.DataFrame,  # noqa: F811
+    tmp_path: Path,
+) -> None:
+    config = _config(nets, [policies["replay"], policies["brake"]], batch_size=1, backend="ray",
+                     ray_address=cluster.address)  # fmt: skip
+    out = tmp_path / "ray"
+
+    def interrupt(n: int, total: int) -> None:
+        raise KeyboardInterrupt  # after the first task: the others are cancelled, unsaved
+
+    with pytest.raises(KeyboardInterrupt):
+        evaluate(config, out, on_progress=interrupt)
+    first = len(load_episodes(out))
+    assert 1 <= first < 3 * EGOS
+    result = evaluate(config, out)
+    assert result.skipped == first and result.ran == 3 * EGOS - first
+    pd.testing.assert_frame_equal(_stable(result.episodes), _stable(reference))
 
 
 @pytest.mark.slow
