@@ -16,6 +16,7 @@ import shutil
 import time
 from collections.abc import Iterator
 from concurrent.futures import ThreadPoolExecutor
+from inspect import signature
 from pathlib import Path
 from typing import Any
 
@@ -105,7 +106,9 @@ def cluster() -> Iterator[Any]:
     # a node taken away is known dead within about a second, not Ray's default 30 s
     health = {"health_check_period_ms": 200, "health_check_failure_threshold": 5}
     head = NODE | {"num_cpus": 0, "include_dashboard": False, "_system_config": health}
-    ray_cluster = Cluster(initialize_head=True, head_node_args=head, enable_token_auth=False)
+    # no token: Ray would write one into ~/.ray (older Rays have neither the token nor the argument)
+    no_token = {"enable_token_auth": False} if "enable_token_auth" in signature(Cluster).parameters else {}
+    ray_cluster = Cluster(initialize_head=True, head_node_args=head, **no_token)
     try:
         for _ in range(2):
             ray_cluster.add_node(**NODE)
