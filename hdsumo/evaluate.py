@@ -853,6 +853,7 @@ def _start_local_ray(ray: Any, workers: int) -> None:
     constants.ENABLE_RAY_CLUSTER = False
     try:
         ray.init(
+            address="local",  # a new Ray of its own, never one that happens to run here already
             num_cpus=workers,
             include_dashboard=False,
             log_to_driver=False,
