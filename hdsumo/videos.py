@@ -1,10 +1,12 @@
 """Short videos of evaluated episodes: ``hdsumo evaluate ... --videos N``.
 
-The first ``n`` finished episodes of each policy and of the Human baseline (by recording and ego) are driven
-again, in this process, exactly as the evaluation drove them (the same environment settings, seed and
-episode loop, :func:`hdsumo.evaluate._drive`), with ``render_mode="rgb_array_list"``, and written as MP4s
-at the decision rate to ``<results>/videos/<policy>/<recording>-ego<id>.mp4``. The Human's ego is held
-on its log. ``hdsumo report`` links what it finds there.
+The first ``n`` finished episodes of each policy and of the Human baseline (by recording and ego), and up
+to :data:`COLLISION_CAP` more of each policy's collisions, are driven again, in this process, exactly as
+the evaluation drove them (the same environment settings, seed and episode loop,
+:func:`hdsumo.evaluate._drive`), with ``render_mode="rgb_array_list"``, and written as MP4s at the decision
+rate to ``<results>/videos/<policy>/<recording>-ego<id>.mp4``. The Human's ego is held on its log. A
+collision's last picture is saved beside its video (``...-collision.png``); ``hdsumo report`` links the
+videos and shows those stills.
 """
 
 from __future__ import annotations
@@ -15,8 +17,12 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pandas as pd
+from PIL import Image
 
 VIDEOS = "videos"
+COLLISION_CAP = 5  # collision episodes filmed per policy, beyond the first n episodes
+STILL = "-collision.png"  # the picture of a collision's last step, beside its video
 
 
 def write_videos(results: Path | str, n: int) -> list[Path]:
@@ -34,7 +40,11 @@ def write_videos(results: Path | str, n: int) -> list[Path]:
     specs = {p["label"]: p for p in manifest["policies"]}
     written: list[Path] = []
     for label in [HUMAN, *specs]:
-        chosen = episodes[episodes["policy"] == label].sort_values(["recording", "ego_id"]).head(n)
+        mine = episodes[episodes["policy"] == label].sort_values(["recording", "ego_id"])
+        # the same first n episodes for every policy, and then its collisions (a researcher sees why)
+        crashes = mine[mine["collision"] == 1].head(COLLISION_CAP) if "collision" in mine else mine.head(0)
+        chosen = mine.head(n)
+        chosen = pd.concat([chosen, crashes[~crashes.index.isin(chosen.index)]])
         if chosen.empty:
             continue
         spec = specs.get(label)
@@ -59,10 +69,15 @@ def write_videos(results: Path | str, n: int) -> list[Path]:
                         policy.seed(seed)
                     _drive(env, policy, recording, ego, seed, bool(spec.get("deterministic", True)))
                 path = results / VIDEOS / label / f"{recording}-ego{ego}.mp4"
+                frames = env.render()
                 with video_writer(path, env.metadata["render_fps"]) as writer:
-                    for frame in env.render():
+                    for frame in frames:
                         writer.append_data(frame)
                 written.append(path)
+                if getattr(row, "collision", 0) == 1 and len(frames):
+                    still = path.with_name(path.stem + STILL)
+                    Image.fromarray(frames[-1]).save(still)
+                    written.append(still)
         finally:
             env.close()
     return written
@@ -90,9 +105,16 @@ def video_links(results: list[Path], report_dir: Path) -> list[str]:
     """Markdown lines linking every video of the results folders, relative to the report folder."""
     import os
 
-    lines = []
+    lines, stills = [], []
     for r in results:
         for path in sorted((Path(r) / VIDEOS).glob("*/*.mp4")):
             rel = Path(os.path.relpath(path, report_dir)).as_posix()
-            lines.append(f"- {path.parent.name}: [{path.stem}]({rel})")
-    return ["## Videos", "", *lines, ""] if lines else []
+            still = path.with_name(path.stem + STILL)
+            crashed = " (collision)" if still.is_file() else ""
+            lines.append(f"- {path.parent.name}: [{path.stem}]({rel}){crashed}")
+            if still.is_file():
+                still_rel = Path(os.path.relpath(still, report_dir)).as_posix()
+                stills += [f"**{path.parent.name}, {path.stem}**", "", f"![collision]({still_rel})", ""]
+    if not lines:
+        return []
+    return ["## Videos", "", *lines, "", *(["### Collisions", "", *stills] if stills else [])]

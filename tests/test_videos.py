@@ -7,13 +7,14 @@ from pathlib import Path
 
 import imageio.v2 as imageio
 import numpy as np
+from test_evaluate import policies  # noqa: F401 - the fixture, and its policies registered
 
 from hdsumo.agents.common import ActionSpec, Normaliser, Policy, register_policy
 from hdsumo.evaluate import EvalConfig, evaluate
 from hdsumo.metrics import HUMAN
 from hdsumo.observation import OBS_DIM
 from hdsumo.report import write_report
-from hdsumo.videos import write_videos
+from hdsumo.videos import COLLISION_CAP, write_videos
 
 
 @register_policy
@@ -63,3 +64,25 @@ def test_videos_of_evaluated_episodes_linked_from_the_report(nets: Path, tmp_pat
         if line.startswith("- ") and ".mp4" in line
     ]
     assert len(links) == 4 and all((report.parent / link).is_file() for link in links)
+
+
+def test_collisions_are_filmed_and_shown_as_stills(nets: Path, policies, tmp_path: Path) -> None:  # noqa: F811
+    out = tmp_path / "results"
+    config = EvalConfig(policies=(str(policies["brake"]),), recordings=(7,), egos_per_recording=None,
+                        scenario_root=str(nets))  # fmt: skip
+    episodes = evaluate(config, out).episodes
+    brake = episodes[episodes["policy"] == "brake"].sort_values(["recording", "ego_id"])
+    crashes = brake[brake["collision"] == 1]
+    assert len(crashes) > COLLISION_CAP  # more collisions than are filmed
+    films = write_videos(out, 1)
+    stills = [f for f in films if f.suffix == ".png"]
+    filmed = {
+        int(f.stem.rsplit("-ego", 1)[1]) for f in films if f.parent.name == "brake" and f.suffix == ".mp4"
+    }
+    expected = set(crashes["ego_id"].head(COLLISION_CAP)) | {int(brake.iloc[0]["ego_id"])}
+    assert filmed == expected and len(stills) == min(len(crashes), COLLISION_CAP)
+    for still in stills:
+        assert still.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    text = write_report([out])[0].read_text()
+    assert "### Collisions" in text and text.count("](../videos/brake/") >= 2 * len(stills)
+    assert text.count("(collision)") == len(stills)
