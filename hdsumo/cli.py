@@ -34,6 +34,9 @@ HighdDir = Annotated[
 ]
 
 
+ScenarioRoot = Annotated[Path, typer.Option("--root", help="Folder holding the scenario folders.")]
+
+
 def _fail(message: str) -> typer.Exit:
     err.print(f"[bold red]error:[/] {message}", highlight=False)
     return typer.Exit(code=2)
@@ -170,9 +173,7 @@ def convert(
 @app.command()
 def replay(
     scenario: Annotated[str, typer.Argument(help="Scenario: track_07, 07, 7, or a scenario folder.")],
-    root: Annotated[Path, typer.Option("--root", help="Folder holding the scenario folders.")] = Path(
-        "sumo_nets"
-    ),
+    root: ScenarioRoot = Path("sumo_nets"),
     gui: Annotated[
         bool, typer.Option("--gui", help="Open sumo-gui (through TraCI) instead of headless.")
     ] = False,
@@ -281,9 +282,7 @@ def evaluate(
             "--egos-at-once", help="Drive each ego beside up to K-1 other policy-driven cars.", min=1
         ),
     ] = 1,
-    root: Annotated[Path, typer.Option("--root", help="Folder holding the scenario folders.")] = Path(
-        "sumo_nets"
-    ),
+    root: ScenarioRoot = Path("sumo_nets"),
     highd_dir: HighdDir = None,
     stochastic: Annotated[
         bool,
@@ -436,9 +435,7 @@ def experiment(
         int | None,
         typer.Option("--workers", "-w", help="Evaluation workers (default: the protocol's).", min=1),
     ] = None,
-    root: Annotated[Path, typer.Option("--root", help="Folder holding the scenario folders.")] = Path(
-        "sumo_nets"
-    ),
+    root: ScenarioRoot = Path("sumo_nets"),
     highd_dir: HighdDir = None,
     backend: Annotated[
         str,
