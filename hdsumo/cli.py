@@ -295,6 +295,14 @@ def evaluate(
     videos: Annotated[
         int, typer.Option(help="Then film N episodes per policy (and Human) into <out>/videos/.", min=0)
     ] = 0,
+    gui: Annotated[
+        bool,
+        typer.Option(
+            "--gui",
+            help="Instead of evaluating, watch one episode in sumo-gui at real time (the first policy on the "
+            "first recording's first ego, the ego in red; Human without -p). Needs a display.",
+        ),
+    ] = False,
     rollouts: Annotated[
         int,
         typer.Option(
@@ -357,6 +365,18 @@ def evaluate(
         )
     except ValueError as e:
         raise _fail(str(e)) from None
+    if gui:
+        from hdsumo.render import has_display
+        from hdsumo.videos import watch_episode
+
+        if not has_display():
+            raise _fail("--gui needs a display (DISPLAY is not set); --videos N films episodes headless")
+        try:
+            line = watch_episode(config)
+        except (EvaluationError, ScenarioError, HighDFormatError, SumoError, ValueError) as e:
+            raise _fail(str(e)) from None
+        out.print(line, highlight=False)
+        return
     progress = Progress(
         TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
         TextColumn("{task.fields[rate]} episodes/s"), TextColumn("{task.fields[retried]} retried"),

@@ -27,6 +27,7 @@ Reward (default, imitation learners replace it): ``progress_weight`` x metres dr
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass, field, replace
 from typing import Any
 
@@ -253,9 +254,18 @@ class HighDEnv(gym.Env):
     metadata = {"render_modes": ["human", "rgb_array", "rgb_array_list"], "render_fps": HIGHD_FRAME_RATE / 5}
 
     def __init__(
-        self, config: EnvConfig | None = None, *, render_mode: str | None = None, **overrides: Any
+        self,
+        config: EnvConfig | None = None,
+        *,
+        render_mode: str | None = None,
+        gui: bool = False,
+        **overrides: Any,
     ) -> None:
+        """``gui``: run SUMO as sumo-gui (over TraCI, needs a display) and pace the steps at real time, to
+        watch an episode; the ego is drawn in red."""
         super().__init__()
+        self._gui = gui
+        self._paced_at: float | None = None  # wall clock of the last decision, when gui
         config = config or EnvConfig()
         self.config = replace(config, **overrides) if overrides else config
         c = self.config
@@ -410,7 +420,7 @@ class HighDEnv(gym.Env):
             if loaded.replay is None:  # kept per scenario: switching back only restarts SUMO
                 # The episode records collisions itself; SUMO's warnings (emergency braking of handed-over
                 # vehicles, its own collision notes) would only flood the console of a batch evaluation.
-                loaded.replay = Replay(loaded.scenario, sumo_args=["--no-warnings", "true"])
+                loaded.replay = Replay(loaded.scenario, sumo_args=["--no-warnings", "true"], gui=self._gui)
             self._replay = loaded.replay
             self._replay.start(frame)
             self._replay.jump(frame, directions=(direction,), exclude=ego_ids)
@@ -581,6 +591,11 @@ class HighDEnv(gym.Env):
         sid = self._ego.sumo_id
         if self.render_mode is not None:
             self._draw_on_step()
+        if self._gui:  # sumo-gui draws as fast as it is stepped: hold each decision for its real time
+            now, dt = time.perf_counter(), self.config.frames_per_action * self._dt
+            if self._paced_at is not None and now < self._paced_at + dt:
+                time.sleep(self._paced_at + dt - now)
+            self._paced_at = time.perf_counter()
         return obs[sid], rewards[sid], terms[sid], truncs[sid], infos[sid]
 
     def _guarded_advance(self, accs: dict[str, tuple[float, float]]):

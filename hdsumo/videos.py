@@ -118,3 +118,51 @@ def video_links(results: list[Path], report_dir: Path) -> list[str]:
     if not lines:
         return []
     return ["## Videos", "", *lines, "", *(["### Collisions", "", *stills] if stills else [])]
+
+
+def watch_episode(config: Any) -> str:
+    """Drive one episode in sumo-gui at real time, the ego in red: the first policy of an
+    :class:`~hdsumo.evaluate.EvalConfig` (or, without one, the recorded driver) on its first recording's
+    first selected ego, with the evaluation's settings and seed. Returns a one-line summary. Needs a display.
+    """
+    from hdsumo.agents.common import load_policy
+    from hdsumo.converters.scenario import ensure_scenarios
+    from hdsumo.env import HighDEnv
+    from hdsumo.evaluate import (
+        _drive,
+        episode_seed,
+        policy_specs,
+        recording_name,
+        select_egos,
+    )  # fmt: skip
+    from hdsumo.metrics import HUMAN
+
+    stochastic = config.stochastic if config.deterministic else config.policies
+    specs = policy_specs(config.policies[:1], [p for p in stochastic if p in config.policies[:1]])
+    spec = specs[0] if specs else None
+    rid = config.recordings[0]
+    ensure_scenarios([rid], config.highd_dir, config.scenario_root)
+    recording = recording_name(rid)
+    kwargs = {k: tuple(v) if isinstance(v, list) else v for k, v in (spec.env_kwargs if spec else {}).items()}
+    env = HighDEnv(gui=True, scenario_root=config.scenario_root, traffic=config.traffic, **kwargs)
+    try:
+        ego = select_egos(env.eligible_egos(recording), 1, config.seed, recording)[0]
+        label = spec.label if spec else HUMAN
+        seed = episode_seed(config.seed, label, recording, ego, 0)
+        try:
+            if spec is None:
+                _hold_on_log(env, recording, ego)
+                return f"watched {HUMAN} (the recorded driver) on {recording}, ego {ego}"
+            policy = load_policy(spec.folder)
+            if callable(getattr(policy, "seed", None)):
+                policy.seed(seed)
+            trace, events = _drive(env, policy, recording, ego, seed, spec.deterministic)
+        except Exception as err:
+            if type(err).__name__ == "FatalTraCIError":  # the window was closed
+                return f"sumo-gui was closed during {label} on {recording}, ego {ego}"
+            raise
+        speed = 3.6 * float(np.mean(trace.obs[:, 0])) if len(trace.obs) else float("nan")
+        end = f"{events['end']} after {trace.distance:.0f} m, {speed:.0f} km/h"
+        return f"watched {label} on {recording}, ego {ego}: {end}"
+    finally:
+        env.close()

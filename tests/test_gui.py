@@ -135,3 +135,26 @@ def test_gui_without_a_display_says_so(nets) -> None:
         capture_output=True, text=True, env=env, timeout=60,
     )  # fmt: skip
     assert proc.returncode == 2 and "needs a display" in proc.stderr
+
+
+def test_evaluate_gui_watches_one_episode_and_returns(nets, xvfb_display, tmp_path: Path) -> None:
+    from hdsumo.agents.bc import BCPolicy
+    from hdsumo.agents.common import ActionSpec, Normaliser
+    from hdsumo.observation import OBS_DIM
+
+    identity = Normaliser(np.zeros(OBS_DIM, np.float32), np.ones(OBS_DIM, np.float32))
+    config = {"obs_dim": OBS_DIM, "hidden": [8], "activation": "relu", "frames_per_action": 5}
+    folder = BCPolicy(config, identity, ActionSpec()).save(tmp_path / "bc")
+    cmd = [sys.executable, "-m", "hdsumo", "evaluate", "-p", str(folder), "-r", "7", "--root", str(nets),
+           "--gui", "--out", str(tmp_path / "results")]  # fmt: skip
+    env = {**os.environ, "DISPLAY": xvfb_display}
+    t0 = time.perf_counter()
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120, env=env)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert "watched bc on track_07, ego" in proc.stdout, proc.stdout
+    steps_m = proc.stdout.split(" after ")[1].split(" m,")[0]
+    assert float(steps_m) > 0 and time.perf_counter() - t0 > 2.0  # paced at real time, not in a blink
+    assert not (tmp_path / "results").exists()  # watching evaluates nothing
+    no_display = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=60, env=no_display)
+    assert proc.returncode == 2 and "needs a display" in proc.stderr and "Traceback" not in proc.stderr
