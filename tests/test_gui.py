@@ -158,3 +158,22 @@ def test_evaluate_gui_watches_one_episode_and_returns(nets, xvfb_display, tmp_pa
     no_display = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=60, env=no_display)
     assert proc.returncode == 2 and "needs a display" in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_env_gui_draws_the_ego_in_red(nets, xvfb_display, monkeypatch, tmp_path: Path) -> None:
+    from hdsumo.env import HighDEnv
+
+    monkeypatch.setenv("DISPLAY", xvfb_display)
+    env = HighDEnv(gui=True, scenarios=("track_07",), scenario_root=str(nets))
+    shot = tmp_path / "shot.png"
+    try:
+        env.reset(seed=0)
+        for _ in range(3):
+            env.step(np.zeros(2, dtype=np.float32))
+        env._replay.sim.api.gui.screenshot("View #0", str(shot))
+        env.step(np.zeros(2, dtype=np.float32))  # sumo-gui writes the screenshot when it draws the next step
+    finally:
+        env.close()
+    img = imageio.imread(shot)[..., :3].astype(int)
+    red = (img[..., 0] > 180) & (img[..., 1] < 80) & (img[..., 2] < 80)
+    assert red.sum() >= 40  # the ego, a dozen pixels long
