@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from hdsumo.metrics import HUMAN
+from hdsumo.metrics import HUMAN, V_LAT, V_LON
 from hdsumo.stats import (
     BOOTSTRAP_SAMPLES,
     CONFIDENCE,
@@ -196,13 +196,10 @@ def all_vehicle_episodes(scenario, frames_per_action: int) -> pd.DataFrame:
     its speeds [km/h] and realised longitudinal accelerations [m/s^2] at its decision steps (the expert-pair
     builder's), its lane changes and the distance it drove; no collisions."""
     from hdsumo.dataset import VEHICLE_CLASSES, DatasetConfig, scenario_pairs
-    from hdsumo.observation import feature_names
-
     pairs = scenario_pairs(
         scenario, DatasetConfig(frames_per_action=frames_per_action, classes=VEHICLE_CLASSES)
     )
-    names = feature_names()
-    v_lon, v_lat = pairs["obs"][:, names.index("v_lon")], pairs["obs"][:, names.index("v_lat")]
+    v_lon, v_lat = pairs["obs"][:, V_LON], pairs["obs"][:, V_LAT]
     speed = 3.6 * np.hypot(v_lon, v_lat)
     traj = scenario.trajectories
     by_id = traj.groupby("id", sort=True)

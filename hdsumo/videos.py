@@ -135,7 +135,7 @@ def watch_episode(config: Any) -> str:
         recording_name,
         select_egos,
     )  # fmt: skip
-    from hdsumo.metrics import HUMAN
+    from hdsumo.metrics import HUMAN, speed_mean
 
     stochastic = config.stochastic if config.deterministic else config.policies
     specs = policy_specs(config.policies[:1], [p for p in stochastic if p in config.policies[:1]])
@@ -143,8 +143,8 @@ def watch_episode(config: Any) -> str:
     rid = config.recordings[0]
     ensure_scenarios([rid], config.highd_dir, config.scenario_root)
     recording = recording_name(rid)
-    kwargs = {k: tuple(v) if isinstance(v, list) else v for k, v in (spec.env_kwargs if spec else {}).items()}
-    env = HighDEnv(gui=True, scenario_root=config.scenario_root, traffic=config.traffic, **kwargs)
+    settings = {"scenario_root": config.scenario_root, "traffic": config.traffic}
+    env = HighDEnv(gui=True, **_env_kwargs(spec.env_kwargs if spec else {}, settings))
     try:
         ego = select_egos(env.eligible_egos(recording), 1, config.seed, recording)[0]
         label = spec.label if spec else HUMAN
@@ -161,7 +161,7 @@ def watch_episode(config: Any) -> str:
             if type(err).__name__ == "FatalTraCIError":  # the window was closed
                 return f"sumo-gui was closed during {label} on {recording}, ego {ego}"
             raise
-        speed = 3.6 * float(np.mean(trace.obs[:, 0])) if len(trace.obs) else float("nan")
+        speed = speed_mean(trace)
         end = f"{events['end']} after {trace.distance:.0f} m, {speed:.0f} km/h"
         return f"watched {label} on {recording}, ego {ego}: {end}"
     finally:
