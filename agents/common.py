@@ -26,7 +26,7 @@ from torch import nn
 import hdsumo
 from hdsumo.agents.registry import POLICIES
 from hdsumo.control import ControlConfig
-from hdsumo.paths import file_inside
+from hdsumo.paths import file_inside, finite_json
 
 if TYPE_CHECKING:
     from hdsumo.dataset import ExpertDataset
@@ -182,7 +182,7 @@ def load_policy(directory: Path | str) -> Policy:
 def read_policy_json(path: Path) -> dict[str, Any]:
     """A ``policy.json`` as a dict; raises ValueError naming the file when it is not a JSON object."""
     try:
-        meta = json.loads(path.read_text())
+        meta = finite_json(path.read_text())
     except ValueError as err:  # also bytes that are not UTF-8
         raise ValueError(f"{path}: not valid JSON ({err})") from None
     if not isinstance(meta, dict):

@@ -74,3 +74,20 @@ POLICIES = Registry("policy", {algo: (module, p) for algo, (module, p, _) in BUI
 
 TRAINERS = Registry("trainer", {algo: (module, t) for algo, (module, _, t) in BUILTIN.items() if t})
 """``--algo`` name -> :class:`~hdsumo.agents.train.Trainer` class."""
+
+
+def registered_here() -> tuple[str, ...]:
+    """The modules of the drivers registered in this process beyond the built-in table (a script's, a
+    test's), for worker processes to import so that they know those drivers too.
+
+    Taken from the registered classes themselves, never from a file: a manifest, policy or run folder
+    names an ``algo``, and nothing it holds decides which code is imported.
+    """
+    modules = {
+        cls.__module__
+        for registry in (POLICIES, TRAINERS)
+        for cls in registry._entries.values()
+        if not isinstance(cls, tuple)
+    }
+    builtin = {module for module, _, _ in BUILTIN.values()}
+    return tuple(sorted(modules - builtin - {"__main__"}))  # a worker's __main__ is its own

@@ -41,7 +41,7 @@ from hdsumo.control import ControlConfig
 from hdsumo.dataset import DatasetConfig, ExpertDataset, load_expert_data
 from hdsumo.env import EnvConfig
 from hdsumo.observation import OBS_DIM
-from hdsumo.paths import SCENARIO_ROOT
+from hdsumo.paths import SCENARIO_ROOT, finite_json
 
 CONFIG_FILE = "config.json"
 STATE_FILE = "trainer_state.pt"
@@ -302,7 +302,7 @@ def read_run_config(out: Path) -> tuple[TrainConfig, dict[str, Any]]:
     """The run config and the algorithm config fields saved in ``out/config.json``."""
     path = out / CONFIG_FILE
     try:
-        saved = json.loads(path.read_text())
+        saved = finite_json(path.read_text())
         return TrainConfig(**saved["run"]), dict(saved["algo"])
     except (OSError, ValueError, KeyError, TypeError) as err:
         raise ValueError(f"{path}: not a run config ({type(err).__name__}: {err})") from None

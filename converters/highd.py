@@ -7,7 +7,6 @@ column and line at fault. Line numbers are file lines: the header is line 1, the
 
 from __future__ import annotations
 
-import json
 import os
 import re
 from dataclasses import dataclass, field
@@ -18,6 +17,8 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.compute as pc
 import pyarrow.csv as pacsv
+
+from hdsumo.paths import finite_json
 
 RECORDING_META_COLUMNS = (
     "id", "frameRate", "locationId", "speedLimit", "month", "weekDay", "startTime", "duration",
@@ -259,7 +260,7 @@ def read_generator(path: Path) -> dict[str, str | int | float | bool] | None:
     if path.stat().st_size > GENERATOR_FILE_MAX_BYTES:
         raise HighDFormatError(path, f"larger than {GENERATOR_FILE_MAX_BYTES} bytes")
     try:
-        data = json.loads(path.read_text(encoding="utf-8"))
+        data = finite_json(path.read_text(encoding="utf-8"))
     except (UnicodeDecodeError, ValueError) as e:
         raise HighDFormatError(path, f"not JSON: {e}") from None
     plain = (str, int, float, bool)

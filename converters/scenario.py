@@ -43,7 +43,7 @@ from hdsumo.converters.highd import (
 )
 from hdsumo.converters.network import Carriageway, edge_id, route_id, write_network
 from hdsumo.geometry import Road
-from hdsumo.paths import SCENARIO_ROOT, file_inside
+from hdsumo.paths import SCENARIO_ROOT, file_inside, finite_json
 from hdsumo.sumo_setup import SUMO_OPTIONS, VEHICLE_TYPES, vtype_xml
 
 TRAJECTORY_FILE = "trajectories.parquet"
@@ -400,7 +400,7 @@ def load_scenario(name_or_path: str | Path, root: Path | str = SCENARIO_ROOT) ->
         raise ScenarioError(f"{folder}: no such scenario folder (run `hdsumo convert {folder.name}` first)")
     info_file = folder / SCENARIO_FILE
     try:
-        info = json.loads(info_file.read_text())
+        info = finite_json(info_file.read_text())
     except (OSError, ValueError) as err:
         raise ScenarioError(
             f"{info_file}: missing or corrupt ({err}); re-run `hdsumo convert --force`"

@@ -74,7 +74,10 @@ PROGRESS = _Progress()
 
 def prepare_worker(modules: Iterable[str], sys_path: Iterable[str]) -> None:
     """Make the parent's classes (policies, trainers) importable and registered (they may live outside
-    hdsumo, e.g. in tests): workers start from a fresh interpreter under forkserver and Ray."""
+    hdsumo, e.g. in tests): workers start from a fresh interpreter under forkserver and Ray.
+
+    ``modules`` are :func:`hdsumo.agents.registry.registered_here` of the parent: modules it had already
+    imported itself, never names read from a file."""
     for p in sys_path:
         if p not in sys.path:
             sys.path.append(p)

@@ -8,7 +8,6 @@ lives in ``$HDSUMO_CACHE_DIR`` (default ``~/.cache/hdsumo``), one folder per gen
 from __future__ import annotations
 
 import fcntl
-import json
 import os
 import re
 import sys
@@ -23,7 +22,7 @@ from hdsumo.converters.highd import (
     resolve_data_dir,
 )
 from hdsumo.converters.scenario import SCENARIO_FILE, Scenario, convert_recording, load_scenario, scenario_dir
-from hdsumo.paths import SCENARIO_ROOT
+from hdsumo.paths import SCENARIO_ROOT, finite_json
 from hdsumo.synth import SYNTH_FORMAT_VERSION, synthesize_recording
 
 BUILTIN_DURATION = 300.0
@@ -103,7 +102,7 @@ def older_builtin_version(folder: Path) -> int | None:
     """The generator version of a scenario converted from another version of the built-in recordings
     (None if it is current, real data, or not converted): its trajectories are not today's built-ins'."""
     try:
-        info = json.loads((folder / SCENARIO_FILE).read_text())
+        info = finite_json((folder / SCENARIO_FILE).read_text())
         generator, source = info.get("generator"), info.get("source")
     except (OSError, ValueError, AttributeError):
         return None  # not converted, or unreadable: load_scenario says what is wrong

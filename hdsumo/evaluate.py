@@ -32,6 +32,7 @@ import numpy as np
 import pandas as pd
 
 import hdsumo
+from hdsumo.agents.registry import registered_here
 from hdsumo.backends import (
     BACKENDS,
     PROGRESS,
@@ -45,7 +46,7 @@ from hdsumo.backends import (
 from hdsumo.converters.highd import recording_name
 from hdsumo.human import human_frames_per_action
 from hdsumo.metrics import HUMAN, summary_table
-from hdsumo.paths import SCENARIO_ROOT
+from hdsumo.paths import SCENARIO_ROOT, finite_json
 from hdsumo.results import (
     ERRORS_FILE,
     KEY,
@@ -168,7 +169,7 @@ def _trained_on(folder: Path) -> tuple[int, ...]:
     """The recordings a run folder's ``config.json`` trained and validated on; () without one."""
     path = folder / "config.json"
     try:
-        run = json.loads(path.read_text()).get("run", {})
+        run = finite_json(path.read_text()).get("run", {})
         return tuple(sorted({int(r) for k in ("train_recordings", "val_recordings") for r in run.get(k, ())}))
     except (OSError, ValueError, TypeError, AttributeError):
         return ()
@@ -205,7 +206,7 @@ def policy_specs(folders: Iterable[str], stochastic: Collection[str] = ()) -> li
         kwargs = {k: list(v) if isinstance(v, tuple) else v for k, v in policy.env_kwargs.items()}
         specs.append(
             PolicySpec(
-                label, str(path), policy.algo, kwargs, type(policy).__module__,
+                label, str(path), policy.algo, kwargs,
                 deterministic=str(path) not in sampled or not policy.samples, trained_on=_trained_on(path),
                 files=fingerprint(path, policy.saved_files(path)),
             )
@@ -377,7 +378,7 @@ def _tasks(run: _Run, egos: dict[str, list[int]]) -> tuple[list[Task], int]:
         human_frames_per_action=manifest["human_frames_per_action"],
         # Ray: inputs travel with the tasks, rows come back with their results
         out_dir="" if shipped else str(out_dir),
-        modules=tuple(sorted({s.module for s in specs})),
+        registered=registered_here(),
         sys_path=tuple(sys.path),
     )
 

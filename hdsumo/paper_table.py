@@ -246,6 +246,15 @@ ORDERINGS = (  # (row, how drivers are ranked on it, what the ranking says)
 )
 
 
+_MARKDOWN_SPECIAL = {c: "\\" + c for c in "\\`[]|"} | {"&": "&amp;", "<": "&lt;", ">": "&gt;", "\n": " "}
+
+
+def escape_markdown(text: object) -> str:
+    """``text`` (a label, a folder, a recording's generator record: anything that came from a file) as
+    Markdown that shows it as it is: no HTML, no link, no table cell or code span of its own."""
+    return "".join(_MARKDOWN_SPECIAL.get(c, c) for c in str(text))
+
+
 def _orderings(table: PaperTable, reference: Mapping[str, Mapping[str, float]]) -> list[str]:
     """The drivers ranked on the headline rows, measured and (where every driver has one) published."""
     models = [d for d in table.drivers if not d.startswith(HUMAN)]
@@ -265,7 +274,7 @@ def _orderings(table: PaperTable, reference: Mapping[str, Mapping[str, float]]) 
             ranked = sorted(
                 models, key=lambda d: abs(values[d] - h) if how == "distance_to_human" else values[d]
             )
-            rankings.append(f"{source} {' < '.join(ranked)}")
+            rankings.append(f"{source} {' < '.join(map(escape_markdown, ranked))}")
         if rankings:
             lines.append(f"- {ROW[name].label} ({says}): " + "; ".join(rankings))
     return lines
@@ -278,7 +287,8 @@ def markdown(table: PaperTable, reference: Mapping[str, Mapping[str, float]] | N
     reference = reference or {}
     drivers = list(table.drivers)
     seeds = {d: len(labels) for d, labels in table.drivers.items()}
-    head = [f"{d} ({seeds[d]} seeds)" if seeds[d] > 1 else d for d in drivers]
+    head = [escape_markdown(f"{d} ({seeds[d]} seeds)" if seeds[d] > 1 else d) for d in drivers]
+    source = escape_markdown(source)
     lines = ["| paper row | measured as | unit | " + " | ".join(head) + " |",
              "|---|---|---|" + "---:|" * len(drivers)]  # fmt: skip
     for r in ROWS:
@@ -306,7 +316,7 @@ def markdown(table: PaperTable, reference: Mapping[str, Mapping[str, float]] | N
         ]
         for (a, b), x in table.differences.items():
             verdict = "differ beyond the interval" if x.excludes(0.0) else "within the interval of each other"
-            lines.append(f"- {a} − {b}: {_cell(x)}: {verdict}")
+            lines.append(f"- {escape_markdown(a)} − {escape_markdown(b)}: {_cell(x)}: {verdict}")
     return "\n".join(lines)
 
 

@@ -1,9 +1,11 @@
-"""Where hdsumo keeps its scenario folders, and paths that data files name: resolved inside the folder that
-holds them, never anywhere else."""
+"""Where hdsumo keeps its scenario folders; paths that data files name, resolved inside the folder that
+holds them, never anywhere else; and the JSON of files that travel, read with finite numbers only."""
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
+from typing import Any
 
 SCENARIO_ROOT = "sumo_nets"
 """Default folder of the converted scenarios (``sumo_nets/track_07/`` ...), relative to the working folder."""
@@ -30,3 +32,21 @@ def file_inside(
     if root not in path.resolve().parents:  # "." (the folder itself) names no file inside it either
         raise error(f"{named_in}: {entry!r} leads out of {folder} (to {path.resolve()})")
     return path
+
+
+def _refuse_constant(name: str) -> float:
+    raise ValueError(f"{name} is not a finite number (JSON has no NaN or Infinity)")
+
+
+def _finite_float(text: str) -> float:
+    value = float(text)
+    if value in (float("inf"), float("-inf")):  # 1e999 reads as infinity
+        raise ValueError(f"{text} is not a finite number")
+    return value
+
+
+def finite_json(text: str | bytes) -> Any:
+    """``json.loads`` refusing NaN, Infinity and numbers too large for a float: Python's json module takes
+    them, JSON itself does not, and one in a manifest, policy or scenario would reach every figure computed
+    from it. Raises ValueError."""
+    return json.loads(text, parse_constant=_refuse_constant, parse_float=_finite_float)

@@ -170,7 +170,7 @@ def train_on_ray(
     ``status`` receives one line per retried job. Raises :class:`TrainingJobError` naming the jobs that
     failed (after the others finished: their runs are saved, and a rerun resumes the failed ones).
     """
-    from hdsumo.agents.train import get_trainer
+    from hdsumo.agents.registry import registered_here
     from hdsumo.backends import RAY_RETRIES, ray_cluster
     from hdsumo.converters.highd import recording_name
     from hdsumo.converters.scenario import load_scenario
@@ -197,7 +197,7 @@ def train_on_ray(
 
         def submit(job: TrainJob, attempt: int) -> Any:
             scenarios = tuple(shipped[job.cfg.scenario_root, r] for r in job.recordings)
-            modules = (get_trainer(job.cfg.algo).__module__,)  # its registration, on the worker too
+            modules = registered_here()  # drivers registered in this process, on the worker too
             return remote.options(num_cpus=_cpus(job, largest), max_retries=0).remote(
                 job, attempt, expert_ref, scenarios, _checkpoint_of(job.out), sink, modules, tuple(sys.path)
             )

@@ -16,15 +16,17 @@ import json
 from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
+from urllib.parse import quote
 
 import numpy as np
 import pandas as pd
 
 import hdsumo
 from hdsumo.metrics import AGGREGATES, HISTOGRAM_BINS, HUMAN, TABLE_ROWS, pooled, summary_table
-from hdsumo.paper_table import HUMAN_ALL, paper_table
+from hdsumo.paper_table import HUMAN_ALL, escape_markdown, paper_table
 from hdsumo.paper_table import figure as paper_figure
 from hdsumo.paper_table import markdown as paper_markdown
+from hdsumo.paths import finite_json
 from hdsumo.realism import FEATURES, REALISM, driver_table
 from hdsumo.results import (
     MANIFEST,
@@ -86,19 +88,35 @@ def data_source(results: Iterable[Path | str]) -> str:
         root = Path(str(manifest.get("scenario_root", "")))
         for name in manifest.get("recordings", []):
             try:
-                generator = json.loads((root / str(name) / SCENARIO_FILE).read_text()).get("generator")
+                generator = finite_json((root / str(name) / SCENARIO_FILE).read_text()).get("generator")
             except (OSError, ValueError, AttributeError):
                 kinds.add("scenario folders not found")
                 continue
             if isinstance(generator, dict):
                 kinds.add(
-                    f"synthetic recordings of {generator.get('generator')} version {generator.get('version')}"
+                    f"synthetic recordings of {escape_markdown(generator.get('generator'))} "
+                    f"version {escape_markdown(generator.get('version'))}"
                 )
             else:
                 kinds.add(
                     "recordings without a generator record (highD files, or built-in ones of version < 3)"
                 )
     return "; ".join(sorted(kinds)) or "no recordings"
+
+
+def distinct_names(folders: Iterable[Path]) -> dict[Path, str]:
+    """Each folder's shortest trailing path that no other of ``folders`` ends in (``replay`` alone, or
+    ``demo/eval/replay`` beside ``other/eval/replay``): what tells two studies' evaluations apart."""
+    folders = list(dict.fromkeys(folders))
+    parts = {f: f.resolve().parts for f in folders}
+    names: dict[Path, str] = {}
+    for f in folders:
+        for n in range(1, len(parts[f]) + 1):
+            tail = parts[f][-n:]
+            if not any(g != f and parts[g][-n:] == tail for g in folders):
+                break
+        names[f] = Path(*tail).as_posix() if tail else str(f)
+    return names
 
 
 def _human_identity(manifest: dict) -> tuple[None, dict[str, object]]:
@@ -119,10 +137,12 @@ def load_runs(folders: Iterable[Path | str]) -> tuple[pd.DataFrame, list[str]]:
         if not (folder / MANIFEST).is_file():
             raise ReportError(f"{folder}: not a results folder (no {MANIFEST}; run `hdsumo evaluate` first)")
         try:
-            manifest, episodes = read_manifest(folder), load_episodes(folder)
+            manifest = read_manifest(folder)
+            episodes = load_episodes(folder, manifest=manifest)  # only what the manifest declares
         except ResultsError as e:  # a damaged file, named
             raise ReportError(str(e)) from None
         loaded.append((folder, manifest, episodes))
+    names = distinct_names(folder for folder, _, _ in loaded)
     # every (label, folder) an identity: the policy folder (None for Human) and its settings
     seen: dict[str, list[tuple[str | None, dict]]] = {}
     for _, manifest, _ in loaded:
@@ -137,7 +157,7 @@ def load_runs(folders: Iterable[Path | str]) -> tuple[pd.DataFrame, list[str]]:
         differ = [k for k in identity[1] if len({repr(v[1].get(k)) for v in variants}) > 1]
         if differ:
             return f"{label} ({', '.join(f'{k}={identity[1][k]}' for k in differ)})"
-        return label if identity == variants[0] else f"{label} ({folder.name})"
+        return label if identity == variants[0] else f"{label} ({names[folder]})"
 
     frames, order = [], [HUMAN]
     for folder, manifest, episodes in loaded:
@@ -191,7 +211,7 @@ def realism_lines(episodes: pd.DataFrame, order: list[str]) -> tuple[list[str], 
     for _, row in table.iterrows():
         who = f"{row['driver']} (upper bound)" if row["driver"] == HUMAN else str(row["driver"])
         who = f"{who} (floor)" if row["driver"] == FLOOR else who
-        who = f"{who} ({row['seeds']} seeds)" if row["seeds"] > 1 else who
+        who = escape_markdown(f"{who} ({row['seeds']} seeds)" if row["seeds"] > 1 else who)
         cells = " | ".join(f"{row[n]:.3f}" if np.isfinite(row[n]) else "–" for n in names)
         interval = f"{row[REALISM]:.3f} [{row['low']:.3f}, {row['high']:.3f}]"
         lines.append(f"| {who} | {row['rollouts']:.3g} | {interval} | {cells} |")
@@ -217,7 +237,8 @@ def _fmt(value: float) -> str:
 
 def markdown(table: pd.DataFrame) -> str:
     cols = [c for c in table.columns if c != "unit"]
-    lines = ["| metric | unit | " + " | ".join(cols) + " |", "|---|---|" + "---:|" * len(cols)]
+    head = " | ".join(map(escape_markdown, cols))
+    lines = [f"| metric | unit | {head} |", "|---|---|" + "---:|" * len(cols)]
     for name, row in table.iterrows():
         cells = " | ".join(_fmt(float(row[c])) for c in cols)
         lines.append(f"| {name} | {row['unit']} | {cells} |")
@@ -354,8 +375,9 @@ def paper_sections(
     """The seed paper's Table 3 of each results folder (one setting each): Markdown lines, figures, JSON;
     ``human_all`` (:func:`hdsumo.paper_table.all_vehicle_episodes` rows) adds the every-vehicle Human."""
     lines, pngs, data = ["## The seed paper's Table 3", ""], [], {}
+    names = distinct_names(results)  # two studies' eval/replay are two sections, two figures
     if reference is not None and reference.note:
-        lines += [reference.note, ""]
+        lines += [escape_markdown(reference.note), ""]
     for folder in results:
         episodes, order = load_runs([folder])
         episodes = first_rollouts(episodes)
@@ -363,21 +385,22 @@ def paper_sections(
             episodes = pd.concat([episodes, human_all], ignore_index=True)
             order = [HUMAN, HUMAN_ALL, *(p for p in order if p != HUMAN)]
         manifest = read_manifest(folder)  # load_runs read it safely just before
+        name = names[folder]
         table = paper_table(episodes, order)
         published = reference.values if reference is not None else None
         source = reference.source if reference is not None else ""
         lines += [
-            f"### {folder.name}: {_describe(manifest)}",
+            f"### {escape_markdown(name)}: {escape_markdown(_describe(manifest))}",
             "",
             paper_markdown(table, published, source),
             "",
         ]
         png = paper_figure(
-            table, out / f"table3_{folder.name}.png", published, f"{folder.name}: {_describe(manifest)}"
+            table, out / f"table3_{name.replace('/', '_')}.png", published, f"{name}: {_describe(manifest)}"
         )
-        lines += [f"![table3 {folder.name}]({png.name})", ""]
+        lines += [f"![table3 {escape_markdown(name)}]({quote(png.name)})", ""]
         pngs.append(png)
-        data[folder.name] = {"settings": _describe(manifest), **table.to_dict()}
+        data[name] = {"settings": _describe(manifest), **table.to_dict()}
     return lines, pngs, data
 
 
@@ -424,8 +447,9 @@ def write_report(
     lines = [
         "# hdsumo evaluation",
         "",
-        f"Results: {', '.join(str(r) for r in results)}; {len(recs)} recording(s) "
-        f"({', '.join(r.replace('track_', '') for r in recs)}); hdsumo {hdsumo.__version__}.",
+        f"Results: {', '.join(escape_markdown(r) for r in results)}; {len(recs)} recording(s) "
+        f"({', '.join(escape_markdown(r.replace('track_', '')) for r in recs)}); "
+        f"hdsumo {hdsumo.__version__}.",
         "",
         f"Data: {data_source(results)}.",
         "",

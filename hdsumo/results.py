@@ -31,7 +31,10 @@ from typing import IO, Any
 import numpy as np
 import pandas as pd
 import pyarrow as pa
+import pyarrow.compute as pc
 import pyarrow.parquet as pq
+
+from hdsumo.paths import finite_json
 
 MANIFEST = "manifest.json"
 LOCK_FILE = ".lock"
@@ -64,7 +67,6 @@ class PolicySpec:
     folder: str
     algo: str
     env_kwargs: dict[str, Any] = field(hash=False)
-    module: str = ""  # where its class lives, imported by workers before load_policy
     deterministic: bool = True  # acts on its mode / mean; False: samples (MDN mixture, GAN z, PPO Gaussian)
     trained_on: tuple[int, ...] = ()  # recordings its run trained or validated on (config.json), if known
     files: dict[str, str] = field(default_factory=dict, hash=False)  # file name -> sha256 of its bytes
@@ -104,7 +106,7 @@ def read_manifest(out_dir: Path | str) -> dict[str, Any]:
     """
     path = Path(out_dir) / MANIFEST
     try:
-        manifest = json.loads(path.read_text())
+        manifest = finite_json(path.read_text())
     except (OSError, ValueError) as err:
         raise ResultsError(f"{path}: unreadable ({err})") from None
     shapes = {"policies": list, "recordings": list, "egos": dict, "scenarios": dict}
@@ -117,6 +119,14 @@ def read_manifest(out_dir: Path | str) -> dict[str, Any]:
             f"{path}: not a results manifest (expected an object with policies [{{label, folder, ...}}], "
             "recordings [...], egos {...})"
         )
+    for p in manifest["policies"]:
+        if not isinstance(p["label"], str) or not isinstance(p["folder"], str):
+            raise ResultsError(f"{path}: a policy's label and folder must be strings, got {p['label']!r}")
+        if "module" in p:  # hdsumo <= 0.1 wrote it and imported it: a file must never choose code to run
+            raise ResultsError(
+                f"{path}: policy {p['label']!r} names a module to import ({p['module']!r}); hdsumo loads a "
+                "policy by its algo name only: remove the key, or evaluate into a new folder"
+            )
     return manifest
 
 
@@ -263,7 +273,7 @@ def _read_journal(path: Path) -> pa.Table | None:
         if last and not line:
             break
         try:
-            row = json.loads(line)
+            row = json.loads(line)  # hdsumo's own rows: NaN is a metric with nothing to measure
         except ValueError as err:
             if last:
                 break
@@ -293,15 +303,27 @@ def _read_part(path: Path) -> pa.Table:
     return table
 
 
-def load_episodes(out_dir: Path | str, *, include_errors: bool = False) -> pd.DataFrame:
+def load_episodes(
+    out_dir: Path | str, *, include_errors: bool = False, manifest: dict[str, Any] | None = None
+) -> pd.DataFrame:
     """Every episode row of a results folder, one per key (an ok row beats a failed try), sorted by key.
 
+    Args:
+        manifest: the folder's (:func:`read_manifest`): every row must be of a policy (or Human) and a
+            recording it declares, which is what a report may show.
+
     Raises:
-        ResultsError: a part or a journal is damaged.
+        ResultsError: a part or a journal is damaged, or holds episodes the manifest does not declare.
     """
     folder = Path(out_dir) / PARTS_DIR
-    tables = [_read_part(p) for p in sorted(folder.glob("part-*.parquet"))]
-    tables += [t for t in map(_read_journal, sorted(folder.glob("journal-*.jsonl"))) if t is not None]
+    files = [*sorted(folder.glob("part-*.parquet")), *sorted(folder.glob("journal-*.jsonl"))]
+    tables = []
+    for path in files:
+        table = _read_part(path) if path.suffix == ".parquet" else _read_journal(path)
+        if table is not None:
+            if manifest is not None:
+                _check_declared(path, table, manifest)
+            tables.append(table)
     if not tables:
         return pd.DataFrame(columns=[*KEY, "status"])
     df = pa.concat_tables(tables, promote_options="permissive").to_pandas()
@@ -312,6 +334,20 @@ def load_episodes(out_dir: Path | str, *, include_errors: bool = False) -> pd.Da
     if not include_errors:
         df = df[df["status"] == "ok"]
     return df.reset_index(drop=True)
+
+
+def _check_declared(path: Path, table: pa.Table, manifest: dict[str, Any]) -> None:
+    from hdsumo.metrics import HUMAN
+
+    declared = {"policy": {HUMAN, *(p["label"] for p in manifest["policies"])},
+                "recording": set(manifest["recordings"])}  # fmt: skip
+    for column, known in declared.items():
+        values = {str(v) for v in pc.unique(table.column(column)).to_pylist()}
+        if unknown := sorted(values - known):
+            raise ResultsError(
+                f"{path}: episodes of {column} {unknown}, which {MANIFEST} does not declare "
+                f"({', '.join(sorted(known))}); delete the file or restore the manifest"
+            )
 
 
 def done_keys(out_dir: Path) -> set[tuple[str, str, int, int]]:

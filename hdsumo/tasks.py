@@ -38,7 +38,7 @@ class Task:
     egos_at_once: int
     human_frames_per_action: int  # the recorded drivers decide at the policies' interval
     out_dir: str  # where its journal and part go; "" (Ray): its rows go back with its result
-    modules: tuple[str, ...]
+    registered: tuple[str, ...]  # hdsumo.agents.registry.registered_here() of the process that made it
     sys_path: tuple[str, ...]
     scenario: Files | None = None  # Ray: the recording's scenario folder, shipped (scenario_root unused)
     policy_files: tuple[Files, ...] = ()  # Ray: the folders of `policies`, shipped, in the same order
@@ -184,7 +184,7 @@ def _policy(spec: PolicySpec) -> Any:
 
 def run_task(task: Task) -> TaskResult:
     """Run one task's episodes and write them as one part file (Ray: return them)."""
-    prepare_worker(task.modules, task.sys_path)
+    prepare_worker(task.registered, task.sys_path)
     task = _localised(task)
     specs = {s.label: s for s in task.policies}
     env = _env(task.scenario_root, task.env_kwargs, task.egos_at_once) if specs else None

@@ -11,8 +11,6 @@ videos and shows those stills.
 
 from __future__ import annotations
 
-import importlib
-import json
 from pathlib import Path
 from typing import Any
 
@@ -31,12 +29,12 @@ def write_videos(results: Path | str, n: int) -> list[Path]:
     from hdsumo.env import HighDEnv, HighDMultiEnv
     from hdsumo.metrics import HUMAN
     from hdsumo.render import video_writer
-    from hdsumo.results import MANIFEST, load_episodes
+    from hdsumo.results import load_episodes, read_manifest
     from hdsumo.rollout import rollout
 
     results = Path(results)
-    manifest = json.loads((results / MANIFEST).read_text())
-    episodes = load_episodes(results)
+    manifest = read_manifest(results)  # refuses one that names code to import
+    episodes = load_episodes(results, manifest=manifest)
     episodes = episodes[episodes["rollout"] == 0]  # the episodes the tables count
     specs = {p["label"]: p for p in manifest["policies"]}
     written: list[Path] = []
@@ -58,8 +56,6 @@ def write_videos(results: Path | str, n: int) -> list[Path]:
         try:
             policy = None
             if spec is not None:
-                if spec.get("module"):
-                    importlib.import_module(spec["module"])  # registers a policy class living outside hdsumo
                 policy = load_policy(spec["folder"])
             for row in chosen.itertuples():
                 recording, ego, seed = str(row.recording), int(row.ego_id), int(row.seed)
@@ -105,6 +101,9 @@ def _hold_on_log(env: Any, recording: str, ego: int) -> None:
 def video_links(results: list[Path], report_dir: Path) -> list[str]:
     """Markdown lines linking every video of the results folders, relative to the report folder."""
     import os
+    from urllib.parse import quote
+
+    from hdsumo.paper_table import escape_markdown
 
     lines, stills = [], []
     for r in results:
@@ -112,10 +111,11 @@ def video_links(results: list[Path], report_dir: Path) -> list[str]:
             rel = Path(os.path.relpath(path, report_dir)).as_posix()
             still = path.with_name(path.stem + STILL)
             crashed = " (collision)" if still.is_file() else ""
-            lines.append(f"- {path.parent.name}: [{path.stem}]({rel}){crashed}")
+            who, what = escape_markdown(path.parent.name), escape_markdown(path.stem)
+            lines.append(f"- {who}: [{what}]({quote(rel)}){crashed}")
             if still.is_file():
                 still_rel = Path(os.path.relpath(still, report_dir)).as_posix()
-                stills += [f"**{path.parent.name}, {path.stem}**", "", f"![collision]({still_rel})", ""]
+                stills += [f"**{who}, {what}**", "", f"![collision]({quote(still_rel)})", ""]
     if not lines:
         return []
     return ["## Videos", "", *lines, "", *(["### Collisions", "", *stills] if stills else [])]
