@@ -9,6 +9,7 @@ from typing import Annotated
 
 import typer
 from rich.console import Console
+from rich.markup import escape
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
 import hdsumo
@@ -41,7 +42,8 @@ ScenarioRoot = Annotated[
 
 
 def _fail(message: str) -> typer.Exit:
-    err.print(f"[bold red]error:[/] {message}", highlight=False)
+    # escaped: a message's own brackets ([[drivers]], a path like run[1]) are text, not rich markup
+    err.print(f"[bold red]error:[/] {escape(message)}", highlight=False)
     return typer.Exit(code=2)
 
 
@@ -428,7 +430,8 @@ def evaluate(
         films = write_videos(out_dir, videos)
         out.print(f"{len(films)} videos in {out_dir / 'videos'}", highlight=False)
     if result.failed:  # a policy whose every episode failed is absent from the table: say so, and fail
-        err.print(f"[bold red]{result.failed} episode(s) failed[/] (all in {out_dir / ERRORS_FILE}):")
+        errors = escape(str(out_dir / ERRORS_FILE))  # a path's brackets are not markup
+        err.print(f"[bold red]{result.failed} episode(s) failed[/] (all in {errors}):")
         for line in failure_summary(result.failures):
             err.print(f"  {line}", highlight=False, markup=False)
         raise typer.Exit(code=1)
@@ -508,13 +511,13 @@ def experiment(
         files = run_experiment(
             protocol, out_dir, quick=quick, workers=workers, scenario_root=str(root),
             highd_dir=str(highd_dir) if highd_dir else None,
-            status=lambda m: err.print(m, highlight=False), on_progress=on_progress,
+            status=lambda m: err.print(m, highlight=False, markup=False), on_progress=on_progress,
             backend=backend, ray_address=ray_address,
         )  # fmt: skip
     except KeyboardInterrupt:
         progress.stop()
         again = f"hdsumo experiment {protocol_file} --out {out_dir}" + (" --quick" if quick else "")
-        err.print(f"interrupted; rerun the same command to resume: {again}")
+        err.print(f"interrupted; rerun the same command to resume: {again}", markup=False)
         raise typer.Exit(code=130) from None
     except (ProtocolError, EvaluationError, ScenarioError, HighDFormatError, SumoError, ValueError) as e:
         progress.stop()

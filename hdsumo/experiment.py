@@ -24,8 +24,19 @@ A protocol is a small TOML file (see ``experiments/yildirim2023.toml``)::
     source = "Table 3"
     values.BC = { collisions_per_recording = 11.43 }
 
+Every key is checked before anything is written (a :class:`ProtocolError` names the file and the key):
+``name`` is a plain folder name (letters, digits and ``_.-``, starting with a letter or digit, at most
+:data:`MAX_NAME` characters); ``seeds`` and ``eval_seed`` are whole numbers in 0..:data:`SEED_MAX`, at most
+:data:`MAX_SEEDS` seeds; ``egos_per_recording`` is 1..:data:`MAX_EGOS_PER_RECORDING` or "all"; ``workers``
+1..:data:`MAX_WORKERS`; ``rollouts`` 1..:data:`MAX_ROLLOUTS`; ``val_episodes`` 0..:data:`MAX_VAL_EPISODES`;
+``frames_per_action`` 1..:data:`MAX_FRAMES_PER_ACTION`; ``traffic``, ``action_type``, ``discrete_grid`` and
+``expert_classes`` name known values; at most :data:`MAX_DRIVERS` drivers. Whole numbers are TOML integers
+(not ``true``, not ``1.5``). The ``[quick]`` table is checked too, with or without ``--quick``, and every
+driver x seed run's training config is built.
+
 Folder written (``--out``)::
 
+    .lock                held (flock) by the ``hdsumo experiment`` running in it: a second one is refused
     protocol.json        the resolved protocol; a rerun with another one is refused, naming what changed
     expert/              train.npz, val.npz (+ .json): the expert pairs every run trains on
     runs/LABEL-sSEED/    one training run each (``hdsumo train``'s run folder)
@@ -39,27 +50,209 @@ checkpoint.
 from __future__ import annotations
 
 import json
+import math
+import numbers
 import re
 import shutil
 import time
 import tomllib
-from collections.abc import Callable, Mapping
-from dataclasses import asdict, dataclass, field, fields, replace
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import MISSING, asdict, dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
-from hdsumo.control import ControlConfig
+from hdsumo.control import ACTION_TYPES, ControlConfig
 from hdsumo.converters.highd import parse_recording_spec
+from hdsumo.dataset import VEHICLE_CLASSES
 from hdsumo.paths import SCENARIO_ROOT
 
 PROTOCOL_FILE = "protocol.json"
 TRAFFIC_MODES = ("replay", "reactive")
+DISCRETE_GRIDS = ("fitted", "fixed")  # hdsumo.agents.train.TrainConfig.discrete_grid
 QUICK_BUDGETS = ("epochs", "timesteps")  # --quick keys applied to every driver with that budget
 _LABEL = re.compile(r"^[A-Za-z][A-Za-z0-9_.+-]*$")
+_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")  # a folder name: no separator, not "." or ".."
+
+# Bounds of a protocol's numbers: wide enough for any study, narrow enough that a slip (an extra zero, a
+# timestamp pasted as a seed) is refused before the first stage rather than found hours into it.
+SEED_MAX = 2**32 - 1  # seeds and eval_seed: numpy's seeds are unsigned 32-bit
+MAX_SEEDS = 100  # training seeds: each is one training run per driver
+MAX_DRIVERS = 100
+MAX_EGOS_PER_RECORDING = 10_000  # a highD recording holds a few thousand vehicles at most
+MAX_WORKERS = 256  # evaluation processes (or Ray tasks in flight); --workers too
+MAX_ROLLOUTS = 1_000  # episodes per (stochastic driver, ego)
+MAX_VAL_EPISODES = 10_000  # closed-loop validation episodes per run
+MAX_FRAMES_PER_ACTION = 250  # [frames] 10 s at 25 Hz: a longer interval drives blind
+MAX_NAME = 64  # characters of a protocol name or a driver label (folder names)
 
 
 class ProtocolError(ValueError):
     """A protocol file is malformed, or a study folder was made with another protocol."""
+
+
+def _shown(value: Any) -> str:
+    """``value`` as TOML writes it (true, "a", 1.5), shortened: for messages."""
+    text = json.dumps(value, default=str, ensure_ascii=False)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def _whole(key: str, value: Any, lo: int, hi: int | None = None) -> int:
+    # bool is an int in Python: true must not run as seed 1
+    if (
+        not isinstance(value, numbers.Integral)
+        or isinstance(value, bool)
+        or value < lo
+        or (hi is not None and value > hi)
+    ):
+        want = f"in {lo}..{hi}" if hi is not None else f">= {lo}"
+        raise ProtocolError(f"{key}: expected a whole number {want}, got {_shown(value)}")
+    return int(value)
+
+
+def _text(key: str, value: Any) -> str:
+    if not isinstance(value, str):
+        raise ProtocolError(f"{key}: expected a string, got {_shown(value)}")
+    return value
+
+
+def _flag(key: str, value: Any) -> bool:
+    if not isinstance(value, bool):
+        raise ProtocolError(f"{key}: expected true or false, got {_shown(value)}")
+    return value
+
+
+def _choice(choices: Sequence[str]) -> Callable[[str, Any], str]:
+    def check(key: str, value: Any) -> str:
+        if value not in choices or not isinstance(value, str):
+            raise ProtocolError(f"{key}: expected one of {', '.join(choices)}, got {_shown(value)}")
+        return value
+
+    return check
+
+
+def _items(check: Callable[[str, Any], Any], most: int) -> Callable[[str, Any], tuple[Any, ...]]:
+    """A check of a list of at least one and at most ``most`` distinct items, each passing ``check``."""
+
+    def check_list(key: str, value: Any) -> tuple[Any, ...]:
+        if not isinstance(value, list | tuple) or not 1 <= len(value) <= most:
+            raise ProtocolError(f"{key}: expected a list of 1 to {most} items, got {_shown(value)}")
+        items = tuple(check(f"{key}[{i}]", v) for i, v in enumerate(value))
+        if len(set(items)) != len(items):
+            raise ProtocolError(f"{key}: the items must differ, got {_shown(list(items))}")
+        return items
+
+    return check_list
+
+
+def _name(key: str, value: Any) -> str:
+    if not isinstance(value, str) or not _NAME.match(value) or len(value) > MAX_NAME:
+        raise ProtocolError(
+            f"{key}: expected a plain name (letters, digits and _.-, starting with a letter or digit, at "
+            f"most {MAX_NAME} characters: it names the folder results/NAME), got {_shown(value)}"
+        )
+    return value
+
+
+def _recordings(key: str, value: Any) -> tuple[int, ...]:
+    if isinstance(value, list | tuple) and all(
+        isinstance(v, str | numbers.Integral) and not isinstance(v, bool) for v in value
+    ):
+        value = ",".join(str(v) for v in value)
+    elif isinstance(value, numbers.Integral) and not isinstance(value, bool):
+        value = str(value)
+    if not isinstance(value, str):
+        raise ProtocolError(f'{key}: expected recordings like "1-15" or [1, 2], got {_shown(value)}')
+    try:
+        return tuple(parse_recording_spec(value)) if value.strip() else ()
+    except ValueError as e:
+        raise ProtocolError(f"{key}: {e}") from None
+
+
+def _egos(key: str, value: Any) -> int | None:
+    if value is None or value == "all":  # None: how "all" is held
+        return None
+    if (
+        not isinstance(value, numbers.Integral)
+        or isinstance(value, bool)
+        or not 1 <= value <= MAX_EGOS_PER_RECORDING
+    ):
+        raise ProtocolError(
+            f'{key}: expected a whole number in 1..{MAX_EGOS_PER_RECORDING} or "all", got {_shown(value)}'
+        )
+    return int(value)
+
+
+def _reference(key: str, value: Any) -> dict[str, Any]:
+    """The ``[reference]`` table's shape; its driver labels and rows are checked against the protocol."""
+    if not isinstance(value, Mapping):
+        raise ProtocolError(f"{key}: expected a table, got {_shown(value)}")
+    if unknown := sorted(set(value) - {"source", "note", "values"}):
+        raise ProtocolError(f"{key}: unknown keys {unknown} (known: source, note, values)")
+    for k in ("source", "note"):
+        if k in value:
+            _text(f"{key}.{k}", value[k])
+    values = value.get("values", {})
+    if not isinstance(values, Mapping):
+        raise ProtocolError(f"{key}.values: expected tables of figures per driver, got {_shown(values)}")
+    for driver, rows in values.items():
+        if not isinstance(rows, Mapping):
+            raise ProtocolError(f"{key}.values.{driver}: expected a table of figures, got {_shown(rows)}")
+        for row, figure in rows.items():
+            if not isinstance(figure, int | float) or isinstance(figure, bool) or not math.isfinite(figure):
+                raise ProtocolError(f"{key}.values.{driver}.{row}: expected a number, got {_shown(figure)}")
+    return value  # as given: protocol.json holds it unchanged
+
+
+def _drivers(key: str, value: Any) -> tuple[Driver, ...]:
+    if not value:
+        raise ProtocolError(f"{key}: a protocol needs at least one [[drivers]] table")
+    if not isinstance(value, list | tuple) or len(value) > MAX_DRIVERS:
+        raise ProtocolError(f"{key}: expected 1 to {MAX_DRIVERS} [[drivers]] tables, got {_shown(value)}")
+    if not all(isinstance(d, Driver) for d in value):
+        raise ProtocolError(f"{key}: expected Driver objects")
+    return tuple(value)
+
+
+# Protocol field -> its check: the value as given (TOML's, or a Python caller's) -> the value held
+_FIELDS: dict[str, Callable[[str, Any], Any]] = {
+    "name": _name,
+    "train_recordings": _recordings,
+    "test_recordings": _recordings,
+    "drivers": _drivers,
+    "val_recordings": _recordings,
+    "description": _text,
+    "seeds": _items(lambda k, v: _whole(k, v, 0, SEED_MAX), MAX_SEEDS),
+    "egos_per_recording": _egos,
+    "traffic": _items(_choice(TRAFFIC_MODES), len(TRAFFIC_MODES)),
+    "action_type": _choice(ACTION_TYPES),
+    "discrete_grid": _choice(DISCRETE_GRIDS),
+    "frames_per_action": lambda k, v: _whole(k, v, 1, MAX_FRAMES_PER_ACTION),
+    "expert_classes": _items(_choice(VEHICLE_CLASSES), len(VEHICLE_CLASSES)),
+    "val_episodes": lambda k, v: _whole(k, v, 0, MAX_VAL_EPISODES),
+    "human_all_vehicles": _flag,
+    "workers": lambda k, v: _whole(k, v, 1, MAX_WORKERS),
+    "eval_seed": lambda k, v: _whole(k, v, 0, SEED_MAX),
+    "rollouts": lambda k, v: _whole(k, v, 1, MAX_ROLLOUTS),
+    "reference": _reference,
+}
+
+
+def _config_types(config_class: type, config: Mapping[str, Any]) -> None:
+    """Each override of the type of its field's default (the config classes do not check types: a
+    string of epochs would fail only in training)."""
+    defaults = {f.name: f.default for f in fields(config_class)}
+    for name, value in config.items():
+        default = defaults.get(name)  # unknown names (and MISSING): make_config names them
+        if isinstance(default, bool):
+            _flag(f"config.{name}", value)
+        elif isinstance(default, int):
+            _whole(f"config.{name}", value, -(2**63))
+        elif isinstance(default, float) and (not isinstance(value, int | float) or isinstance(value, bool)):
+            raise ProtocolError(f"config.{name}: expected a number, got {_shown(value)}")
+        elif isinstance(default, str):
+            _text(f"config.{name}", value)
+        elif isinstance(default, tuple) and not isinstance(value, list | tuple):
+            raise ProtocolError(f"config.{name}: expected a list, got {_shown(value)}")
 
 
 @dataclass(frozen=True)
@@ -72,22 +265,39 @@ class Driver:
     stochastic: bool = False  # evaluated sampling its actions (MDN mixture, GAN z, PPO Gaussian)
 
     def __post_init__(self) -> None:
-        if not _LABEL.match(self.label) or re.search(r"-s\d+$", self.label):
+        if (
+            not isinstance(self.label, str)
+            or not _LABEL.match(self.label)
+            or len(self.label) > MAX_NAME
+            or re.search(r"-s\d+$", self.label)
+        ):
             raise ProtocolError(
-                f"driver label {self.label!r}: letters, digits and _.+- only, starting with a letter, "
-                "and not ending in -sN (run folders add that)"
+                f"label: letters, digits and _.+- only, starting with a letter, at most {MAX_NAME} "
+                f"characters, and not ending in -sN (run folders add that), got {_shown(self.label)}"
             )
+        _flag("stochastic", self.stochastic)
+        if not isinstance(self.config, Mapping):
+            raise ProtocolError(f"config: expected a table, got {_shown(self.config)}")
         from hdsumo.agents.train import get_trainer, make_config
 
+        _text("algo", self.algo)
         try:
-            make_config(get_trainer(self.algo).config_class, self.config)
+            trainer = get_trainer(self.algo)
+        except ValueError as e:
+            raise ProtocolError(f"algo: {e}") from None
+        _config_types(trainer.config_class, self.config)
+        try:
+            make_config(trainer.config_class, dict(self.config))
         except (ValueError, TypeError) as e:
-            raise ProtocolError(f"driver {self.label!r}: {e}") from None
+            raise ProtocolError(f"config: {e}") from None
 
 
 @dataclass(frozen=True)
 class Protocol:
-    """A study: what to train on, which drivers and seeds, what to test on and how."""
+    """A study: what to train on, which drivers and seeds, what to test on and how.
+
+    Every field is checked on construction (:data:`_FIELDS`); a :class:`ProtocolError` names the key.
+    """
 
     name: str
     train_recordings: tuple[int, ...]
@@ -110,40 +320,46 @@ class Protocol:
     reference: dict[str, Any] = field(default_factory=dict)  # source, note, values[driver][row]
 
     def __post_init__(self) -> None:
-        if not self.drivers:
-            raise ProtocolError("a protocol needs at least one [[drivers]] entry")
+        for f in fields(self):  # in field order: the first bad key is the one named
+            object.__setattr__(self, f.name, _FIELDS[f.name](f.name, getattr(self, f.name)))
         labels = [d.label for d in self.drivers]
         if len(set(labels)) != len(labels):
-            raise ProtocolError(f"driver labels must differ: {labels}")
-        if not self.train_recordings or not self.test_recordings:
-            raise ProtocolError("train_recordings and test_recordings must name recordings")
+            raise ProtocolError(f"drivers: labels must differ, got {labels}")
+        for key in ("train_recordings", "test_recordings"):
+            if not getattr(self, key):
+                raise ProtocolError(f"{key}: must name recordings")
         for a, b in (("val", "test"), ("train", "test"), ("train", "val")):
             both = set(getattr(self, f"{a}_recordings")) & set(getattr(self, f"{b}_recordings"))
             if both:
                 raise ProtocolError(
                     f"{a}_recordings and {b}_recordings share {sorted(both)}: they must be disjoint"
                 )
-        if not self.seeds or len(set(self.seeds)) != len(self.seeds):
-            raise ProtocolError(f"seeds must be distinct and at least one, got {list(self.seeds)}")
-        if not self.traffic or not set(self.traffic) <= set(TRAFFIC_MODES):
-            raise ProtocolError(f"traffic must list some of {TRAFFIC_MODES}, got {list(self.traffic)}")
-        if self.egos_per_recording is not None and self.egos_per_recording < 1:
-            raise ProtocolError('egos_per_recording must be >= 1 or "all"')
-        if self.workers < 1:
-            raise ProtocolError("workers must be >= 1")
-        if not isinstance(self.rollouts, int) or isinstance(self.rollouts, bool) or self.rollouts < 1:
-            raise ProtocolError(f"rollouts must be a whole number >= 1, got {self.rollouts!r}")
-        values = self.reference.get("values", {})
-        if not isinstance(values, Mapping) or not all(isinstance(v, Mapping) for v in values.values()):
-            raise ProtocolError("reference.values must be tables of figures per driver")
-        from hdsumo.paper_table import ROW
+        from hdsumo.metrics import HUMAN
+        from hdsumo.paper_table import HUMAN_ALL, ROW
 
-        for driver, rows in values.items():
+        for driver, rows in self.reference.get("values", {}).items():
+            if driver not in (*labels, HUMAN, HUMAN_ALL):
+                raise ProtocolError(
+                    f"reference.values.{driver}: not a driver of this protocol "
+                    f"(drivers: {', '.join(labels)}; and {HUMAN}, {HUMAN_ALL})"
+                )
             if unknown := sorted(set(rows) - set(ROW)):
                 raise ProtocolError(
                     f"reference.values.{driver}: unknown rows {unknown} (known: {sorted(ROW)})"
                 )
-        self.train_config(self.drivers[0], self.seeds[0])  # validates the run fields
+        from hdsumo.agents.train import get_trainer
+
+        for i, driver in enumerate(self.drivers):  # every run's config, as the training stage builds it
+            if self.action_type not in (algo_types := get_trainer(driver.algo).action_types):
+                raise ProtocolError(
+                    f"drivers[{i}].algo: {driver.algo} trains for {', '.join(algo_types)} actions, "
+                    f"not action_type {self.action_type!r}"
+                )
+            for seed in self.seeds:
+                try:
+                    self.train_config(driver, seed)
+                except ProtocolError as e:
+                    raise ProtocolError(f"drivers[{i}] ({driver.label}), seed {seed}: {e}") from None
 
     def train_config(self, driver: Driver, seed: int, scenario_root: str = SCENARIO_ROOT, highd_dir=None):
         """The :class:`~hdsumo.agents.train.TrainConfig` of one run."""
@@ -170,17 +386,11 @@ class Protocol:
         return asdict(self)
 
 
-def _recordings(value: Any, key: str) -> tuple[int, ...]:
-    if isinstance(value, list):
-        value = ",".join(str(v) for v in value)
-    try:
-        return tuple(parse_recording_spec(str(value))) if str(value).strip() else ()
-    except ValueError as e:
-        raise ProtocolError(f"{key}: {e}") from None
-
-
 def load_protocol(path: Path | str, quick: bool = False) -> Protocol:
     """Read a protocol TOML file; with ``quick``, its ``[quick]`` table overrides keys and budgets.
+
+    Every key is checked, the ``[quick]`` table's too (with or without ``quick``), and every run's
+    training config is built, before this returns: nothing of a study starts on a malformed protocol.
 
     Raises:
         ProtocolError: the file is missing or malformed (the message names it and the key).
@@ -198,48 +408,56 @@ def load_protocol(path: Path | str, quick: bool = False) -> Protocol:
 
 def _protocol(raw: dict[str, Any], quick: bool) -> Protocol:
     raw = dict(raw)
-    quick_table = dict(raw.pop("quick", {}))
+    known = {f.name for f in fields(Protocol)}
+    quick_table = raw.pop("quick", {})
+    if not isinstance(quick_table, dict):
+        raise ProtocolError(f"quick: expected a table, got {_shown(quick_table)}")
+    quick_table = dict(quick_table)
+    if unknown := sorted(set(quick_table) - (known - {"drivers"}) - set(QUICK_BUDGETS)):
+        raise ProtocolError(f"quick: unknown keys {unknown} (known: {sorted(known - {'drivers'})}, "
+                            f"and the budgets {', '.join(QUICK_BUDGETS)})")  # fmt: skip
+    for key, value in quick_table.items():  # checked even without --quick: the file is malformed
+        if key in QUICK_BUDGETS:
+            _whole(f"quick.{key}", value, 0)
+        else:
+            _FIELDS[key](f"quick.{key}", value)
     budgets = {k: quick_table.pop(k) for k in QUICK_BUDGETS if k in quick_table}
     if quick:
         raw |= quick_table
-    known = {f.name for f in fields(Protocol)}
     if unknown := sorted(set(raw) - known):
         raise ProtocolError(f"unknown keys {unknown} (known: {sorted(known)}, and [quick])")
+    for f in fields(Protocol):
+        if f.default is MISSING and f.default_factory is MISSING and f.name not in raw:
+            need = "at least one [[drivers]] table" if f.name == "drivers" else f"a {f.name}"
+            raise ProtocolError(f"{f.name}: missing (a protocol needs {need})")
+    tables = raw.pop("drivers")
+    if not isinstance(tables, list):
+        raise ProtocolError(f"drivers: expected [[drivers]] tables, got {_shown(tables)}")
     drivers = []
-    for i, d in enumerate(raw.pop("drivers", [])):
-        if (
-            not isinstance(d, dict)
-            or not {"label", "algo"} <= set(d)
-            or not set(d) <= {f.name for f in fields(Driver)}
-        ):
-            raise ProtocolError(f"drivers[{i}]: expected label, algo and optionally config, stochastic")
+    for i, d in enumerate(tables):
+        if not isinstance(d, dict):
+            raise ProtocolError(f"drivers[{i}]: expected a table, got {_shown(d)}")
+        if unknown := sorted(set(d) - {f.name for f in fields(Driver)}):
+            raise ProtocolError(
+                f"drivers[{i}]: unknown keys {unknown} (known: label, algo, config, stochastic)"
+            )
+        if missing := [k for k in ("label", "algo") if k not in d]:
+            raise ProtocolError(f"drivers[{i}]: missing {' and '.join(missing)}")
         d = dict(d)
-        if quick:
+        if quick and budgets and isinstance(d.get("config", {}), dict):
             from hdsumo.agents.train import get_trainer
 
             try:
                 budget = get_trainer(d["algo"]).budget_field
-            except ValueError as e:
-                raise ProtocolError(f"drivers[{i}]: {e}") from None
+            except (ValueError, TypeError):  # not a known algo: Driver names it
+                budget = None
             if budget in budgets:
                 d["config"] = {**d.get("config", {}), budget: budgets[budget]}
-        drivers.append(Driver(**d))
-    for key in ("train_recordings", "val_recordings", "test_recordings"):
-        if key in raw:
-            raw[key] = _recordings(raw[key], key)
-    if raw.get("egos_per_recording") == "all":
-        raw["egos_per_recording"] = None
-    for key in ("seeds", "traffic", "expert_classes"):
-        if key in raw:
-            if not isinstance(raw[key], list):
-                raise ProtocolError(f"{key} must be a list")
-            raw[key] = tuple(raw[key])
-    if "name" not in raw:
-        raise ProtocolError("a protocol needs a name")
-    try:
-        return Protocol(drivers=tuple(drivers), **raw)
-    except TypeError as e:
-        raise ProtocolError(str(e)) from None
+        try:
+            drivers.append(Driver(**d))
+        except ProtocolError as e:
+            raise ProtocolError(f"drivers[{i}].{e}") from None
+    return Protocol(drivers=tuple(drivers), **raw)
 
 
 # ---------------------------------------------------------------------------------------------- running
@@ -356,18 +574,48 @@ def run_experiment(
             jobs run there too, one task per run (:mod:`hdsumo.ray_training`). Not part of what is
             compared on resume.
     """
-    from hdsumo.agents.train import STATE_FILE, VALIDATION_FILE, expert_data, run_training
     from hdsumo.backends import BACKENDS
+    from hdsumo.results import results_lock
+
+    if backend not in BACKENDS:  # before any stage: a typo must not train every run here first
+        raise ValueError(f"backend must be one of {', '.join(BACKENDS)}, got {backend!r}")
+    if workers is not None:
+        _whole("--workers", workers, 1, MAX_WORKERS)
+    if highd_dir is not None:
+        from hdsumo.converters.highd import resolve_data_dir
+
+        resolve_data_dir(highd_dir)  # raises HighDFormatError naming it
+    paths = StudyPaths(Path(out))
+    for folder in (paths.root, Path(scenario_root)):
+        if folder.exists() and not folder.is_dir():
+            raise ProtocolError(f"{folder}: exists and is not a folder")
+    # one run per study folder: a second would resume a run the first is still writing, or train it twice
+    with results_lock(paths.root, holder="hdsumo experiment"):
+        _check_protocol(paths, {"protocol": protocol.to_json(), "quick": quick, "highd_dir": highd_dir})
+        return _stages(protocol, paths, quick, workers, scenario_root, highd_dir, status, on_progress,
+                       backend, ray_address)  # fmt: skip
+
+
+def _stages(
+    protocol: Protocol,
+    paths: StudyPaths,
+    quick: bool,
+    workers: int | None,
+    scenario_root: str,
+    highd_dir: str | None,
+    status: Callable[[str], None],
+    on_progress: Callable[[int, int], None] | None,
+    backend: str,
+    ray_address: str | None,
+) -> list[Path]:
+    """:func:`run_experiment`'s five stages, in a checked and locked study folder."""
+    from hdsumo.agents.train import STATE_FILE, VALIDATION_FILE, expert_data, run_training
     from hdsumo.builtin import ensure_scenarios
     from hdsumo.dataset import ExpertDataset
     from hdsumo.evaluate import EvalConfig, evaluate
     from hdsumo.ray_training import TrainJob
     from hdsumo.report import Reference, write_report
 
-    if backend not in BACKENDS:  # before any stage: a typo must not train every run here first
-        raise ValueError(f"backend must be one of {', '.join(BACKENDS)}, got {backend!r}")
-    paths = StudyPaths(Path(out))
-    _check_protocol(paths, {"protocol": protocol.to_json(), "quick": quick, "highd_dir": highd_dir})
     stages = 5
 
     t0 = time.perf_counter()

@@ -173,10 +173,15 @@ def write_json(path: Path, data: Any) -> None:
 
 
 @contextmanager
-def results_lock(out_dir: Path) -> Iterator[None]:
+def results_lock(out_dir: Path, holder: str = "evaluation") -> Iterator[None]:
     """Hold the results folder (created) while an evaluation writes into it: two at once would run the
     same episodes twice and interleave their journals. A folder it created is removed again if the
-    evaluation fails before writing anything (a bad --ray-address, a missing scenario)."""
+    evaluation fails before writing anything (a bad --ray-address, a missing scenario).
+
+    ``holder`` names what holds it in the refusal: ``hdsumo experiment`` holds its study folder the same
+    way (the evaluations inside it hold their own ``eval/TRAFFIC/``). The lock goes with the process:
+    released on return, on an exception or Ctrl-C, and by the kernel when the process dies.
+    """
     created = not out_dir.exists()
     out_dir.mkdir(parents=True, exist_ok=True)
     try:
@@ -185,7 +190,7 @@ def results_lock(out_dir: Path) -> Iterator[None]:
                 fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
             except BlockingIOError:
                 raise EvaluationError(
-                    f"{out_dir} is in use by another evaluation (it holds {out_dir / LOCK_FILE}): "
+                    f"{out_dir} is in use by another {holder} (it holds {out_dir / LOCK_FILE}): "
                     "wait for it to end, or use another --out"
                 ) from None
             yield

@@ -97,7 +97,7 @@ def test_one_seed_protocol_is_the_papers_but_its_seeds() -> None:
          '[reference.values.BC]\ncollisions = 3\n', "unknown rows"),
         ('name = "x"\ntrain_recordings = "1"\ntest_recordings = "2"\n', "at least one"),
         ('name = "x"\ntrain_recordings = "1"\ntest_recordings = "2"\nrollouts = 0\n'
-         '[[drivers]]\nlabel = "BC"\nalgo = "bc"\n', "rollouts must be a whole number >= 1"),
+         '[[drivers]]\nlabel = "BC"\nalgo = "bc"\n', r"rollouts: expected a whole number in 1\.\."),
         ("name = \n", "study.toml"),
     ],
 )  # fmt: skip
