@@ -96,16 +96,16 @@ def _shown(value: Any) -> str:
     return text if len(text) <= 60 else text[:57] + "..."
 
 
-def _whole(key: str, value: Any, lo: int, hi: int | None = None) -> int:
+def _whole(key: str, value: Any, lo: int | None = None, hi: int | None = None) -> int:
     # bool is an int in Python: true must not run as seed 1
     if (
         not isinstance(value, numbers.Integral)
         or isinstance(value, bool)
-        or value < lo
+        or (lo is not None and value < lo)
         or (hi is not None and value > hi)
     ):
-        want = f"in {lo}..{hi}" if hi is not None else f">= {lo}"
-        raise ProtocolError(f"{key}: expected a whole number {want}, got {_shown(value)}")
+        want = f" in {lo}..{hi}" if hi is not None else f" >= {lo}" if lo is not None else ""
+        raise ProtocolError(f"{key}: expected a whole number{want}, got {_shown(value)}")
     return int(value)
 
 
@@ -246,7 +246,7 @@ def _config_types(config_class: type, config: Mapping[str, Any]) -> None:
         if isinstance(default, bool):
             _flag(f"config.{name}", value)
         elif isinstance(default, int):
-            _whole(f"config.{name}", value, -(2**63))
+            _whole(f"config.{name}", value)  # its range: the config class checks it
         elif isinstance(default, float) and (not isinstance(value, int | float) or isinstance(value, bool)):
             raise ProtocolError(f"config.{name}: expected a number, got {_shown(value)}")
         elif isinstance(default, str):
