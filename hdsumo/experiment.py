@@ -64,7 +64,7 @@ from typing import Any
 from hdsumo.control import ACTION_TYPES, ControlConfig
 from hdsumo.converters.highd import parse_recording_spec
 from hdsumo.dataset import VEHICLE_CLASSES
-from hdsumo.paths import SCENARIO_ROOT
+from hdsumo.paths import SCENARIO_ROOT, finite_json
 
 PROTOCOL_FILE = "protocol.json"
 TRAFFIC_MODES = ("replay", "reactive")
@@ -496,7 +496,7 @@ def _check_protocol(paths: StudyPaths, saved: dict[str, Any]) -> None:
     saved = json.loads(json.dumps(saved))  # as it reads back: tuples are lists
     if file.is_file():
         try:
-            old = json.loads(file.read_text())
+            old = finite_json(file.read_text())
         except ValueError as e:
             raise ProtocolError(f"{file}: {e}") from None
         if isinstance(old, dict) and isinstance(old.get("protocol"), dict):
