@@ -4,19 +4,31 @@ Everything in hdsumo that runs SUMO goes through :class:`SumoSimulation`: it sta
 process by default, TraCI over a socket when a GUI is wanted), steps it and closes it. Nothing happens at
 import time: libsumo is imported on first start, so that worker processes import it themselves.
 
-libsumo holds one simulation per process; starting a second one while the first is open raises
-:class:`SumoError` instead of silently sharing the first.
+libsumo holds one simulation per process. A second simulation started while the first is open (two
+environments in one process: SB3's ``DummyVecEnv``, PettingZoo's and Gymnasium's determinism checks) runs
+SUMO as a process of its own over a TraCI connection of its own, the same commands through the same
+:attr:`SumoSimulation.api`; it says so once, naming the faster way (one environment per process). Asking
+for ``backend="libsumo"`` explicitly while libsumo is taken raises :class:`SumoError` instead.
 """
 
 from __future__ import annotations
 
+import itertools
 import os
 import subprocess
+import warnings
 from pathlib import Path
-from types import ModuleType
 from typing import Any
 
 _active: SumoSimulation | None = None
+_connections = itertools.count()  # TraCI connection labels, unique in this process
+_said_second = False
+
+SECOND_SIMULATION = (
+    "a libsumo simulation is already running in this process, so this one runs SUMO as a separate process "
+    "over TraCI (several times slower per step; benchmarks/bench_replay.py measures both). For speed, run "
+    "one environment per process: SB3's SubprocVecEnv, hdsumo.vec_env.SumoVecEnv or worker processes."
+)
 
 
 class SumoError(RuntimeError):
@@ -57,14 +69,18 @@ class SumoSimulation:
     Args:
         args: SUMO command-line options without the binary, e.g. ``["-c", "track_07.sumocfg"]``.
         gui: open sumo-gui (through TraCI) instead of running headless.
-        backend: ``"libsumo"`` (in process, fast; the default headless) or ``"traci"`` (a SUMO process
-            over a socket; the only choice with ``gui``).
+        backend: ``"libsumo"`` (in process, fast), ``"traci"`` (a SUMO process over a socket; the only
+            choice with ``gui``), or None: libsumo headless, unless this process runs a libsumo simulation
+            already, then TraCI.
 
     Attributes:
-        api: the ``libsumo`` or ``traci`` module; use its domains (``api.vehicle`` ...) for commands.
+        api: the ``libsumo`` module or a TraCI connection; use its domains (``api.vehicle`` ...) for
+            commands.
+        backend: what the current (or last) start runs on.
     """
 
     def __init__(self, args: list[str], gui: bool = False, backend: str | None = None) -> None:
+        self._asked = backend
         backend = backend or ("traci" if gui else "libsumo")
         if backend not in ("libsumo", "traci"):
             raise ValueError(f"backend must be 'libsumo' or 'traci', got {backend!r}")
@@ -77,21 +93,30 @@ class SumoSimulation:
 
     def start(self, extra_args: list[str] | None = None) -> SumoSimulation:
         """Start SUMO with :attr:`args` plus ``extra_args`` (options for this start only)."""
-        global _active
+        global _active, _said_second
+        if not self.gui and self._asked is None:  # libsumo while it is free, each start anew
+            self.backend = "libsumo" if _active is None else "traci"
+            if self.backend == "traci" and not _said_second:
+                _said_second = True
+                warnings.warn(SECOND_SIMULATION, stacklevel=3)
         libsumo = self.backend == "libsumo"
         if _active is not None and libsumo:
             raise SumoError(
                 "a libsumo simulation is already running in this process; close it first "
                 "(libsumo holds one simulation per process; use one worker process per simulation)"
             )
-        api: ModuleType
-        if libsumo:
-            import libsumo as api
-        else:
-            import traci as api
-        binary = sumo_binary("sumo-gui" if self.gui else "sumo")
+        cmd = [str(sumo_binary("sumo-gui" if self.gui else "sumo")), *self.args, *(extra_args or [])]
         try:
-            api.start([str(binary), *self.args, *(extra_args or [])])
+            if libsumo:
+                import libsumo as api
+
+                api.start(cmd)
+            else:  # a connection of its own: other TraCI simulations of this process are left alone
+                import traci
+
+                label = f"hdsumo-{next(_connections)}"
+                traci.start(cmd, label=label, doSwitch=False, stdout=subprocess.DEVNULL)
+                api = traci.getConnection(label)
         except Exception as err:  # libsumo raises its own TraCIException / FatalTraCIError
             raise SumoError(f"SUMO did not start with {' '.join(self.args)}: {err}") from err
         self.api = api

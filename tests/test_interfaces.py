@@ -89,3 +89,70 @@ def test_multi_env_passes_pettingzoo_parallel_api_test(nets) -> None:
             parallel_api_test(env, num_cycles=1000)
     finally:
         env.close()
+
+
+# ------------------------------------------------------------------ several environments in one process
+
+
+def test_sb3_default_vec_env_runs_two_environments_in_one_process(nets) -> None:
+    """SB3's make_vec_env uses DummyVecEnv: both environments live in this process. The first runs on
+    libsumo, the second on a TraCI connection of its own, said once; they step alike from the same seed."""
+    from stable_baselines3.common.env_util import make_vec_env
+
+    from hdsumo.simulation import SECOND_SIMULATION
+
+    kwargs = {"scenarios": ("track_07",), "scenario_root": str(nets)}
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        venv = make_vec_env("hdsumo/HighD-v0", n_envs=2, env_kwargs=kwargs)
+        try:
+            venv.seed(3)  # both the same seed: the same ego, the same episode
+            obs = venv.reset()
+            backends = [env.unwrapped.replay.sim.backend for env in venv.envs]
+            assert backends == ["libsumo", "traci"]
+            for _ in range(30):
+                action = np.tile(venv.action_space.sample(), (2, 1))
+                obs, rewards, dones, _ = venv.step(action)
+                assert obs.shape == (2, *venv.observation_space.shape)
+        finally:
+            venv.close()
+    said = [w for w in caught if SECOND_SIMULATION in str(w.message)]
+    assert len(said) <= 1  # once per process (an earlier test may have said it already)
+
+
+def test_gymnasium_environments_match_in_one_process(nets) -> None:
+    from gymnasium.utils.env_match import check_environments_match
+
+    envs = [HighDEnv(scenarios=("track_07",), scenario_root=str(nets)) for _ in range(2)]
+    try:
+        envs[1].action_space.seed(0)
+        check_environments_match(envs[0], envs[1], num_steps=60, seed=7, skip_render=True)
+        assert {e.replay.sim.backend for e in envs} == {"libsumo", "traci"}
+    finally:
+        for env in envs:
+            env.close()
+
+
+def test_pettingzoo_parallel_seed_test_passes(nets) -> None:
+    from pettingzoo.test import parallel_seed_test
+
+    def make() -> HighDMultiEnv:
+        return HighDMultiEnv(scenarios=("track_07",), scenario_root=str(nets), num_egos=2)
+
+    parallel_seed_test(make, num_cycles=60)
+
+
+def test_an_explicit_libsumo_still_refuses_a_second_simulation(nets) -> None:
+    from hdsumo.converters.scenario import load_scenario
+    from hdsumo.replay import Replay
+    from hdsumo.simulation import SumoError
+
+    scenario = load_scenario("track_07", nets)
+    first, second = Replay(scenario), Replay(scenario, backend="libsumo")
+    try:
+        first.start()
+        with pytest.raises(SumoError, match="already running"):
+            second.start()
+    finally:
+        first.close()
+        second.close()

@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import traci.constants as tc  # the variable ids, the same for libsumo and TraCI
 
 from hdsumo.converters.network import Carriageway, edge_id, write_network
 from hdsumo.simulation import SumoSimulation
@@ -180,7 +181,7 @@ def simulate(plan: RecordingPlan, demand: Demand, work_dir: Path) -> Samples:
     with SumoSimulation(args) as sim:
         api = sim.api
         veh = api.vehicle
-        pos_var, speed_var = api.VAR_POSITION, api.VAR_SPEED
+        pos_var, speed_var = tc.VAR_POSITION, tc.VAR_SPEED
         # departSpeed "desired": SUMO retries each step until that speed is safe. "max" (the fastest safe
         # speed) inserts slow vehicles into short gaps, which then jam the entry and cap the flow.
         for i in range(len(demand)):
