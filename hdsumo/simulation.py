@@ -13,6 +13,8 @@ for ``backend="libsumo"`` explicitly while libsumo is taken raises :class:`SumoE
 
 from __future__ import annotations
 
+import contextlib
+import io
 import itertools
 import os
 import subprocess
@@ -115,7 +117,8 @@ class SumoSimulation:
                 import traci
 
                 label = f"hdsumo-{next(_connections)}"
-                traci.start(cmd, label=label, doSwitch=False, stdout=subprocess.DEVNULL)
+                with contextlib.redirect_stdout(io.StringIO()):  # its "Retrying in 1 seconds" as SUMO loads
+                    traci.start(cmd, label=label, doSwitch=False, stdout=subprocess.DEVNULL)
                 api = traci.getConnection(label)
         except Exception as err:  # libsumo raises its own TraCIException / FatalTraCIError
             raise SumoError(f"SUMO did not start with {' '.join(self.args)}: {err}") from err

@@ -7,6 +7,7 @@ import shutil
 import subprocess
 import sys
 from collections.abc import Callable
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -49,8 +50,15 @@ def test_one_libsumo_per_process_and_restart(nets: Path) -> None:
     first = Replay(scenario)
     first.start(1)
     try:
-        with pytest.raises(SumoError, match="already running"):
-            SumoSimulation(["-n", str(scenario.net_file)]).start()
+        with pytest.raises(SumoError, match="already running"):  # libsumo asked for: it is taken
+            SumoSimulation(["-n", str(scenario.net_file)], backend="libsumo").start()
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # said once per process (tests/test_interfaces.py)
+            beside = SumoSimulation(["-n", str(scenario.net_file)]).start()  # unasked: over TraCI
+        try:
+            assert beside.backend == "traci" and beside.time == first.sim.time == 0.0
+        finally:
+            beside.close()
     finally:
         first.close()
     for _ in range(2):  # restart in the same process
