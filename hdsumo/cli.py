@@ -38,6 +38,22 @@ HighdDir = Annotated[
 ScenarioRoot = Annotated[
     Path, typer.Option("--scenario-root", help="Folder holding (or receiving) the scenario folders.")
 ]
+# The names --scenario-root had before 0.2 (convert: --out/-o; replay, evaluate, experiment: --root), kept
+# hidden for one release so that scripts written against 0.1 keep working, with a warning.
+OldConvertOut = Annotated[Path | None, typer.Option("--out", "-o", hidden=True, show_default=False)]
+OldRoot = Annotated[Path | None, typer.Option("--root", hidden=True, show_default=False)]
+
+
+def _scenario_root(ctx: typer.Context, root: Path, old: Path | None, old_name: str) -> Path:
+    """The scenario root from ``--scenario-root`` or from its deprecated name (never both)."""
+    if old is None:
+        return root
+    # --scenario-root has a default, so only the context knows whether the user gave it too
+    source = ctx.get_parameter_source("root")
+    if source is not None and source.name == "COMMANDLINE":
+        raise _fail(f"give --scenario-root or {old_name} (deprecated), not both")
+    _warn(f"{old_name} is deprecated, use --scenario-root; {old_name} will be removed in 0.3")
+    return old
 
 
 def _fail(message: str) -> typer.Exit:
@@ -126,12 +142,14 @@ def _available_recordings(highd_dir: Path | None) -> list[int]:
 
 @app.command()
 def convert(
+    ctx: typer.Context,
     recordings: Annotated[
         str | None,
         typer.Argument(help="Recording(s) to convert: track_07, 07, 7, a range 1-15 or a list 1,3,5-7."),
     ] = None,
     highd_dir: HighdDir = None,
     root: ScenarioRoot = Path(SCENARIO_ROOT),
+    old_out: OldConvertOut = None,
     all_recordings: Annotated[
         bool, typer.Option("--all", help="Convert every recording of the highD folder.")
     ] = False,
@@ -141,6 +159,7 @@ def convert(
 
     Writes SCENARIO_ROOT/track_NN/ atomically; an existing folder is kept unless --force is given.
     """
+    root = _scenario_root(ctx, root, old_out, "--out")
     from hdsumo.builtin import highd_data_dir, older_builtin_version
     from hdsumo.converters.highd import HighDFormatError, load_recording, parse_recording_spec, recording_name
     from hdsumo.converters.scenario import convert_recording
@@ -181,8 +200,10 @@ def convert(
 
 @app.command()
 def replay(
+    ctx: typer.Context,
     scenario: Annotated[str, typer.Argument(help="Scenario: track_07, 07, 7, or a scenario folder.")],
     root: ScenarioRoot = Path(SCENARIO_ROOT),
+    old_root: OldRoot = None,
     gui: Annotated[
         bool, typer.Option("--gui", help="Open sumo-gui (through TraCI) instead of headless.")
     ] = False,
@@ -211,6 +232,7 @@ def replay(
     plays the stretch by itself at --speed times real time, framed on the recorded road, and closes at the
     end (closing its window ends the replay).
     """
+    root = _scenario_root(ctx, root, old_root, "--root")
     from hdsumo.converters.scenario import ScenarioError, load_scenario
     from hdsumo.replay import replay_scenario
     from hdsumo.simulation import SumoError
@@ -253,6 +275,7 @@ def replay(
 
 @app.command()
 def evaluate(
+    ctx: typer.Context,
     policies: Annotated[
         list[Path] | None,
         typer.Option("--policy", "-p", help="A saved policy folder (repeat for several). None: Human only."),
@@ -292,6 +315,7 @@ def evaluate(
         ),
     ] = 1,
     root: ScenarioRoot = Path(SCENARIO_ROOT),
+    old_root: OldRoot = None,
     highd_dir: HighdDir = None,
     stochastic: Annotated[
         bool,
@@ -335,6 +359,7 @@ def evaluate(
     Also scores the recorded drivers of the same egos (the Human baseline). Episodes stream to
     OUT/episodes/*.parquet; a rerun skips finished ones. Writes OUT/summary.csv per policy.
     """
+    root = _scenario_root(ctx, root, old_root, "--root")
     from rich.progress import TimeRemainingColumn
     from rich.table import Table
 
@@ -444,6 +469,7 @@ _SHORT_HEADERS = {  # metrics.HEADLINE column -> its header where shorter (the f
 
 @app.command()
 def experiment(
+    ctx: typer.Context,
     protocol_file: Annotated[
         Path, typer.Argument(help="A protocol TOML file, e.g. experiments/yildirim2023.toml.")
     ],
@@ -464,6 +490,7 @@ def experiment(
         typer.Option("--workers", "-w", help="Evaluation workers (default: the protocol's).", min=1),
     ] = None,
     root: ScenarioRoot = Path(SCENARIO_ROOT),
+    old_root: OldRoot = None,
     highd_dir: HighdDir = None,
     backend: Annotated[
         str,
@@ -478,6 +505,7 @@ def experiment(
     """Run a whole study from a protocol file: convert, expert data, train every driver for every seed,
     evaluate them and the Human baseline on the test recordings, and write the report (with the seed
     paper's Table 3 and confidence intervals). A rerun resumes; a changed protocol is refused."""
+    root = _scenario_root(ctx, root, old_root, "--root")
     from hdsumo.converters.highd import HighDFormatError
     from hdsumo.converters.scenario import ScenarioError
     from hdsumo.evaluate import EvaluationError

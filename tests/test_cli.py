@@ -44,3 +44,51 @@ def test_synth_bad_arguments(tmp_path: Path) -> None:
     proc = hdsumo("synth", "--recordings", "7", "--duration", "-3", "--out", str(tmp_path))
     assert proc.returncode == 2 and "Traceback" not in proc.stderr
     assert not any(tmp_path.iterdir())
+
+
+# ---------------------------------------------------------- options renamed in 0.2, kept for one release
+
+
+def _deprecation(old: str) -> str:
+    return f"warning: {old} is deprecated, use --scenario-root; {old} will be removed in 0.3"
+
+
+def test_convert_out_is_a_deprecated_alias_of_scenario_root(highd_dir: Path, tmp_path: Path) -> None:
+    nets = str(tmp_path / "nets")
+    proc = hdsumo("convert", "7", "--highd-dir", str(highd_dir), "--out", nets, cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert (tmp_path / "nets" / "track_07" / "scenario.json").is_file()
+    assert not (tmp_path / "sumo_nets").exists()
+    assert proc.stderr.splitlines().count(_deprecation("--out")) == 1
+
+
+def test_convert_refuses_out_beside_scenario_root(highd_dir: Path, tmp_path: Path) -> None:
+    proc = hdsumo(
+        "convert", "7", "--highd-dir", str(highd_dir), "--out", str(tmp_path / "a"),
+        "--scenario-root", str(tmp_path / "b"), cwd=tmp_path,
+    )  # fmt: skip
+    assert proc.returncode == 2 and "not both" in proc.stderr and "Traceback" not in proc.stderr
+    assert not any(tmp_path.iterdir())
+
+
+def test_replay_root_is_a_deprecated_alias_of_scenario_root(nets: Path, tmp_path: Path) -> None:
+    proc = hdsumo("replay", "track_07", "--root", str(nets), "--end", "1", cwd=tmp_path)
+    assert proc.returncode == 0 and proc.stdout.startswith("track_07: "), proc.stderr
+    assert proc.stderr.splitlines().count(_deprecation("--root")) == 1
+
+
+def test_evaluate_root_is_a_deprecated_alias_of_scenario_root(nets: Path, tmp_path: Path) -> None:
+    results = tmp_path / "results"
+    proc = hdsumo("evaluate", "-r", "7", "-n", "1", "--root", str(nets), "--out", str(results), cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert (results / "manifest.json").is_file() and not (tmp_path / "sumo_nets").exists()
+    assert proc.stderr.splitlines().count(_deprecation("--root")) == 1
+
+
+def test_experiment_root_is_a_deprecated_alias_of_scenario_root(tmp_path: Path) -> None:
+    """The alias is taken and warned about before the protocol is read; both names at once are refused."""
+    missing = str(tmp_path / "missing.toml")
+    proc = hdsumo("experiment", missing, "--root", str(tmp_path / "nets"), cwd=tmp_path)
+    assert proc.returncode == 2 and proc.stderr.splitlines()[0] == _deprecation("--root"), proc.stderr
+    both = hdsumo("experiment", missing, "--root", "a", "--scenario-root", "b", cwd=tmp_path)
+    assert both.returncode == 2 and "not both" in both.stderr and "Traceback" not in both.stderr
