@@ -36,6 +36,7 @@ from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
 from hdsumo.control import HIGHD_FRAME_RATE, ControlConfig
+from hdsumo.deprecation import moved, no_attribute
 from hdsumo.ego import EGO_ID, Ego
 from hdsumo.env_core import EnvCore
 from hdsumo.observation import ObservationConfig, observation_bounds
@@ -371,3 +372,12 @@ class HighDMultiEnv(_EgoEnv, ParallelEnv):
         if self.render_mode is not None:
             self._draw_on_step()
         return out
+
+
+def __getattr__(name: str) -> object:
+    # register_envs moved to the package (importing hdsumo registers the envs) in 0.2; kept for one release
+    if name == "register_envs":
+        from hdsumo import register_envs
+
+        return moved(f"{__name__}.{name}", "hdsumo.register_envs", register_envs)
+    raise no_attribute(__name__, name)

@@ -44,6 +44,7 @@ from hdsumo.backends import (
     map_inline,
 )
 from hdsumo.converters.highd import recording_name
+from hdsumo.deprecation import moved, no_attribute
 from hdsumo.human import human_frames_per_action
 from hdsumo.metrics import HUMAN, summary_table
 from hdsumo.paths import SCENARIO_ROOT, finite_json
@@ -443,3 +444,22 @@ def _run(
             show(result.episodes)
     show(ran - shown)  # ticks still queued when the last task returned
     return ran, failed, km, failures
+
+
+# Names that lived here until evaluate.py was split in 0.2, and their new modules; kept for one release
+_MOVED = {
+    "INPUTS_CACHE": "hdsumo.backends",
+    "RAY_CONNECT_TIMEOUT_S": "hdsumo.backends",
+    "RAY_RETRIES": "hdsumo.backends",
+    "recorded_pairs": "hdsumo.human",
+    "REQUIRED": "hdsumo.results",
+}
+
+
+def __getattr__(name: str) -> object:
+    from hdsumo import backends, human, results  # imported above already: no cost
+
+    if name in _MOVED:
+        home = {m.__name__: m for m in (backends, human, results)}[_MOVED[name]]
+        return moved(f"{__name__}.{name}", f"{home.__name__}.{name}", getattr(home, name))
+    raise no_attribute(__name__, name)

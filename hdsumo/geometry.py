@@ -11,8 +11,14 @@ import math
 from bisect import bisect_right
 from dataclasses import dataclass
 from functools import cached_property
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+from hdsumo.deprecation import moved
+
+if TYPE_CHECKING:
+    from hdsumo.converters.scenario import Scenario
 
 
 @dataclass(frozen=True)
@@ -152,3 +158,9 @@ def obb_overlap(ego: tuple, others: tuple) -> np.ndarray:
     pb = np.einsum("nkj,naj->nak", b, axes)
     separated = (pa.max(-1) <= pb.min(-1)) | (pb.max(-1) <= pa.min(-1))
     return ~separated.any(axis=1)
+
+
+def road_of(scenario: Scenario, direction: int, s_range: tuple[float, float] = (0.0, 0.0)) -> Road:
+    """Deprecated since 0.2 (removed in 0.3): ``scenario.road(direction, s_range)``."""
+    moved(f"{__name__}.road_of", "hdsumo.converters.scenario.Scenario.road", None)
+    return scenario.road(direction, s_range)

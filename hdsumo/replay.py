@@ -28,6 +28,7 @@ import numpy as np
 
 from hdsumo.converters.network import edge_id, route_id
 from hdsumo.converters.scenario import Scenario
+from hdsumo.deprecation import moved, no_attribute
 from hdsumo.simulation import SumoSimulation
 from hdsumo.sumo_setup import SUMO_OPTIONS, gui_args, option_args, vtype_xml
 
@@ -437,3 +438,12 @@ def replay_scenario(
         return replay.run(last, speed=speed if speed or not gui else 1.0)
     finally:
         replay.close()
+
+
+def __getattr__(name: str) -> object:
+    # The vTypes and sumo-gui's settings moved to hdsumo.sumo_setup in 0.2 (every run shares them)
+    if name in ("VEHICLE_TYPES", "GUI_COLOURS", "GUI_WINDOW"):
+        from hdsumo import sumo_setup
+
+        return moved(f"{__name__}.{name}", f"hdsumo.sumo_setup.{name}", getattr(sumo_setup, name))
+    raise no_attribute(__name__, name)
