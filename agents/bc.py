@@ -37,7 +37,7 @@ class BCPolicy(TorchPolicy):
 
     @torch.no_grad()
     def _act(self, obs: np.ndarray, deterministic: bool) -> np.ndarray:
-        out = self.net(torch.from_numpy(obs))
+        out = self.net(self.tensor(obs)).cpu()  # sampled on the CPU, with the policy's generator
         if self.action_spec.action_type == "continuous":
             return out.clamp(-1.0, 1.0).numpy().astype(np.float32)
         if deterministic:

@@ -13,6 +13,7 @@ from __future__ import annotations
 import json
 import os
 import pickle
+import re
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import asdict, dataclass, replace
@@ -73,6 +74,7 @@ class Policy(ABC):
     """
 
     algo: ClassVar[str] = ""
+    device: torch.device = torch.device("cpu")  # where it acts (:meth:`to`); built and loaded on the CPU
 
     def __init__(self, config: dict[str, Any], normaliser: Normaliser, action_spec: ControlConfig) -> None:
         self.config = dict(config)
@@ -97,6 +99,13 @@ class Policy(ABC):
         """Whether ``act(deterministic=False)`` draws from a distribution; a policy that acts the same either
         way is evaluated as deterministic (one rollout per ego, its distribution a point)."""
         return True
+
+    def to(self, device: str | torch.device) -> Policy:
+        """Act on ``device`` ("auto", "cpu", "cuda", "cuda:N" or a :class:`torch.device`); returns the policy.
+        Observations still come in and actions go out as numpy arrays. A policy without a network acts in
+        numpy whatever it is told, after checking the name."""
+        self.device = resolve_device(device)
+        return self
 
     def act(self, obs: np.ndarray, deterministic: bool = True) -> np.ndarray:
         """Actions for raw observations of shape (OBS_DIM,) or (B, OBS_DIM)."""
@@ -160,13 +169,15 @@ def register_policy(cls: type[Policy]) -> type[Policy]:
     return POLICIES.register(cls)
 
 
-def load_policy(directory: Path | str) -> Policy:
-    """Load any saved policy (its ``policy.json`` names the algorithm).
+def load_policy(directory: Path | str, device: str | torch.device = "cpu") -> Policy:
+    """Load any saved policy (its ``policy.json`` names the algorithm), to act on ``device``
+    (:func:`resolve_device`; the weights load on the CPU, then move).
 
     Raises:
         FileNotFoundError: no ``policy.json`` in ``directory``.
-        ValueError: the algorithm is unknown.
+        ValueError: the algorithm is unknown, or the device is not one torch has here.
     """
+    device = resolve_device(device)  # before any file is read: a bad name fails alone
     directory = Path(directory)
     meta_file = directory / POLICY_FILE
     if not meta_file.is_file():
@@ -176,7 +187,7 @@ def load_policy(directory: Path | str) -> Policy:
         policy_class = POLICIES.resolve(algo)
     except ValueError as err:
         raise ValueError(f"{meta_file}: {err}") from None
-    return policy_class.load(directory)
+    return policy_class.load(directory).to(device)
 
 
 def read_policy_json(path: Path) -> dict[str, Any]:
@@ -188,6 +199,70 @@ def read_policy_json(path: Path) -> dict[str, Any]:
     if not isinstance(meta, dict):
         raise ValueError(f"{path}: expected a JSON object")
     return meta
+
+
+# ----------------------------------------------------------------------------- devices
+
+DEVICE_NAMES = "auto, cpu, cuda or cuda:N"
+_DEVICE = re.compile(r"auto|cpu|cuda(:\d+)?")
+
+
+def check_device(name: str) -> str:
+    """A device name as configs keep it (``auto``, ``cpu``, ``cuda``, ``cuda:N``), checked for its form only:
+    a config naming CUDA stays readable on a machine without one (``--resume`` there picks its own).
+
+    Raises:
+        ValueError: any other name.
+    """
+    text = str(name).strip().lower()
+    if not _DEVICE.fullmatch(text):
+        raise ValueError(f"device must be {DEVICE_NAMES}, got {name!r}")
+    return text
+
+
+def resolve_device(name: str | torch.device) -> torch.device:
+    """The torch device a run or a policy uses: ``auto`` is CUDA when torch sees a GPU, else the CPU;
+    ``cpu``; ``cuda`` or ``cuda:N``, which must exist here. A :class:`torch.device` is taken as it is.
+
+    Raises:
+        ValueError: an unknown name, or CUDA asked for where torch has none (a CPU-only build, or no GPU
+            visible); the message names the device option.
+    """
+    if isinstance(name, torch.device):
+        return name
+    text = check_device(name)
+    if text == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    if text.startswith("cuda"):
+        if not torch.cuda.is_available():
+            raise ValueError(
+                f"device {text!r}: CUDA is not available to torch here (a CPU-only torch build, or no GPU "
+                f"visible); choose device 'cpu', or 'auto' (CUDA where there is one)"
+            )
+        index = int(text.partition(":")[2] or 0)
+        if index >= (count := torch.cuda.device_count()):
+            raise ValueError(f"device {text!r}: torch sees {count} CUDA device(s) here")
+    return torch.device(text)
+
+
+def on_cpu(obj: Any) -> Any:
+    """``obj`` (tensors in dicts, lists and tuples, as state dicts hold them) with every tensor on the CPU,
+    so that a file saved on a GPU loads anywhere. Containers whose tensors are all on the CPU come back as
+    they are: a CPU run saves the bytes it always saved."""
+    if isinstance(obj, torch.Tensor):
+        return obj.cpu()
+    if isinstance(obj, dict):
+        moved = {k: on_cpu(v) for k, v in obj.items()}
+        if all(moved[k] is v for k, v in obj.items()):
+            return obj
+        out = type(obj)(moved)  # an OrderedDict stays one
+        if hasattr(obj, "_metadata"):  # nn.Module.state_dict's layer versions, read by load_state_dict
+            out._metadata = obj._metadata  # type: ignore[attr-defined]
+        return out
+    if type(obj) in (list, tuple):
+        items = [on_cpu(v) for v in obj]
+        return obj if all(a is b for a, b in zip(items, obj, strict=True)) else type(obj)(items)
+    return obj
 
 
 # ----------------------------------------------------------------------------- torch building blocks
@@ -210,9 +285,10 @@ def mlp(in_dim: int, hidden: Sequence[int], out_dim: int, activation: str = "rel
 
 
 def save_torch(obj: Any, path: Path) -> None:
-    """``torch.save`` through a temporary file, so that an interrupted save never leaves a torn file."""
+    """``torch.save`` of CPU tensors (:func:`on_cpu`) through a temporary file, so that an interrupted save
+    never leaves a torn file."""
     tmp = path.with_name(path.name + ".tmp")
-    torch.save(obj, tmp)
+    torch.save(on_cpu(obj), tmp)
     os.replace(tmp, path)
 
 
@@ -253,11 +329,21 @@ class TorchPolicy(Policy):
         super().__init__(config, normaliser, action_spec)
         self.net = self.build_net()
         self.net.eval()
+        # on the CPU whatever the device: draws (made there, then moved) repeat across devices
         self.generator = torch.Generator().manual_seed(int(self.config.get("seed", 0)))
 
     @abstractmethod
     def build_net(self) -> nn.Module:
-        """The policy's network(s), freshly initialised, shaped by :attr:`config`."""
+        """The policy's network(s), freshly initialised on the CPU, shaped by :attr:`config`."""
+
+    def to(self, device: str | torch.device) -> TorchPolicy:
+        super().to(device)
+        self.net.to(self.device)
+        return self
+
+    def tensor(self, array: np.ndarray) -> torch.Tensor:
+        """A numpy array (normalised observations, noise) as a tensor on the policy's device."""
+        return torch.from_numpy(array).to(self.device)
 
     def seed(self, seed: int) -> None:
         self.generator.manual_seed(int(seed))

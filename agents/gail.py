@@ -107,6 +107,7 @@ class GAILPolicy(TorchPolicy):
 
     @torch.no_grad()
     def _act(self, obs: np.ndarray, deterministic: bool) -> np.ndarray:
+        # SB3's predict moves numpy observations to the network's device and its actions back to numpy
         actions, _ = self.net.predict(obs, deterministic=deterministic)
         if self.action_spec.action_type == "continuous":
             return np.asarray(actions, dtype=np.float32).reshape(-1, 2)
@@ -228,10 +229,11 @@ class GAILTrainer(Trainer):
         expert_acc = spec.from_env(spec.to_env(data.train.actions))  # what the env can execute
         self.act_mean = expert_acc.mean(axis=0)
         self.act_std = np.maximum(expert_acc.std(axis=0), 1e-2)
-        self.expert = torch.from_numpy(
+        self.expert = self.policy.tensor(
             self.pairs(data.normaliser(data.train.obs), spec.to_env(data.train.actions))
         )
         self.discriminator = mlp(self.expert.shape[1], config.disc_hidden, 1, config.activation)
+        self.discriminator.to(self.device)
         self.disc_optimizer = torch.optim.Adam(self.discriminator.parameters(), lr=config.disc_lr)
         self.rng = np.random.default_rng(seed)
         self.model: PPO | None = None
@@ -249,8 +251,8 @@ class GAILTrainer(Trainer):
     @torch.no_grad()
     def reward(self, obs_n: np.ndarray, actions: np.ndarray, infos: list[dict]) -> np.ndarray:
         """Per-env reward (n_envs,) of the pairs just taken: ``-log(1 - D) = softplus(logit)``."""
-        logits = self.discriminator(torch.from_numpy(self.pairs(obs_n, actions)))[:, 0]
-        return F.softplus(logits).numpy()
+        logits = self.discriminator(self.policy.tensor(self.pairs(obs_n, actions)))[:, 0]
+        return F.softplus(logits).cpu().numpy()
 
     def observe_transitions(
         self, obs_n: np.ndarray, actions: np.ndarray, dones: np.ndarray, infos: list[dict]
@@ -271,11 +273,11 @@ class GAILTrainer(Trainer):
             actions = actions[:, 0].astype(np.int64)
         obs = buffer.observations.reshape(-1, buffer.observations.shape[-1])
         neg, weight = self.negatives(self.pairs(obs, actions))
-        neg, weight = torch.from_numpy(neg), torch.from_numpy(weight)
+        neg, weight = self.policy.tensor(neg), self.policy.tensor(weight)
         metrics: dict[str, float] = {}
         for _ in range(c.disc_updates):
             e = self.expert[self.rng.integers(len(self.expert), size=c.disc_batch_size)]
-            j = torch.from_numpy(self.rng.integers(len(neg), size=c.disc_batch_size))
+            j = self.policy.tensor(self.rng.integers(len(neg), size=c.disc_batch_size))
             le, ln = self.discriminator(e)[:, 0], self.discriminator(neg[j])[:, 0]
             loss = (
                 F.binary_cross_entropy_with_logits(le, torch.ones_like(le))
@@ -296,8 +298,8 @@ class GAILTrainer(Trainer):
     def behaviour_clone(self, policy: ActorCriticPolicy) -> None:
         """Warm start: ``bc_epochs`` of maximum likelihood of the expert actions under PPO's policy."""
         c = self.config
-        obs = torch.from_numpy(self.data.normaliser(self.data.train.obs))
-        act = torch.as_tensor(self.data.action_spec.to_env(self.data.train.actions))
+        obs = self.policy.tensor(self.data.normaliser(self.data.train.obs))
+        act = self.policy.tensor(np.asarray(self.data.action_spec.to_env(self.data.train.actions)))
         optimizer = torch.optim.Adam(policy.parameters(), lr=c.bc_lr)
         policy.set_training_mode(True)
         for epoch in range(c.bc_epochs):
@@ -335,7 +337,7 @@ class GAILTrainer(Trainer):
             ent_coef=c.ent_coef,
             policy_kwargs=ppo_policy_kwargs(self.policy.config),
             seed=self.seed,
-            device="cpu",
+            device=self.device,  # PPO's actor-critic and its batches; the rollout buffer stays numpy
         )
         if self._ppo_state is not None:  # resumed: PPO rebuilt from the config, its state from tensors
             self.model.policy.load_state_dict(self.policy.net.state_dict())  # weights.pt: PPO's policy
@@ -344,7 +346,7 @@ class GAILTrainer(Trainer):
             self.model._n_updates = int(self._ppo_state["n_updates"])
         elif c.bc_epochs:
             self.behaviour_clone(self.model.policy)
-        self.policy.net = self.model.policy  # the saved policy is PPO's, updated in place
+        self.policy.net = self.model.policy  # the saved policy is PPO's, updated in place, on self.device
         if self.logger.tb_dir is not None:
             self.model.set_logger(Logger(None, [TensorBoardOutputFormat(str(self.logger.tb_dir / "ppo"))]))
         self.progress = self.progress_at_start = int(self.model.num_timesteps)

@@ -96,8 +96,9 @@ class GANPolicy(TorchPolicy):
     @torch.no_grad()
     def _act(self, obs: np.ndarray, deterministic: bool) -> np.ndarray:
         shape = (len(obs), self.config["noise_dim"])
+        # z drawn on the CPU with the policy's generator: the same draws on any device
         z = torch.zeros(shape) if deterministic else torch.randn(shape, generator=self.generator)
-        y = self.generate(torch.from_numpy(obs), z).numpy()
+        y = self.generate(self.tensor(obs), z.to(self.device)).cpu().numpy()
         y = np.asarray(self.config["action_mean"]) + np.asarray(self.config["action_std"]) * y
         return self.action_spec.to_env(y * self.action_spec.scale)
 
@@ -138,7 +139,7 @@ class GANTrainer(OfflineTrainer):
             config.disc_hidden,
             config.activation,
             layer_norm=config.variant == "wgan-gp",
-        )
+        ).to(self.device)
         self.disc_optimizer = torch.optim.Adam(
             self.discriminator.parameters(), lr=config.disc_lr, betas=config.betas
         )
@@ -182,11 +183,12 @@ class GANTrainer(OfflineTrainer):
         return self.discriminator(torch.cat([obs, action], dim=1))[:, 0]
 
     def _fake(self, obs: torch.Tensor) -> torch.Tensor:
-        return self.policy.generate(obs, torch.randn(len(obs), self.config.noise_dim))
+        # drawn on the CPU, whose RNG state the checkpoint keeps, then moved to the batch's device
+        return self.policy.generate(obs, torch.randn(len(obs), self.config.noise_dim).to(obs.device))
 
     def _gradient_penalty(self, obs: torch.Tensor, real: torch.Tensor, fake: torch.Tensor) -> torch.Tensor:
         """(||grad_a D(s, a_hat)|| - 1)^2 at random interpolates of real and fake actions."""
-        eps = torch.rand(len(obs), 1)
+        eps = torch.rand(len(obs), 1).to(obs.device)  # the CPU's RNG, as _fake's
         a_hat = (eps * real + (1 - eps) * fake).requires_grad_(True)
         (grad,) = torch.autograd.grad(self._d(obs, a_hat).sum(), a_hat, create_graph=True)
         return ((grad.norm(dim=1) - 1.0) ** 2).mean()
@@ -231,12 +233,12 @@ class GANTrainer(OfflineTrainer):
         """Held-out: the discriminator's loss terms (GP left out: it needs gradients), and the mean absolute
         error of G(s, 0) in continuous action units (``acc / max_acc``)."""
         noise = torch.Generator().manual_seed(self.seed)  # the same z every epoch; training's RNG untouched
-        z = torch.randn(len(obs), self.config.noise_dim, generator=noise)
+        z = torch.randn(len(obs), self.config.noise_dim, generator=noise).to(obs.device)
         d_real, d_fake = self._d(obs, target), self._d(obs, self.policy.generate(obs, z))
         if self.config.variant == "wgan-gp":
             out = {"w_dist": float(d_real.mean() - d_fake.mean())}
         else:
             out = {"d_loss": float(_bce(d_real, d_fake))}
-        mode = self.policy.generate(obs, torch.zeros(len(obs), self.config.noise_dim))
-        std = torch.tensor(self.policy.config["action_std"], dtype=mode.dtype)
+        mode = self.policy.generate(obs, torch.zeros(len(obs), self.config.noise_dim, device=obs.device))
+        std = torch.tensor(self.policy.config["action_std"], dtype=mode.dtype, device=mode.device)
         return out | {"action_mae": float(((mode - target).abs() * std).mean())}

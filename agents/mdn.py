@@ -91,7 +91,8 @@ class MDNPolicy(TorchPolicy):
     def _choose(self, obs: np.ndarray, mode: str) -> np.ndarray:
         if mode not in MODES:
             raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
-        log_w, mu, sigma = self.mixture(torch.from_numpy(obs))
+        # the mixture computed on the policy's device, the choice made on the CPU with its generator
+        log_w, mu, sigma = (t.cpu() for t in self.mixture(self.tensor(obs)))
         rows = torch.arange(len(obs))
         if mode == "mode":
             k = log_w.argmax(dim=1)
@@ -118,6 +119,6 @@ class MDNTrainer(OfflineTrainer):
         return {"nll": float(mixture_nll(*self.policy.mixture(obs), target).mean())}
 
     def validate(self, dataset) -> dict[str, float]:
-        obs = torch.from_numpy(self.data.normaliser(dataset.obs))
+        obs = self.policy.tensor(self.data.normaliser(dataset.obs))
         with torch.no_grad():
-            return self.losses(obs, torch.from_numpy(self.targets(dataset.actions)))
+            return self.losses(obs, self.policy.tensor(self.targets(dataset.actions)))

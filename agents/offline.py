@@ -55,13 +55,14 @@ class OfflineTrainer(Trainer):
         self.rng = np.random.default_rng(seed)
         self.optimizer = self.make_optimizer()
         self._epoch_end: tuple[dict[str, Any], dict[str, Any]] | None = None  # see rewind
-        self.obs = torch.from_numpy(data.normaliser(data.train.obs))
-        self.target = torch.from_numpy(self.targets(data.train.actions))
+        # on the device once: every minibatch is then an index into it there
+        self.obs = self.policy.tensor(data.normaliser(data.train.obs))
+        self.target = self.policy.tensor(self.targets(data.train.actions))
         self.val = None
         if data.val is not None and len(data.val):
             self.val = (
-                torch.from_numpy(data.normaliser(data.val.obs)),
-                torch.from_numpy(self.targets(data.val.actions)),
+                self.policy.tensor(data.normaliser(data.val.obs)),
+                self.policy.tensor(self.targets(data.val.actions)),
             )
 
     def make_optimizer(self) -> torch.optim.Optimizer:

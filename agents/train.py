@@ -32,8 +32,10 @@ from hdsumo.agents.common import (
     Normaliser,
     RunLogger,
     TorchPolicy,
+    check_device,
     first_line,
     load_torch,
+    resolve_device,
     save_torch,
 )
 from hdsumo.agents.registry import TRAINERS
@@ -65,11 +67,15 @@ class TrainConfig:
     seed: int = 0
     val_episodes: int = 10  # closed-loop episodes on the held-out recordings (0: none)
     threads: int | None = None  # torch intra-op threads; None: the learner's own (Trainer.threads)
+    # torch's device (resolve_device): "cpu", "cuda", "cuda:N" or "auto" (CUDA when torch sees one). Like the
+    # folders, this machine's: --resume trains on the caller's. Bit-for-bit repeatable on the CPU only.
+    device: str = "cpu"
 
     def __post_init__(self) -> None:
         for name in ("train_recordings", "val_recordings"):
             object.__setattr__(self, name, tuple(int(r) for r in getattr(self, name)))
         object.__setattr__(self, "expert_classes", tuple(str(c) for c in self.expert_classes))
+        object.__setattr__(self, "device", check_device(self.device))  # run_training checks it exists
         if self.discrete_grid not in ("fitted", "fixed"):
             raise ValueError(f"discrete_grid must be 'fitted' or 'fixed', got {self.discrete_grid!r}")
         if not self.train_recordings:
@@ -92,6 +98,8 @@ class TrainingData:
         normaliser: observation statistics of ``train``.
         action_spec: the environment actions the policy emits, and their interval.
         env_config: the environment over the training scenarios (for env-based learners).
+        device: where the networks and batches live (a trainer of a plugin that ignores it trains on the
+            CPU, as before devices existed).
     """
 
     train: ExpertDataset
@@ -99,6 +107,7 @@ class TrainingData:
     normaliser: Normaliser
     action_spec: ControlConfig
     env_config: EnvConfig
+    device: torch.device = torch.device("cpu")
 
 
 class Trainer(ABC):
@@ -112,6 +121,7 @@ class Trainer(ABC):
         action_types: the env action variants the algorithm trains for.
         threads: torch intra-op threads it trains with by default.
         progress: budget spent so far (epochs or environment steps).
+        device: the torch device it trains on (``data.device``); the policy is moved there.
     """
 
     algo: ClassVar[str] = ""
@@ -129,8 +139,9 @@ class Trainer(ABC):
         self.logger = logger
         self.seed = seed
         self.progress = 0
+        self.device = data.device
         torch.manual_seed(seed)
-        self.policy: TorchPolicy = self.make_policy()
+        self.policy: TorchPolicy = self.make_policy().to(self.device)
 
     @property
     def budget(self) -> int:
@@ -346,12 +357,14 @@ def run_training(
         if not (out / STATE_FILE).is_file():
             raise FileNotFoundError(f"{out}: no checkpoint to resume (no {STATE_FILE})")
         saved, algo_fields = read_run_config(out)
-        # a run folder may come from elsewhere: the folders it reads and writes are this caller's
-        cfg = replace(saved, highd_dir=cfg.highd_dir, scenario_root=cfg.scenario_root)
+        # a run folder may come from elsewhere: the folders it reads and writes, and the device, are this
+        # caller's
+        cfg = replace(saved, highd_dir=cfg.highd_dir, scenario_root=cfg.scenario_root, device=cfg.device)
     elif (out / CONFIG_FILE).exists():
         raise FileExistsError(f"{out} already holds a run: pass --resume, or choose another --out")
     trainer_cls = get_trainer(cfg.algo)
     algo_cfg = make_config(trainer_cls.config_class, algo_fields | algo_overrides)
+    device = resolve_device(cfg.device)  # before the expert data: no CUDA here fails at once
     torch.set_num_threads(cfg.threads or trainer_cls.threads)
 
     t0 = time.perf_counter()
@@ -368,6 +381,7 @@ def run_training(
         normaliser=Normaliser.from_dataset(train),
         action_spec=(spec := action_spec_for(cfg, train)),
         env_config=env_config_for(cfg, cfg.train_recordings, spec),
+        device=device,
     )
 
     out.mkdir(parents=True, exist_ok=True)
@@ -405,6 +419,7 @@ def run_training(
         "progress": {trainer.budget_field: trainer.progress},
         "data_seconds": data_seconds,
         "train_seconds": train_seconds,
+        "device": str(device),
         "hdsumo_version": hdsumo.__version__,
     }
     if val is not None and len(val):

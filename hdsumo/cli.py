@@ -41,6 +41,30 @@ ScenarioRoot = Annotated[
 ]
 
 
+def _device_option(does: str) -> typer.models.OptionInfo:
+    # default cpu, not auto: a machine with a GPU would otherwise get other (not bit-for-bit repeatable)
+    # results than the same command elsewhere, and hdsumo's small MLPs, fed a few rows at a time beside
+    # SUMO, gain little from one
+    return typer.Option(
+        "--device",
+        help=f"Where torch {does}: cpu, cuda, cuda:N, or auto (CUDA when torch sees a GPU, else cpu). "
+        "Default cpu: the same results on every machine, bit for bit.",
+    )
+
+
+def _check_device(name: str, exists: bool = True) -> str:
+    """``--device``'s value as given (``auto`` stays auto, resolved where the work runs), refused (exit 2)
+    before any work: its form, and with ``exists`` that torch has it here."""
+    from hdsumo.agents.common import check_device, resolve_device
+
+    try:
+        if exists:
+            resolve_device(name)
+        return check_device(name)
+    except ValueError as e:
+        raise _fail(f"--device: {e}") from None
+
+
 def _fail(message: str) -> typer.Exit:
     # escaped: a message's own brackets ([[drivers]], a path like run[1]) are text, not rich markup
     err.print(f"[bold red]error:[/] {escape(message)}", highlight=False)
@@ -331,6 +355,7 @@ def evaluate(
             "the realism score's floor.",
         ),
     ] = False,
+    device: Annotated[str, _device_option("acts, in every worker")] = "cpu",
 ) -> None:
     """Drive every selected ego of every recording with every policy, headless, in the replayed traffic.
 
@@ -348,6 +373,8 @@ def evaluate(
     from hdsumo.results import ERRORS_FILE, failure_summary
     from hdsumo.simulation import SumoError
 
+    # Ray's workers resolve it on their own nodes: here only its form is checked
+    device = _check_device(device, exists=backend != "ray")
     if out_dir is None:
         out_dir = Path("results") / ("-".join(p.resolve().name for p in policies or ()) or "human")
     folders = [str(p) for p in policies or ()]
@@ -374,6 +401,7 @@ def evaluate(
             egos_at_once=egos_at_once,
             deterministic=not stochastic,
             rollouts=rollouts,
+            device=device,
         )
     except ValueError as e:
         raise _fail(str(e)) from None
@@ -588,6 +616,7 @@ def train(
     resume: Annotated[
         bool, typer.Option("--resume", help="Continue the run in --out from its last checkpoint.")
     ] = False,
+    device: Annotated[str, _device_option("trains (also on --resume)")] = "cpu",
 ) -> None:
     """Train an imitation-learning driver on highD expert pairs and validate it on held-out recordings.
 
@@ -599,6 +628,7 @@ def train(
 
     from hdsumo.converters.highd import HighDFormatError, parse_recording_spec
 
+    device = _check_device(device)
     try:
         from hdsumo.agents.train import TrainConfig, get_trainer, run_training
 
@@ -633,6 +663,7 @@ def train(
             "scenario_root": str(scenario_root),
             "action_type": action_type,
             "seed": seed,
+            "device": device,  # as given ("auto" stays auto): each --resume resolves it again
         }
         if val_episodes is not None:
             run_fields["val_episodes"] = val_episodes

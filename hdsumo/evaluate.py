@@ -98,6 +98,9 @@ class EvalConfig:
     traffic: str = "replay"  # "replay" | "reactive" (followers in the ego's way handed over to SUMO's IDM)
     egos_at_once: int = 1  # each evaluated ego drives with up to K - 1 other policy-driven cars of its window
     rollouts: int = 1  # episodes per (stochastic policy, ego), each with its own seed; a deterministic one: 1
+    # where the policies act (hdsumo.agents.common.resolve_device), resolved by each worker: "auto" is CUDA
+    # on a worker that sees a GPU. cpu by default: the results of any machine, bit for bit.
+    device: str = "cpu"
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "policies", tuple(str(p) for p in self.policies))
@@ -123,6 +126,9 @@ class EvalConfig:
             raise ValueError(f"egos_at_once must be >= 1, got {self.egos_at_once}")
         if self.rollouts < 1:
             raise ValueError(f"rollouts must be >= 1, got {self.rollouts}")
+        from hdsumo.agents.common import check_device  # torch: only once a config is made
+
+        object.__setattr__(self, "device", check_device(self.device))
 
 
 @dataclass(frozen=True)
@@ -380,6 +386,7 @@ def _tasks(run: _Run, egos: dict[str, list[int]]) -> tuple[list[Task], int]:
         out_dir="" if shipped else str(out_dir),
         registered=registered_here(),
         sys_path=tuple(sys.path),
+        device=config.device,
     )
 
     def task(name: str, todo: list[tuple[str, int, int]], group: tuple[PolicySpec, ...], env_kwargs: str):

@@ -42,6 +42,7 @@ class Task:
     sys_path: tuple[str, ...]
     scenario: Files | None = None  # Ray: the recording's scenario folder, shipped (scenario_root unused)
     policy_files: tuple[Files, ...] = ()  # Ray: the folders of `policies`, shipped, in the same order
+    device: str = "cpu"  # where its policies act (EvalConfig.device), resolved in the worker
 
     def describe(self) -> str:
         eps = ", ".join(
@@ -173,13 +174,15 @@ def _localised(task: Task) -> Task:
     return replace(task, scenario_root=str(materialise(task.scenario).parent), policies=policies)
 
 
-def _policy(spec: PolicySpec) -> Any:
-    """The worker's loaded policy of ``spec``, by folder (Ray's are named by their content)."""
+def _policy(spec: PolicySpec, device: str = "cpu") -> Any:
+    """The worker's loaded policy of ``spec`` acting on ``device``, by folder (Ray's are named by their
+    content) and device."""
     from hdsumo.agents.common import load_policy
 
-    if spec.folder not in STATE.policies:
-        STATE.policies[spec.folder] = load_policy(spec.folder)
-    return STATE.policies[spec.folder]
+    key = f"{spec.folder}|{device}"
+    if key not in STATE.policies:
+        STATE.policies[key] = load_policy(spec.folder, device=device)
+    return STATE.policies[key]
 
 
 def run_task(task: Task) -> TaskResult:
@@ -205,7 +208,7 @@ def run_task(task: Task) -> TaskResult:
                 algo = "human"
             else:
                 spec = specs[label]
-                policy = _policy(spec)
+                policy = _policy(spec, task.device)
                 if callable(getattr(policy, "seed", None)):  # stochastic acting, repeatable per episode
                     policy.seed(seed)
                 trace, events = rollout(env, policy, seed, task.recording, ego, spec.deterministic)

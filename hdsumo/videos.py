@@ -150,7 +150,7 @@ def watch_episode(config: Any) -> str:
             if spec is None:
                 _hold_on_log(env, recording, ego)
                 return f"watched {HUMAN} (the recorded driver) on {recording}, ego {ego}"
-            policy = load_policy(spec.folder)
+            policy = load_policy(spec.folder, device=config.device)  # as the evaluation would act
             if callable(getattr(policy, "seed", None)):
                 policy.seed(seed)
             trace, events = rollout(env, policy, seed, recording, ego, spec.deterministic)
