@@ -246,3 +246,23 @@ def test_device_cpu_trains_resumes_and_evaluates_through_the_cli(highd_dir: Path
     assert res.returncode == 0, res.stderr
     assert "2 episodes run (0 failed)" in res.stdout  # Human and bc, one ego
     assert (results / "summary.csv").is_file()
+
+
+@without_cuda
+def test_evaluation_workers_load_their_policies_on_the_task_device(nets: Path, tmp_path: Path) -> None:
+    """The device travels with the tasks and each worker resolves it: asked for CUDA where there is none
+    (the driver checks only its form, as for Ray's nodes), every policy episode fails saying so, in the
+    worker, while the recorded drivers still run."""
+    from hdsumo.agents.bc import BCConfig, BCPolicy
+    from hdsumo.evaluate import evaluate
+    from hdsumo.observation import OBS_DIM
+
+    config = {"hidden": [8], "activation": BCConfig.activation, "obs_dim": OBS_DIM, "seed": 0}
+    ones = np.ones(OBS_DIM, dtype=np.float32)
+    folder = BCPolicy(config, Normaliser(0 * ones, ones), ActionSpec()).save(tmp_path / "bc")
+    run = EvalConfig(policies=(str(folder),), recordings=(7,), egos_per_recording=2, scenario_root=str(nets),
+                     workers=2, device="cuda")  # fmt: skip
+    result = evaluate(run, tmp_path / "out")
+    assert result.failed == 2 and {f["policy"] for f in result.failures} == {"bc"}
+    assert all("CUDA is not available" in f["error"] for f in result.failures)
+    assert (result.episodes["policy"] == "Human").sum() == 2
