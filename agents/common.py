@@ -11,7 +11,6 @@ discrete one, every ``frames_per_action`` frames: its :class:`~hdsumo.control.Co
 from __future__ import annotations
 
 import json
-import os
 import pickle
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Iterator, Sequence
@@ -25,6 +24,7 @@ from torch import nn
 
 import hdsumo
 from hdsumo.agents.registry import POLICIES
+from hdsumo.atomic import replacing, write_text
 from hdsumo.control import ControlConfig
 from hdsumo.paths import file_inside
 
@@ -131,9 +131,7 @@ class Policy(ABC):
             "action_spec": {k: v for k, v in asdict(self.action_spec).items() if k != "frames_per_action"},
             "hdsumo_version": hdsumo.__version__,
         }
-        tmp = directory / (POLICY_FILE + ".tmp")
-        tmp.write_text(json.dumps(meta, indent=2))
-        tmp.replace(directory / POLICY_FILE)
+        write_text(directory / POLICY_FILE, json.dumps(meta, indent=2))
         return directory
 
     @classmethod
@@ -211,9 +209,8 @@ def mlp(in_dim: int, hidden: Sequence[int], out_dim: int, activation: str = "rel
 
 def save_torch(obj: Any, path: Path) -> None:
     """``torch.save`` through a temporary file, so that an interrupted save never leaves a torn file."""
-    tmp = path.with_name(path.name + ".tmp")
-    torch.save(obj, tmp)
-    os.replace(tmp, path)
+    with replacing(path) as tmp:
+        torch.save(obj, tmp)
 
 
 def first_line(err: BaseException) -> str:

@@ -19,6 +19,8 @@ import pyarrow as pa
 import pyarrow.compute as pc
 import pyarrow.csv as pacsv
 
+from hdsumo.atomic import replacing
+
 RECORDING_META_COLUMNS = (
     "id", "frameRate", "locationId", "speedLimit", "month", "weekDay", "startTime", "duration",
     "totalDrivenDistance", "totalDrivenTime", "numVehicles", "numCars", "numTrucks",
@@ -736,7 +738,6 @@ def write_recording(
         ("tracks", tracks, TRACKS_COLUMNS, _TRACKS_INT, ()),
     )
     for kind, frame, columns, ints, strs in tables:
-        tmp = files[kind].with_suffix(".csv.tmp")
-        _write_table(tmp, frame, columns, ints, strs)
-        tmp.replace(files[kind])
+        with replacing(files[kind]) as tmp:
+            _write_table(tmp, frame, columns, ints, strs)
     return files

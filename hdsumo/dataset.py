@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 import hdsumo
+from hdsumo.atomic import replacing, write_text
 from hdsumo.control import ControlConfig, check_frames_per_action, decision_frames
 from hdsumo.converters.scenario import Scenario, load_scenario
 from hdsumo.observation import ObservationConfig, Snapshot, feature_names, observe
@@ -83,9 +84,6 @@ class ExpertDataset:
                 "obs_std",
             )
         }
-        tmp = path.with_name(path.name + ".tmp.npz")
-        np.savez_compressed(tmp, **arrays)
-        tmp.replace(path)
         meta = {
             "config": asdict(self.config),
             "features": feature_names(),
@@ -93,7 +91,9 @@ class ExpertDataset:
             "recordings": sorted({int(r) for r in np.unique(self.recording)}),
             "hdsumo_version": hdsumo.__version__,
         }
-        path.with_suffix(".json").write_text(json.dumps(meta, indent=2))
+        write_text(path.with_suffix(".json"), json.dumps(meta, indent=2))
+        with replacing(path) as tmp:  # last: the .npz is what readers look for
+            np.savez_compressed(tmp, **arrays)
         return path
 
     @classmethod

@@ -32,6 +32,7 @@ import numpy as np
 import pandas as pd
 
 import hdsumo
+from hdsumo.atomic import replacing
 from hdsumo.backends import (
     BACKENDS,
     PROGRESS,
@@ -283,8 +284,9 @@ def _summarise(out_dir: Path) -> pd.DataFrame:
     episodes = load_episodes(out_dir)
     first = episodes[episodes["rollout"] == 0]  # one episode per (policy, ego), as the tables count them
     if len(first):
-        summary_table(first).to_csv(out_dir / "summary.csv", index=False)
-        summary_table(first, by_recording=True).to_csv(out_dir / "summary_by_recording.csv", index=False)
+        for name, by_recording in (("summary.csv", False), ("summary_by_recording.csv", True)):
+            with replacing(out_dir / name) as tmp:
+                summary_table(first, by_recording=by_recording).to_csv(tmp, index=False)
     return episodes
 
 

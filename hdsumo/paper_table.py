@@ -28,6 +28,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from hdsumo.atomic import replacing
 from hdsumo.metrics import HUMAN, V_LAT, V_LON
 from hdsumo.stats import (
     BOOTSTRAP_SAMPLES,
@@ -352,6 +353,7 @@ def figure(table: PaperTable, path: Path, reference: Mapping[str, Mapping[str, f
     if title:
         fig.suptitle(title, fontsize=10)
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    with replacing(path) as tmp:
+        fig.savefig(tmp, dpi=120)
     plt.close(fig)
     return path

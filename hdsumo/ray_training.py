@@ -25,6 +25,7 @@ from pathlib import Path
 from typing import Any
 
 from hdsumo.agents.train import STATE_FILE, VALIDATION_FILE, TrainConfig
+from hdsumo.atomic import write_bytes
 from hdsumo.dataset import ExpertDataset
 from hdsumo.paths import file_inside
 
@@ -68,9 +69,7 @@ def write_files(folder: Path, files: dict[str, bytes]) -> None:
     for name in sorted(files, key=lambda n: (last.index(n) + 1 if n in last else 0, n)):
         path = file_inside(folder, name, folder, TrainingJobError)
         path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_name(f".{path.name}.tmp")
-        tmp.write_bytes(files[name])
-        tmp.replace(path)
+        write_bytes(path, files[name])
 
 
 def _checkpoint_of(out: Path) -> dict[str, bytes] | None:

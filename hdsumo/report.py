@@ -21,6 +21,7 @@ import numpy as np
 import pandas as pd
 
 import hdsumo
+from hdsumo.atomic import replacing, write_text
 from hdsumo.metrics import AGGREGATES, HISTOGRAM_BINS, HUMAN, TABLE_ROWS, pooled, summary_table
 from hdsumo.paper_table import HUMAN_ALL, paper_table
 from hdsumo.paper_table import figure as paper_figure
@@ -254,7 +255,8 @@ def _per_recording_figure(per_rec: pd.DataFrame, order: list[str], panels, path:
     axes[0, 0].set_title(title)
     axes[0, 0].legend(fontsize=8, ncols=min(len(order), 4), loc="best")
     fig.tight_layout()
-    fig.savefig(path, dpi=FIGURE_DPI)
+    with replacing(path) as tmp:
+        fig.savefig(tmp, dpi=FIGURE_DPI)
     plt.close(fig)
     return path
 
@@ -287,7 +289,8 @@ def _distributions_figure(episodes: pd.DataFrame, order: list[str], path: Path) 
     axes[0, 0].legend(fontsize=8)
     fig.suptitle("Distributions over all decision steps")
     fig.tight_layout()
-    fig.savefig(path, dpi=FIGURE_DPI)
+    with replacing(path) as tmp:
+        fig.savefig(tmp, dpi=FIGURE_DPI)
     plt.close(fig)
     return path
 
@@ -313,7 +316,8 @@ def _collision_figure(per_rec: pd.DataFrame, order: list[str], path: Path) -> Pa
     if policies:
         ax.legend(fontsize=8)
     fig.tight_layout()
-    fig.savefig(path, dpi=FIGURE_DPI)
+    with replacing(path) as tmp:
+        fig.savefig(tmp, dpi=FIGURE_DPI)
     plt.close(fig)
     return path
 
@@ -397,14 +401,20 @@ def write_report(
     episodes = first_rollouts(every)
     out = Path(out_dir) if out_dir is not None else results[0] / "report"
     out.mkdir(parents=True, exist_ok=True)
+    # written last, as the mark of a whole report: until then the folder holds none (not the last one's,
+    # which the files rewritten before it would no longer match)
+    (out / "report.md").unlink(missing_ok=True)
     realism, realism_table = realism_lines(every, order)
-    realism_table.to_csv(out / "realism.csv", index=False)
+    with replacing(out / "realism.csv") as tmp:
+        realism_table.to_csv(tmp, index=False)
     table = comparison_table(episodes, order)
-    table.to_csv(out / "comparison.csv")
+    with replacing(out / "comparison.csv") as tmp:
+        table.to_csv(tmp)
     json_table = {
         p: {m: (None if not np.isfinite(v) else float(v)) for m, v in table[p].items()} for p in order
     }
-    (out / "comparison.json").write_text(
+    write_text(
+        out / "comparison.json",
         json.dumps(
             {
                 "hdsumo_version": hdsumo.__version__,
@@ -413,13 +423,14 @@ def write_report(
                 "table": json_table,
             },
             indent=2,
-        )  # fmt: skip
+        ),  # fmt: skip
     )
     per_rec = summary_table(episodes, by_recording=True)
-    per_rec.to_csv(out / "per_recording.csv", index=False)
+    with replacing(out / "per_recording.csv") as tmp:
+        per_rec.to_csv(tmp, index=False)
     pngs = figures(episodes, order, out)
     paper_lines, paper_pngs, paper_json = paper_sections(results, out, reference, human_all)
-    (out / "table3.json").write_text(json.dumps(paper_json, indent=2))
+    write_text(out / "table3.json", json.dumps(paper_json, indent=2))
     recs = sorted(episodes["recording"].unique())
     lines = [
         "# hdsumo evaluation",
@@ -445,7 +456,7 @@ def write_report(
         "",
         *video_links(results, out),
     ]
-    (out / "report.md").write_text("\n".join(lines))
+    write_text(out / "report.md", "\n".join(lines))  # last: a report.md says the report is whole
     return [
         out / "report.md",
         out / "comparison.csv",

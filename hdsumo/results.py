@@ -21,7 +21,6 @@ from __future__ import annotations
 import fcntl
 import hashlib
 import json
-import os
 from collections.abc import Iterable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -32,6 +31,8 @@ import numpy as np
 import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
+
+from hdsumo.atomic import naming, replacing, write_text
 
 MANIFEST = "manifest.json"
 LOCK_FILE = ".lock"
@@ -167,9 +168,7 @@ def merge_manifest(out_dir: Path, manifest: dict[str, Any]) -> dict[str, Any]:
 
 def write_json(path: Path, data: Any) -> None:
     """``data`` as indented JSON, atomically (a temporary file renamed into place)."""
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(json.dumps(data, indent=2, default=str))
-    tmp.replace(path)
+    write_text(path, json.dumps(data, indent=2, default=str))
 
 
 @contextmanager
@@ -208,17 +207,22 @@ def part_path(out_dir: Path, recording: str, episodes: tuple, prefix: str, suffi
     return out_dir / PARTS_DIR / f"{prefix}{recording}-{safe}-{digest}{suffix}"
 
 
-def open_journal(path: Path) -> IO[str]:
-    """A task's journal, opened to append to (created, with its folder)."""
+def open_journal(path: Path) -> IO[bytes]:
+    """A task's journal, opened to append to (created, with its folder); unbuffered, so that a write that
+    failed (a full disk) leaves no bytes behind to be written later, after other lines."""
     path.parent.mkdir(parents=True, exist_ok=True)
     _drop_cut_line(path)
-    return path.open("a")
+    return path.open("ab", buffering=0)
 
 
-def append_row(journal: IO[str], row: dict[str, Any]) -> None:
-    """One episode's row as one JSON line, on disk before this returns."""
-    journal.write(json.dumps(row, default=_json_value) + "\n")
-    journal.flush()
+def append_row(journal: IO[bytes], row: dict[str, Any]) -> None:
+    """One episode's row as one JSON line, on disk before this returns. A write cut short (a full disk)
+    leaves a last line without its newline, which readers ignore and the next append drops."""
+    line = (json.dumps(row, default=_json_value) + "\n").encode()
+    with naming(journal.name):
+        written = 0
+        while written < len(line):  # an unbuffered write may take only part of it
+            written += journal.write(line[written:])
 
 
 def _drop_cut_line(journal: Path) -> None:
@@ -244,9 +248,8 @@ def write_part(path: Path, rows: list[dict[str, Any]]) -> None:
     """Episode rows as one Parquet part, atomically."""
     # through pandas: a failed episode's row lacks the metric columns, which become nulls
     table = pa.Table.from_pandas(pd.DataFrame(rows), preserve_index=False)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    pq.write_table(table, tmp)
-    tmp.replace(path)
+    with replacing(path) as tmp:
+        pq.write_table(table, tmp)
 
 
 def _read_journal(path: Path) -> pa.Table | None:

@@ -24,6 +24,7 @@ import tempfile
 from pathlib import Path
 
 import hdsumo
+from hdsumo.atomic import write_text
 from hdsumo.converters.highd import generator_file, write_recording
 from hdsumo.synth.columns import compute_tracks, recording_meta
 from hdsumo.synth.demand import Demand, generate_demand
@@ -83,9 +84,7 @@ def synthesize_recording(
     write_png(out_dir / f"{recording_id:02d}_highway.png", highway_image(plan))
     # last and whole (renamed into place): the built-in cache takes its presence for a complete recording
     record = generator_file(out_dir, recording_id)
-    tmp = record.with_suffix(".json.tmp")
-    tmp.write_text(json.dumps(generator_record(plan), indent=2) + "\n")
-    tmp.replace(record)
+    write_text(record, json.dumps(generator_record(plan), indent=2) + "\n")
     return files
 
 
