@@ -18,9 +18,11 @@ from __future__ import annotations
 
 import math
 import os
+import struct
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
@@ -28,6 +30,7 @@ from typing import Any
 
 import numpy as np
 
+from hdsumo.atomic import ensure_folder, replacing
 from hdsumo.geometry import Road
 from hdsumo.sumo_setup import CAR, TRUCK
 
@@ -291,14 +294,65 @@ def _multiple_of_16(n: float) -> int:
     return max(16, int(math.ceil(n / 16.0)) * 16)
 
 
-def video_writer(path: Path, fps: float) -> Any:
-    """An imageio writer for ``path``: MP4 (H.264, imageio-ffmpeg) or, for ``.gif``, an animated GIF."""
+@contextmanager
+def video_writer(path: Path, fps: float) -> Iterator[Any]:
+    """An imageio writer for ``path``: MP4 (H.264, imageio-ffmpeg) or, for ``.gif``, an animated GIF.
+
+    The video is written under a temporary name and renamed into place when the block ends whole, so that
+    a full disk or a failed replay leaves no video that plays up to some point and looks finished.
+    """
     import imageio.v2 as imageio
 
-    path.parent.mkdir(parents=True, exist_ok=True)
-    if path.suffix.lower() == ".gif":
-        return imageio.get_writer(path, mode="I", duration=1000.0 / fps, loop=0)
-    return imageio.get_writer(path, fps=fps, codec="libx264", quality=7, macro_block_size=16)
+    ensure_folder(path.parent)
+    with replacing(path) as tmp:
+        tmp.touch()  # an unwritable place fails here, by name, before a single frame is drawn
+        if path.suffix.lower() == ".gif":
+            writer = imageio.get_writer(tmp, mode="I", duration=1000.0 / fps, loop=0)
+            with writer:
+                yield writer
+            return
+        writer = imageio.get_writer(tmp, fps=fps, codec="libx264", quality=7, macro_block_size=16)
+        try:
+            with writer:
+                yield writer
+        except OSError as err:
+            if err.errno is None:  # imageio-ffmpeg's "Broken pipe": ffmpeg quit, its reason went to stderr
+                raise _refusal(tmp) from None
+            raise
+        # ffmpeg writes the MP4's index last and imageio-ffmpeg ignores its exit status: a file cut short
+        # there (a full disk) is caught by its boxes not filling it
+        if not _whole_mp4(tmp):
+            raise _refusal(tmp)
+
+
+def _refusal(path: Path) -> OSError:
+    """Why ffmpeg could not write ``path``: the error its filesystem gives when asked to take more bytes."""
+    try:
+        with path.open("ab") as f:
+            f.write(bytes(1 << 16))
+    except OSError as err:
+        return err
+    return OSError("ffmpeg could not write it (its messages above say why)")
+
+
+def _whole_mp4(path: Path) -> bool:
+    """Whether the MP4's top-level boxes (ISO/IEC 14496-12: 32-bit size, type; size 1: a 64-bit size
+    follows) fill the file exactly and include the index, ``moov``."""
+    size, at, kinds = path.stat().st_size, 0, set()
+    with path.open("rb") as f:
+        while at < size:
+            f.seek(at)
+            head = f.read(16)
+            if len(head) < 8:
+                return False
+            n, kind = struct.unpack(">I4s", head[:8])
+            if n == 1 and len(head) == 16:
+                n = struct.unpack(">Q", head[8:])[0]
+            if n < 8:  # 0 means 'to the end of the file': ffmpeg leaves it only in a file it never finished
+                return False
+            kinds.add(kind)
+            at += n
+    return at == size and b"moov" in kinds
 
 
 def replay_video(scenario: Any, path: Path, begin: float | None = None, end: float | None = None) -> int:

@@ -28,6 +28,7 @@ STILL = "-collision.png"  # the picture of a collision's last step, beside its v
 def write_videos(results: Path | str, n: int) -> list[Path]:
     """Film ``n`` episodes per policy (and Human) of an evaluation folder; returns the video files."""
     from hdsumo.agents.common import load_policy
+    from hdsumo.atomic import replacing
     from hdsumo.env import HighDEnv, HighDMultiEnv
     from hdsumo.metrics import HUMAN
     from hdsumo.render import video_writer
@@ -77,7 +78,8 @@ def write_videos(results: Path | str, n: int) -> list[Path]:
                 written.append(path)
                 if getattr(row, "collision", 0) == 1 and len(frames):
                     still = path.with_name(path.stem + STILL)
-                    Image.fromarray(frames[-1]).save(still)
+                    with replacing(still) as tmp:
+                        Image.fromarray(frames[-1]).save(tmp)
                     written.append(still)
         finally:
             env.close()
