@@ -17,6 +17,7 @@ PPO iteration (GAIL), and on Ctrl-C, so that an interrupted run leaves a loadabl
 from __future__ import annotations
 
 import json
+import shutil
 import time
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Sequence
@@ -29,6 +30,8 @@ import torch
 
 import hdsumo
 from hdsumo.agents.common import (
+    POLICY_FILE,
+    WEIGHTS_FILE,
     Normaliser,
     RunLogger,
     TorchPolicy,
@@ -37,6 +40,7 @@ from hdsumo.agents.common import (
     save_torch,
 )
 from hdsumo.agents.registry import TRAINERS
+from hdsumo.atomic import write_text
 from hdsumo.control import ControlConfig
 from hdsumo.dataset import DatasetConfig, ExpertDataset, load_expert_data
 from hdsumo.env import EnvConfig
@@ -47,6 +51,8 @@ CONFIG_FILE = "config.json"
 STATE_FILE = "trainer_state.pt"
 VALIDATION_FILE = "validation.json"
 TB_DIR = "tb"
+BEFORE_CHECKPOINT = (CONFIG_FILE, TB_DIR, POLICY_FILE, WEIGHTS_FILE)
+"""What a run folder holds until its first checkpoint (:data:`STATE_FILE`) is complete."""
 
 
 @dataclass(frozen=True)
@@ -308,6 +314,22 @@ def read_run_config(out: Path) -> tuple[TrainConfig, dict[str, Any]]:
         raise ValueError(f"{path}: not a run config ({type(err).__name__}: {err})") from None
 
 
+def never_checkpointed(out: Path) -> bool:
+    """Whether ``out`` holds a run that stopped before its first checkpoint (killed, a full disk): a run's
+    config.json and nothing but what a run writes before that checkpoint (and the temporaries of those
+    writes). Nothing in it is worth keeping; anything else (a checkpoint, a finished run, a folder that is
+    not a run's) is."""
+    try:
+        saved = json.loads((out / CONFIG_FILE).read_text())
+    except (OSError, ValueError):
+        return False
+    if not isinstance(saved, dict) or not {"run", "algo"} <= set(saved):
+        return False  # someone else's config.json
+    return all(
+        p.name in BEFORE_CHECKPOINT or (p.name.startswith(".") and ".tmp" in p.name) for p in out.iterdir()
+    )
+
+
 def run_training(
     cfg: TrainConfig,
     algo_overrides: dict[str, Any],
@@ -335,7 +357,8 @@ def run_training(
             the driver from there, see :mod:`hdsumo.ray_training`).
 
     Raises:
-        FileExistsError: ``out`` holds a run and ``resume`` is False.
+        FileExistsError: ``out`` holds a run and ``resume`` is False (a run that stopped before its first
+            checkpoint is removed and started over).
         FileNotFoundError: ``resume`` without a run in ``out``.
         ValueError: bad configuration.
         KeyboardInterrupt: after writing a checkpoint.
@@ -344,10 +367,14 @@ def run_training(
     algo_fields: dict[str, Any] = {}
     if resume:
         if not (out / STATE_FILE).is_file():
-            raise FileNotFoundError(f"{out}: no checkpoint to resume (no {STATE_FILE})")
+            raise FileNotFoundError(
+                f"{out}: no checkpoint to resume (no {STATE_FILE}); run it again without --resume to start it"
+            )
         saved, algo_fields = read_run_config(out)
         # a run folder may come from elsewhere: the folders it reads and writes are this caller's
         cfg = replace(saved, highd_dir=cfg.highd_dir, scenario_root=cfg.scenario_root)
+    elif never_checkpointed(out):
+        shutil.rmtree(out)  # nothing in it to keep: start over
     elif (out / CONFIG_FILE).exists():
         raise FileExistsError(f"{out} already holds a run: pass --resume, or choose another --out")
     trainer_cls = get_trainer(cfg.algo)
@@ -378,7 +405,7 @@ def run_training(
         if resume:
             trainer.load_state(out)
             status(f"resuming at {trainer.progress}/{trainer.budget} {trainer.budget_field}")
-        (out / CONFIG_FILE).write_text(json.dumps(config_json, indent=2))
+        write_text(out / CONFIG_FILE, json.dumps(config_json, indent=2))
 
         def checkpoint() -> None:
             trainer.policy.save(out)
@@ -416,7 +443,7 @@ def run_training(
             summary["closed_loop"] = closed_loop(
                 trainer.policy, env_config_for(cfg, cfg.val_recordings, spec), cfg.val_episodes, cfg.seed
             )
-    (out / VALIDATION_FILE).write_text(json.dumps(summary, indent=2))
+    write_text(out / VALIDATION_FILE, json.dumps(summary, indent=2))
     return summary
 
 

@@ -40,7 +40,6 @@ from __future__ import annotations
 
 import json
 import re
-import shutil
 import time
 import tomllib
 from collections.abc import Callable, Mapping
@@ -48,6 +47,7 @@ from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
+from hdsumo.atomic import replacing, write_text
 from hdsumo.control import ControlConfig
 from hdsumo.converters.highd import parse_recording_spec
 from hdsumo.paths import SCENARIO_ROOT
@@ -290,9 +290,7 @@ def _check_protocol(paths: StudyPaths, saved: dict[str, Any]) -> None:
             )
     else:
         paths.root.mkdir(parents=True, exist_ok=True)
-        tmp = file.with_name(file.name + ".tmp")
-        tmp.write_text(json.dumps(saved, indent=2))
-        tmp.replace(file)
+        write_text(file, json.dumps(saved, indent=2))
 
 
 def _human_all_vehicles(paths: StudyPaths, recordings: list[int], k: int, root: str, status) -> Any:
@@ -311,9 +309,8 @@ def _human_all_vehicles(paths: StudyPaths, recordings: list[int], k: int, root: 
         [all_vehicle_episodes(load_scenario(recording_name(r), root), k) for r in recordings],
         ignore_index=True,
     )
-    tmp = file.with_name(file.name + ".tmp")
-    rows.to_parquet(tmp)
-    tmp.replace(file)
+    with replacing(file) as tmp:
+        rows.to_parquet(tmp)
     status(f"[5/5] Human over all {len(rows)} vehicles of {len(recordings)} recordings "
            f"({time.perf_counter() - t0:.1f} s)")  # fmt: skip
     return rows
@@ -418,9 +415,7 @@ def run_experiment(
     else:
         for head, job in jobs:
             t0 = time.perf_counter()
-            resume = (job.out / STATE_FILE).is_file()
-            if not resume and job.out.exists():  # killed before its first checkpoint: nothing to keep
-                shutil.rmtree(job.out)
+            resume = (job.out / STATE_FILE).is_file()  # else run_training starts over what is there
             status(f"{head}: {'resuming' if resume else 'training'} {job.cfg.algo} ...")
             summary = run_training(job.cfg, job.overrides, job.out, resume=resume, status=lambda m: None,
                                    expert=(train, val))  # fmt: skip
