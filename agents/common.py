@@ -10,6 +10,7 @@ discrete one, every ``frames_per_action`` frames: its :class:`~hdsumo.control.Co
 
 from __future__ import annotations
 
+import io
 import json
 import pickle
 from abc import ABC, abstractmethod
@@ -24,7 +25,7 @@ from torch import nn
 
 import hdsumo
 from hdsumo.agents.registry import POLICIES
-from hdsumo.atomic import replacing, write_text
+from hdsumo.atomic import write_bytes, write_text
 from hdsumo.control import ControlConfig
 from hdsumo.paths import file_inside
 
@@ -208,9 +209,12 @@ def mlp(in_dim: int, hidden: Sequence[int], out_dim: int, activation: str = "rel
 
 
 def save_torch(obj: Any, path: Path) -> None:
-    """``torch.save`` through a temporary file, so that an interrupted save never leaves a torn file."""
-    with replacing(path) as tmp:
-        torch.save(obj, tmp)
+    """``torch.save`` into memory, then written whole (:func:`hdsumo.atomic.write_bytes`), so that an
+    interrupted save never leaves a torn file; torch's own file writer would report a full disk as a
+    RuntimeError that does not say so."""
+    buffer = io.BytesIO()
+    torch.save(obj, buffer)
+    write_bytes(path, buffer.getvalue())
 
 
 def first_line(err: BaseException) -> str:

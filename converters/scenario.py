@@ -35,6 +35,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 import hdsumo
+from hdsumo.atomic import naming
 from hdsumo.converters.highd import (
     Recording,
     parse_recording_id,
@@ -214,7 +215,8 @@ def convert_recording(
         _remove_stale_temporaries(out_root, name)
         if final.exists() and not force:
             return final, False
-        return _write_scenario(recording, out_root, final, config), True
+        with naming(final):  # a failed write (a full disk) names the scenario, not its temporary folder
+            return _write_scenario(recording, out_root, final, config), True
 
 
 @contextmanager

@@ -4,8 +4,9 @@ A file is written under a temporary name beside its target (the same folder, so 
 renamed onto it (``os.replace``, atomic on POSIX) only once complete; a failure (a full disk, Ctrl-C)
 removes the temporary, so that a reader finds the old file or none, never a torn one that it might accept.
 
-An ``OSError`` raised while writing names the target: a write on an open file (or pyarrow's, or
-``torch.save``'s) names no file, and the temporary's name would mean nothing to the user.
+An ``OSError`` raised while writing names the target (a write on an open file, pyarrow's or
+``torch.save``'s names no file, and the temporary's name would mean nothing to the user) and carries a note
+that says it was raised writing (:func:`while_writing`): the command line reports "could not write" it.
 """
 
 from __future__ import annotations
@@ -25,16 +26,26 @@ def temporary_beside(path: Path) -> Path:
     return path.with_name(f".{path.name}.{os.getpid()}.tmp{path.suffix}")
 
 
+WRITING = "raised while writing the file"
+
+
+def while_writing(err: OSError) -> bool:
+    """Whether ``err`` was raised writing a file (through :func:`naming`), not reading one."""
+    return WRITING in getattr(err, "__notes__", ())
+
+
 @contextmanager
 def naming(path: Path | str) -> Iterator[None]:
-    """Give an ``OSError`` raised in the block that names no file (or only a temporary beside ``path``)
-    ``path``'s name."""
+    """Mark an ``OSError`` raised in the block as raised writing ``path``, and give it ``path``'s name when
+    it names no file (or only the temporary beside ``path``)."""
     path = Path(path)
     try:
         yield
     except OSError as err:
         if err.filename is None or err.filename == str(temporary_beside(path)):
-            err.filename, err.filename2 = str(path), None
+            err.filename = str(path)
+        if not while_writing(err):
+            err.add_note(WRITING)
         raise
 
 
@@ -68,7 +79,8 @@ def write_text(path: Path | str, text: str) -> None:
 def ensure_folder(folder: Path) -> None:
     """Create ``folder`` and its parents; a file in the way is an error naming it (``mkdir`` says "File
     exists" of the file, which reads as if the folder were there)."""
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-    except FileExistsError as err:
-        raise NotADirectoryError(errno.ENOTDIR, os.strerror(errno.ENOTDIR), err.filename) from None
+    with naming(folder):
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+        except FileExistsError as err:
+            raise NotADirectoryError(errno.ENOTDIR, os.strerror(errno.ENOTDIR), err.filename) from None

@@ -3,9 +3,12 @@ and ``report``."""
 
 from __future__ import annotations
 
+import functools
+import os
 import time
+from collections.abc import Callable
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, ParamSpec, TypeVar
 
 import typer
 from rich.console import Console
@@ -45,6 +48,35 @@ def _fail(message: str) -> typer.Exit:
     return typer.Exit(code=2)
 
 
+P = ParamSpec("P")
+R = TypeVar("R")
+
+
+def _stops_on_os_errors(command: Callable[P, R]) -> Callable[P, R]:
+    """``command``, ended by an ``OSError`` (a full disk, an unwritable --out) with one error line naming the
+    file and the reason, not a traceback. The files a command writes are written whole or not at all
+    (:mod:`hdsumo.atomic`), so a rerun once there is room finds nothing half-written."""
+
+    @functools.wraps(command)
+    def run(*args: P.args, **kwargs: P.kwargs) -> R:
+        try:
+            return command(*args, **kwargs)
+        except OSError as e:
+            raise _fail(_os_error_line(e)) from None
+
+    return run
+
+
+def _os_error_line(e: OSError) -> str:
+    from hdsumo.atomic import while_writing
+
+    # pyarrow's message, imageio-ffmpeg's pages: the errno says it in the words every tool uses
+    reason = os.strerror(e.errno) if e.errno else (str(e).splitlines() or [type(e).__name__])[0]
+    if e.filename is None:
+        return reason
+    return f"{'could not write ' if while_writing(e) else ''}{e.filename}: {reason}"
+
+
 def _warn(message: str) -> None:
     err.print(f"[yellow]warning:[/] {message}", highlight=False)
 
@@ -72,6 +104,7 @@ def main(
 
 
 @app.command()
+@_stops_on_os_errors
 def synth(
     recordings: Annotated[
         str, typer.Option("--recordings", "-r", help="Recording ids, e.g. 7, track_07, 1-60 or 1-3,7.")
@@ -125,6 +158,7 @@ def _available_recordings(highd_dir: Path | None) -> list[int]:
 
 
 @app.command()
+@_stops_on_os_errors
 def convert(
     recordings: Annotated[
         str | None,
@@ -180,6 +214,7 @@ def convert(
 
 
 @app.command()
+@_stops_on_os_errors
 def replay(
     scenario: Annotated[str, typer.Argument(help="Scenario: track_07, 07, 7, or a scenario folder.")],
     root: ScenarioRoot = Path(SCENARIO_ROOT),
@@ -252,6 +287,7 @@ def replay(
 
 
 @app.command()
+@_stops_on_os_errors
 def evaluate(
     policies: Annotated[
         list[Path] | None,
@@ -354,7 +390,7 @@ def evaluate(
 
         try:
             folders.append(str(save_reference(out_dir / "reference", folders)))
-        except (EvaluationError, OSError) as e:
+        except EvaluationError as e:
             raise _fail(str(e)) from None
     try:
         ids = parse_recording_spec(recordings)
@@ -443,6 +479,7 @@ _SHORT_HEADERS = {  # metrics.HEADLINE column -> its header where shorter (the f
 
 
 @app.command()
+@_stops_on_os_errors
 def experiment(
     protocol_file: Annotated[
         Path, typer.Argument(help="A protocol TOML file, e.g. experiments/yildirim2023.toml.")
@@ -519,11 +556,15 @@ def experiment(
     except (ProtocolError, EvaluationError, ScenarioError, HighDFormatError, SumoError, ValueError) as e:
         progress.stop()
         raise _fail(str(e)) from None
+    except OSError:  # reported by the decorator, once the bar is gone
+        progress.stop()
+        raise
     progress.stop()
     out.print(f"{protocol.name}: {files[0]} ({time.perf_counter() - t0:.0f} s)", highlight=False)
 
 
 @app.command()
+@_stops_on_os_errors
 def report(
     results: Annotated[list[Path], typer.Argument(help="Results folder(s) written by `hdsumo evaluate`.")],
     out_dir: Annotated[
@@ -542,6 +583,7 @@ def report(
 
 
 @app.command()
+@_stops_on_os_errors
 def train(
     algo: Annotated[str, typer.Option("--algo", "-a", help="bc, mdn-bc, gan, gail or air-gail.")],
     train_recordings: Annotated[
