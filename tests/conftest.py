@@ -9,7 +9,11 @@ to have them registered.
 from __future__ import annotations
 
 import os
+import resource
 import shutil
+import signal
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -177,3 +181,23 @@ def reference(
     result = evaluate(_config(nets, [policies["replay"], policies["brake"]]), out)
     assert result.failed == 0 and result.ran == 3 * EGOS
     return result.episodes
+
+
+# ------------------------------------------------------------------------------------------ command line
+
+
+def hdsumo_cli(
+    *args: str, file_limit: int | None = None, timeout: float = 240
+) -> subprocess.CompletedProcess:
+    """``python -m hdsumo ARGS`` as a user runs it. With ``file_limit``, a write that would take any file
+    the command (or SUMO, or ffmpeg) writes past that many bytes fails with a real ``OSError`` (EFBIG,
+    RLIMIT_FSIZE), as on a full disk: SIGXFSZ, which would kill the process instead, is ignored."""
+
+    def limit() -> None:
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+        resource.setrlimit(resource.RLIMIT_FSIZE, (file_limit, file_limit))
+
+    return subprocess.run(
+        [sys.executable, "-m", "hdsumo", *args], capture_output=True, text=True, timeout=timeout,
+        env=os.environ | {"OMP_NUM_THREADS": "1"}, preexec_fn=limit if file_limit is not None else None,
+    )  # fmt: skip
