@@ -136,8 +136,7 @@ def test_train(highd_dir: Path, nets: Path, tmp_path: Path) -> None:
     assert res.returncode == 0, res.stderr
     assert json.loads((out / "validation.json").read_text())["progress"] == {"epochs": 1}
 
-
-def test_a_folder_that_is_not_a_stopped_run_is_kept(highd_dir: Path, nets: Path, tmp_path: Path) -> None:
+    # only such a stopped run is started over: never a folder that holds anything else
     cfg = TrainConfig(algo="bc", train_recordings=(7,), val_recordings=(), highd_dir=str(highd_dir),
                       scenario_root=str(nets))  # fmt: skip
     theirs = tmp_path / "theirs"  # someone else's config.json
@@ -147,7 +146,7 @@ def test_a_folder_that_is_not_a_stopped_run_is_kept(highd_dir: Path, nets: Path,
     (stopped / "tb").mkdir(parents=True)
     (stopped / "config.json").write_text('{"run": {}, "algo": {}}')
     (stopped / "notes.txt").write_text("mine")
-    for folder in (theirs, stopped):
+    for folder in (out, theirs, stopped):  # out: now a finished run
         before = sorted(p.name for p in folder.iterdir())
         with pytest.raises(FileExistsError, match="already holds a run"):
             run_training(cfg, {"epochs": 1}, folder, status=lambda _: None)
