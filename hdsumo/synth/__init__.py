@@ -24,7 +24,7 @@ import tempfile
 from pathlib import Path
 
 import hdsumo
-from hdsumo.atomic import write_text
+from hdsumo.atomic import naming, write_text
 from hdsumo.converters.highd import generator_file, write_recording
 from hdsumo.synth.columns import compute_tracks, recording_meta
 from hdsumo.synth.demand import Demand, generate_demand
@@ -77,7 +77,8 @@ def synthesize_recording(
     plan = recording_plan(recording_id, duration, seed)
     demand = generate_demand(plan)
     with tempfile.TemporaryDirectory(prefix="hdsumo_synth_") as tmp:
-        samples = simulate(plan, demand, Path(tmp))
+        with naming(tmp):  # its SUMO files: a full temporary folder is named as the place that is full
+            samples = simulate(plan, demand, Path(tmp))
     tracks_meta, tracks = compute_tracks(plan, demand, samples)
     out_dir.mkdir(parents=True, exist_ok=True)
     files = write_recording(out_dir, recording_meta(plan, tracks_meta), tracks_meta, tracks)

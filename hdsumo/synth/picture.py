@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 from PIL import Image
 
+from hdsumo.atomic import replacing
 from hdsumo.synth.plan import RecordingPlan
 
 HIGHD_METRES_PER_PIXEL = 0.10106
@@ -44,5 +45,6 @@ def highway_image(plan: RecordingPlan) -> np.ndarray:
 
 
 def write_png(path: Path, rgb: np.ndarray) -> None:
-    """Write an RGB uint8 image of shape (height, width, 3) as a PNG."""
-    Image.fromarray(rgb).save(path, format="PNG")
+    """Write an RGB uint8 image of shape (height, width, 3) as a PNG, whole or not at all."""
+    with replacing(path) as tmp:
+        Image.fromarray(rgb).save(tmp, format="PNG")
