@@ -10,8 +10,8 @@ discrete one, every ``frames_per_action`` frames: its :class:`~hdsumo.control.Co
 
 from __future__ import annotations
 
+import io
 import json
-import os
 import pickle
 import re
 from abc import ABC, abstractmethod
@@ -26,6 +26,7 @@ from torch import nn
 
 import hdsumo
 from hdsumo.agents.registry import POLICIES
+from hdsumo.atomic import write_bytes, write_text
 from hdsumo.control import ControlConfig
 from hdsumo.paths import file_inside, finite_json
 
@@ -140,9 +141,7 @@ class Policy(ABC):
             "action_spec": {k: v for k, v in asdict(self.action_spec).items() if k != "frames_per_action"},
             "hdsumo_version": hdsumo.__version__,
         }
-        tmp = directory / (POLICY_FILE + ".tmp")
-        tmp.write_text(json.dumps(meta, indent=2))
-        tmp.replace(directory / POLICY_FILE)
+        write_text(directory / POLICY_FILE, json.dumps(meta, indent=2))
         return directory
 
     @classmethod
@@ -285,11 +284,12 @@ def mlp(in_dim: int, hidden: Sequence[int], out_dim: int, activation: str = "rel
 
 
 def save_torch(obj: Any, path: Path) -> None:
-    """``torch.save`` of CPU tensors (:func:`on_cpu`) through a temporary file, so that an interrupted save
-    never leaves a torn file."""
-    tmp = path.with_name(path.name + ".tmp")
-    torch.save(on_cpu(obj), tmp)
-    os.replace(tmp, path)
+    """``torch.save`` of CPU tensors (:func:`on_cpu`) into memory, then written whole
+    (:func:`hdsumo.atomic.write_bytes`), so that an interrupted save never leaves a torn file; torch's own
+    file writer would report a full disk as a RuntimeError that does not say so."""
+    buffer = io.BytesIO()
+    torch.save(on_cpu(obj), buffer)
+    write_bytes(path, buffer.getvalue())
 
 
 def first_line(err: BaseException) -> str:

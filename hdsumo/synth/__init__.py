@@ -24,6 +24,7 @@ import tempfile
 from pathlib import Path
 
 import hdsumo
+from hdsumo.atomic import naming, write_text
 from hdsumo.converters.highd import generator_file, write_recording
 from hdsumo.synth.columns import compute_tracks, recording_meta
 from hdsumo.synth.demand import Demand, generate_demand
@@ -76,16 +77,15 @@ def synthesize_recording(
     plan = recording_plan(recording_id, duration, seed)
     demand = generate_demand(plan)
     with tempfile.TemporaryDirectory(prefix="hdsumo_synth_") as tmp:
-        samples = simulate(plan, demand, Path(tmp))
+        with naming(tmp):  # its SUMO files: a full temporary folder is named as the place that is full
+            samples = simulate(plan, demand, Path(tmp))
     tracks_meta, tracks = compute_tracks(plan, demand, samples)
     out_dir.mkdir(parents=True, exist_ok=True)
     files = write_recording(out_dir, recording_meta(plan, tracks_meta), tracks_meta, tracks)
     write_png(out_dir / f"{recording_id:02d}_highway.png", highway_image(plan))
     # last and whole (renamed into place): the built-in cache takes its presence for a complete recording
     record = generator_file(out_dir, recording_id)
-    tmp = record.with_suffix(".json.tmp")
-    tmp.write_text(json.dumps(generator_record(plan), indent=2) + "\n")
-    tmp.replace(record)
+    write_text(record, json.dumps(generator_record(plan), indent=2) + "\n")
     return files
 
 
