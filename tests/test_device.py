@@ -120,9 +120,9 @@ def test_saving_keeps_cpu_bytes_and_layer_metadata(tmp_path: Path) -> None:
     state = {"net": net.state_dict(), "opt": opt.state_dict(), "rng": torch.get_rng_state(), "n": (1, [2])}
     assert on_cpu(state) is state
     save_torch(state, tmp_path / "a.pt")
-    (tmp_path / "b").mkdir()
-    torch.save(state, tmp_path / "b" / "a.pt.tmp")  # the name save_torch writes (the zip records it)
-    assert (tmp_path / "a.pt").read_bytes() == (tmp_path / "b" / "a.pt.tmp").read_bytes()
+    buffer = io.BytesIO()
+    torch.save(state, buffer)  # as save_torch writes it: into memory, then the bytes whole
+    assert (tmp_path / "a.pt").read_bytes() == buffer.getvalue()
     back = torch.load(tmp_path / "a.pt", weights_only=True)  # no map_location: CPU tensors as saved
     assert back["net"]._metadata == net.state_dict()._metadata
     assert all(t.device.type == "cpu" for t in _tensors(back))
