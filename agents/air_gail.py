@@ -22,6 +22,10 @@ import numpy as np
 import torch
 
 from hdsumo.agents.gail import GAILConfig, GAILPolicy, GAILTrainer
+from hdsumo.checks import check_count
+
+MAX_NEGATIVES = 1_000_000  # pairs in the collision buffer (default 50,000): 200 MB of 48 float32 each
+MAX_AUGMENT_HORIZON = 250  # decisions before a failure kept as negatives: 50 s (default 5, 1 s)
 
 
 @dataclass(frozen=True)
@@ -38,12 +42,15 @@ class AIRGAILConfig(GAILConfig):
         super().__post_init__()
         if self.collision_penalty < 0 or self.off_road_penalty < 0 or self.negative_weight < 0:
             raise ValueError("penalties and negative_weight must be >= 0")
-        if self.augment_horizon < 0 or self.max_negatives < 1 or not 0 <= self.negative_fraction < 1:
-            raise ValueError("augment_horizon >= 0, max_negatives >= 1, 0 <= negative_fraction < 1 required")
+        check_count("augment_horizon", self.augment_horizon, 0, MAX_AUGMENT_HORIZON)
+        check_count("max_negatives", self.max_negatives, 1, MAX_NEGATIVES)
+        if not 0 <= self.negative_fraction < 1:
+            raise ValueError(f"negative_fraction must be in [0, 1), got {self.negative_fraction!r}")
 
 
 class AIRGAILPolicy(GAILPolicy):
     algo = "air-gail"
+    config_class = AIRGAILConfig
 
 
 class AIRGAILTrainer(GAILTrainer):

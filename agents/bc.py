@@ -25,6 +25,7 @@ class BCConfig(OfflineConfig):
 
 class BCPolicy(TorchPolicy):
     algo = "bc"
+    config_class = BCConfig
 
     def build_net(self) -> nn.Module:
         discrete = self.action_spec.action_type == "discrete"

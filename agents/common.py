@@ -15,7 +15,7 @@ import os
 import pickle
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Iterator, Sequence
-from dataclasses import asdict, dataclass, replace
+from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, ClassVar
 
@@ -25,13 +25,36 @@ from torch import nn
 
 import hdsumo
 from hdsumo.agents.registry import POLICIES
+from hdsumo.checks import check_count
 from hdsumo.control import ControlConfig
+from hdsumo.observation import OBS_DIM
 from hdsumo.paths import file_inside
 
 if TYPE_CHECKING:
     from hdsumo.dataset import ExpertDataset
 
 POLICY_FILE = "policy.json"
+
+# Bounds of the network and training sizes that a config (--config JSON, a protocol) or a downloaded
+# policy.json sets: checked before any network is built or any work starts, so that a typo or a crafted file
+# is refused by name instead of asking torch for gigabytes. Generous: the defaults are (128, 128) to
+# (256, 256) networks and batches of 256 to 512 pairs.
+MAX_HIDDEN_LAYERS = 8
+MAX_LAYER_WIDTH = 4096  # 8 such layers: 134 M weights (0.5 GB), far past any highway driver
+MAX_BATCH_SIZE = 65_536  # pairs per minibatch: 128x the largest default
+MAX_EPOCHS = 10_000  # passes over the expert pairs (or PPO's per iteration, BC warm start's): defaults 5-20
+
+
+def check_hidden(name: str, value: Any, min_layers: int = 0) -> tuple[int, ...]:
+    """Hidden layer widths as a tuple; raises ValueError naming ``name`` unless it is a list of at most
+    :data:`MAX_HIDDEN_LAYERS` whole numbers from 1 to :data:`MAX_LAYER_WIDTH`."""
+    if isinstance(value, (str, bytes)) or not isinstance(value, Sequence):
+        raise ValueError(f"{name} must be a list of layer widths, got {value!r}")
+    if not min_layers <= len(value) <= MAX_HIDDEN_LAYERS:
+        raise ValueError(
+            f"{name} must hold {min_layers} to {MAX_HIDDEN_LAYERS} layer widths, got {len(value)}"
+        )
+    return tuple(check_count(f"{name}[{i}]", w, 1, MAX_LAYER_WIDTH) for i, w in enumerate(value))
 
 
 @dataclass(frozen=True)
@@ -143,9 +166,13 @@ class Policy(ABC):
         meta_file = directory / POLICY_FILE
         meta = read_policy_json(meta_file)
         try:
-            policy = cls(
-                meta["config"], Normaliser.from_dict(meta["normaliser"]), ControlConfig(**meta["action_spec"])
-            )
+            normaliser = Normaliser.from_dict(meta["normaliser"])
+            if normaliser.mean.shape != (OBS_DIM,) or normaliser.std.shape != (OBS_DIM,):
+                raise ValueError(
+                    f"normaliser: mean and std must hold {OBS_DIM} numbers each (the observation's "
+                    f"features), got shapes {normaliser.mean.shape} and {normaliser.std.shape}"
+                )
+            policy = cls(meta["config"], normaliser, ControlConfig(**meta["action_spec"]))
         except KeyError as err:
             raise ValueError(f"{meta_file}: missing key {err}") from None
         except (TypeError, ValueError) as err:
@@ -249,11 +276,33 @@ class TorchPolicy(Policy):
     Stochastic acting draws from the policy's own generator (:meth:`seed`), so that runs are repeatable.
     """
 
+    config_class: ClassVar[type | None] = None  # the algorithm's config dataclass, whose checks config passes
+
     def __init__(self, config: dict[str, Any], normaliser: Normaliser, action_spec: ControlConfig) -> None:
         super().__init__(config, normaliser, action_spec)
+        self.check_config()
         self.net = self.build_net()
         self.net.eval()
         self.generator = torch.Generator().manual_seed(int(self.config.get("seed", 0)))
+
+    def check_config(self) -> None:
+        """Raise ValueError naming the ``config`` key whose type or size builds no usable network, before
+        any is built: a policy.json travels between people, and a crafted one must not ask torch for
+        gigabytes. Checks the observation size, the seed and the fields of :attr:`config_class` present
+        (with that dataclass's own checks and bounds); subclasses add the keys they read besides."""
+        c = self.config
+        if "obs_dim" in c and (isinstance(c["obs_dim"], bool) or c["obs_dim"] != OBS_DIM):
+            raise ValueError(
+                f"config.obs_dim must be {OBS_DIM} (the observation's size), got {c['obs_dim']!r}"
+            )
+        if "seed" in c:
+            check_count("config.seed", c["seed"], -(2**63), 2**63 - 1)  # what torch.Generator takes
+        if self.config_class is not None:
+            known = {f.name for f in fields(self.config_class)}
+            try:
+                self.config_class(**{k: v for k, v in c.items() if k in known})
+            except (TypeError, ValueError) as err:
+                raise ValueError(f"config.{err}") from None
 
     @abstractmethod
     def build_net(self) -> nn.Module:

@@ -40,12 +40,27 @@ from stable_baselines3.common.policies import ActorCriticPolicy
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 from torch import nn
 
-from hdsumo.agents.common import ACTIVATIONS, WEIGHTS_FILE, TorchPolicy, mlp
+from hdsumo.agents.common import (
+    ACTIVATIONS,
+    MAX_BATCH_SIZE,
+    MAX_EPOCHS,
+    WEIGHTS_FILE,
+    TorchPolicy,
+    check_hidden,
+    mlp,
+)
 from hdsumo.agents.train import Trainer
+from hdsumo.checks import check_count, check_number
 from hdsumo.env import EnvConfig, HighDEnv
 from hdsumo.vec_env import SumoVecEnv
 
 LEGACY_PPO_FILE = "ppo.zip"  # what older versions saved PPO in; refused on --resume
+
+# Bounds of GAIL's budgets (besides agents.common's network and batch sizes), checked before any SUMO starts
+MAX_TIMESTEPS = 100_000_000  # decisions: 300x the default, about two days at the measured step rate
+MAX_ENVS = 256  # environments, one SUMO process each: far more than the cores of any one machine
+MAX_N_STEPS = 65_536  # decisions per env per iteration: PPO's buffer holds n_envs x n_steps observations
+MAX_DISC_UPDATES = 10_000  # discriminator steps per PPO iteration (default 10)
 
 
 @dataclass(frozen=True)
@@ -77,13 +92,19 @@ class GAILConfig:
 
     def __post_init__(self) -> None:
         for name in ("hidden", "disc_hidden"):
-            object.__setattr__(self, name, tuple(int(h) for h in getattr(self, name)))
+            object.__setattr__(self, name, check_hidden(name, getattr(self, name)))
         if self.activation not in ACTIVATIONS:
             raise ValueError(f"activation must be one of {sorted(ACTIVATIONS)}, got {self.activation!r}")
-        if self.timesteps < 0 or self.n_envs < 1 or self.n_steps < 2 or self.batch_size < 2:
-            raise ValueError("timesteps >= 0, n_envs >= 1, n_steps >= 2 and batch_size >= 2 are required")
-        if self.disc_updates < 0 or self.bc_epochs < 0:
-            raise ValueError("disc_updates and bc_epochs must be >= 0")
+        for name, low, high in (
+            ("timesteps", 0, MAX_TIMESTEPS), ("n_envs", 1, MAX_ENVS), ("n_steps", 2, MAX_N_STEPS),
+            ("batch_size", 2, MAX_BATCH_SIZE), ("n_epochs", 1, MAX_EPOCHS),
+            ("disc_updates", 0, MAX_DISC_UPDATES), ("disc_batch_size", 1, MAX_BATCH_SIZE),
+            ("bc_epochs", 0, MAX_EPOCHS), ("bc_batch_size", 1, MAX_BATCH_SIZE),
+        ):  # fmt: skip
+            object.__setattr__(self, name, check_count(name, getattr(self, name), low, high))
+        check_number("log_std_init", self.log_std_init, -20.0, 5.0)  # std from 2e-9 to 148 action units
+        if not self.checkpoint_seconds > 0:
+            raise ValueError(f"checkpoint_seconds must be positive, got {self.checkpoint_seconds!r}")
 
 
 def ppo_policy_kwargs(config: dict[str, Any]) -> dict[str, Any]:
@@ -99,6 +120,7 @@ class GAILPolicy(TorchPolicy):
     """PPO's actor-critic; acting uses the actor (deterministic: the Gaussian mean or the argmax)."""
 
     algo = "gail"
+    config_class = GAILConfig
 
     def build_net(self) -> nn.Module:
         obs_space = spaces.Box(-np.inf, np.inf, shape=(self.config["obs_dim"],), dtype=np.float32)

@@ -34,8 +34,9 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from hdsumo.agents.common import ACTIVATIONS, TorchPolicy, mlp
+from hdsumo.agents.common import ACTIVATIONS, TorchPolicy, check_hidden, mlp
 from hdsumo.agents.offline import OfflineConfig, OfflineTrainer
+from hdsumo.checks import check_count, check_number
 
 VARIANT_DEFAULTS: dict[str, dict[str, Any]] = {
     # what each variant trains with where the config leaves the field None (Gulrajani et al.'s for wgan-gp)
@@ -43,6 +44,8 @@ VARIANT_DEFAULTS: dict[str, dict[str, Any]] = {
     "wgan-gp": {"betas": (0.0, 0.9), "n_critic": 5},
 }
 VARIANTS = tuple(VARIANT_DEFAULTS)
+MAX_NOISE_DIM = 1024  # z's dimension: a 2-D action needs few (default 8)
+MAX_CRITIC_STEPS = 100  # n_critic: Gulrajani et al. use 5
 
 
 @dataclass(frozen=True)
@@ -71,19 +74,31 @@ class GANConfig(OfflineConfig):
         for name, value in VARIANT_DEFAULTS[self.variant].items():
             if getattr(self, name) is None:
                 object.__setattr__(self, name, value)
-        object.__setattr__(self, "disc_hidden", tuple(int(h) for h in self.disc_hidden))
+        object.__setattr__(self, "disc_hidden", check_hidden("disc_hidden", self.disc_hidden))
+        object.__setattr__(self, "noise_dim", check_count("noise_dim", self.noise_dim, 1, MAX_NOISE_DIM))
+        object.__setattr__(self, "n_critic", check_count("n_critic", self.n_critic, 1, MAX_CRITIC_STEPS))
         betas = tuple(float(b) for b in self.betas)
         if len(betas) != 2 or not all(0.0 <= b < 1.0 for b in betas):
             raise ValueError(f"betas must be two numbers in [0, 1), got {self.betas!r}")
         object.__setattr__(self, "betas", betas)
-        if self.noise_dim < 1 or self.n_critic < 1 or self.gp_weight < 0 or self.disc_lr <= 0:
-            raise ValueError("noise_dim >= 1, n_critic >= 1, gp_weight >= 0 and disc_lr > 0 are required")
+        if self.gp_weight < 0 or self.disc_lr <= 0:
+            raise ValueError("gp_weight >= 0 and disc_lr > 0 are required")
 
 
 class GANPolicy(TorchPolicy):
     """The generator; the discriminator stays with the trainer (it is not needed to act)."""
 
     algo = "gan"
+    config_class = GANConfig
+
+    def check_config(self) -> None:
+        super().check_config()
+        for key in ("action_mean", "action_std"):  # what acting de-standardises with: one per action axis
+            value = self.config[key]
+            if isinstance(value, (str, bytes)) or not isinstance(value, Sequence) or len(value) != 2:
+                raise ValueError(f"config.{key} must be a list of 2 numbers, got {value!r}")
+            for v in value:
+                check_number(f"config.{key}", v, 0.0 if key == "action_std" else -np.inf)
 
     def build_net(self) -> nn.Module:
         c = self.config

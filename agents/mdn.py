@@ -26,8 +26,10 @@ from torch import nn
 
 from hdsumo.agents.common import TorchPolicy, mlp
 from hdsumo.agents.offline import OfflineConfig, OfflineTrainer
+from hdsumo.checks import check_count
 
 MODES = ("mode", "sample", "low_noise")
+MAX_COMPONENTS = 64  # K: a 2-D action over a few manoeuvres needs a handful (default 5); 5K outputs
 
 
 @dataclass(frozen=True)
@@ -42,8 +44,9 @@ class MDNConfig(OfflineConfig):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        if self.components < 1 or self.sigma_floor <= 0 or self.low_noise_scale < 0:
-            raise ValueError("components >= 1, sigma_floor > 0 and low_noise_scale >= 0 are required")
+        object.__setattr__(self, "components", check_count("components", self.components, 1, MAX_COMPONENTS))
+        if not self.sigma_floor > 0 or not self.low_noise_scale >= 0:
+            raise ValueError("sigma_floor > 0 and low_noise_scale >= 0 are required")
         if self.stochastic_mode not in MODES[1:]:
             raise ValueError(f"stochastic_mode must be 'sample' or 'low_noise', got {self.stochastic_mode!r}")
 
@@ -67,6 +70,7 @@ def mixture_nll(log_w: torch.Tensor, mu: torch.Tensor, sigma: torch.Tensor, y: t
 
 class MDNPolicy(TorchPolicy):
     algo = "mdn-bc"
+    config_class = MDNConfig
 
     def build_net(self) -> nn.Module:
         k = self.config["components"]

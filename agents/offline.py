@@ -16,8 +16,9 @@ from typing import Any
 import numpy as np
 import torch
 
-from hdsumo.agents.common import RunLogger, minibatches
+from hdsumo.agents.common import ACTIVATIONS, MAX_BATCH_SIZE, MAX_EPOCHS, RunLogger, check_hidden, minibatches
 from hdsumo.agents.train import Trainer, TrainingData
+from hdsumo.checks import check_count
 
 
 @dataclass(frozen=True)
@@ -34,9 +35,13 @@ class OfflineConfig:
     max_grad_norm: float = 1.0  # gradient clipping
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "hidden", tuple(int(h) for h in self.hidden))
-        if self.epochs < 0 or self.batch_size < 1 or self.lr <= 0 or self.max_grad_norm <= 0:
-            raise ValueError("epochs >= 0, batch_size >= 1, lr > 0 and max_grad_norm > 0 are required")
+        object.__setattr__(self, "hidden", check_hidden("hidden", self.hidden))
+        object.__setattr__(self, "epochs", check_count("epochs", self.epochs, 0, MAX_EPOCHS))
+        object.__setattr__(self, "batch_size", check_count("batch_size", self.batch_size, 1, MAX_BATCH_SIZE))
+        if self.activation not in ACTIVATIONS:
+            raise ValueError(f"activation must be one of {sorted(ACTIVATIONS)}, got {self.activation!r}")
+        if not self.lr > 0 or not self.max_grad_norm > 0 or not self.weight_decay >= 0:
+            raise ValueError("lr > 0, max_grad_norm > 0 and weight_decay >= 0 are required")
 
 
 class OfflineTrainer(Trainer):

@@ -28,20 +28,19 @@ import numpy as np
 import torch
 
 import hdsumo
-from hdsumo.agents.common import (
-    Normaliser,
-    RunLogger,
-    TorchPolicy,
-    first_line,
-    load_torch,
-    save_torch,
-)
+from hdsumo.agents.common import Normaliser, RunLogger, TorchPolicy, first_line, load_torch, save_torch
 from hdsumo.agents.registry import TRAINERS
+from hdsumo.checks import check_count
 from hdsumo.control import ControlConfig
+from hdsumo.converters.highd import check_recording_ids
 from hdsumo.dataset import DatasetConfig, ExpertDataset, load_expert_data
 from hdsumo.env import EnvConfig
 from hdsumo.observation import OBS_DIM
 from hdsumo.paths import SCENARIO_ROOT
+
+# Bounds of the run fields (the algorithms' own are beside their configs and in agents.common)
+MAX_VAL_EPISODES = 10_000  # closed-loop held-out episodes (default 10): hours of SUMO already
+MAX_THREADS = 256  # torch intra-op threads
 
 CONFIG_FILE = "config.json"
 STATE_FILE = "trainer_state.pt"
@@ -68,7 +67,7 @@ class TrainConfig:
 
     def __post_init__(self) -> None:
         for name in ("train_recordings", "val_recordings"):
-            object.__setattr__(self, name, tuple(int(r) for r in getattr(self, name)))
+            object.__setattr__(self, name, check_recording_ids(name, getattr(self, name)))
         object.__setattr__(self, "expert_classes", tuple(str(c) for c in self.expert_classes))
         if self.discrete_grid not in ("fitted", "fixed"):
             raise ValueError(f"discrete_grid must be 'fitted' or 'fixed', got {self.discrete_grid!r}")
@@ -78,8 +77,10 @@ class TrainConfig:
             raise ValueError(f"validation recordings {sorted(overlap)} are also training recordings")
         ControlConfig(self.action_type, frames_per_action=self.frames_per_action)  # validates both
         DatasetConfig(classes=self.expert_classes)  # validates the classes
-        if self.val_episodes < 0 or (self.threads is not None and self.threads < 1):
-            raise ValueError("threads must be >= 1 and val_episodes >= 0")
+        if self.threads is not None and (not isinstance(self.threads, int) or self.threads < 1):
+            raise ValueError(f"threads must be >= 1, got {self.threads!r}")
+        check_count("threads", self.threads or 1, 1, MAX_THREADS)
+        check_count("val_episodes", self.val_episodes, 0, MAX_VAL_EPISODES)
 
 
 @dataclass

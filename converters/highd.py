@@ -8,8 +8,10 @@ column and line at fault. Line numbers are file lines: the header is line 1, the
 from __future__ import annotations
 
 import json
+import numbers
 import os
 import re
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -196,12 +198,34 @@ def sumo_lane_index(lane_id: np.ndarray, direction: np.ndarray, n_upper: int, n_
 # --------------------------------------------------------------------------- locating files
 
 
+MAX_RECORDING_ID = 99
+"""The largest recording id: highD's files are named ``NN_*.csv`` with two digits (highD has 60), so that a
+spec names at most 99 recordings."""
+
+
 def parse_recording_id(value: str | int) -> int:
     """Recording id of ``track_07``, ``07``, ``7`` or ``7``; raises ValueError otherwise."""
-    m = re.fullmatch(r"(?:track_?)?0*(\d+)", str(value).strip())
-    if m is None or not 1 <= int(m.group(1)) <= 99:
-        raise ValueError(f"not a recording id: {value!r} (expected e.g. track_07, 07 or 7)")
+    # at most 3 digits after leading zeros: a longer number is no id (and int() refuses 4,300 digits)
+    m = re.fullmatch(r"(?:track_?)?0*(\d{1,3})", str(value).strip())
+    if m is None or not 1 <= int(m.group(1)) <= MAX_RECORDING_ID:
+        raise ValueError(
+            f"not a recording id: {str(value)[:40]!r} "
+            f"(expected e.g. track_07, 07 or 7, from 1 to {MAX_RECORDING_ID})"
+        )
     return int(m.group(1))
+
+
+def check_recording_ids(name: str, ids: Iterable[object]) -> tuple[int, ...]:
+    """Recording ids given as numbers (a config's, a protocol's) as ints; raises ValueError naming ``name``
+    unless each is a whole number from 1 to :data:`MAX_RECORDING_ID`."""
+    out = []
+    for r in ids:
+        if not isinstance(r, numbers.Integral) or isinstance(r, bool) or not 1 <= r <= MAX_RECORDING_ID:
+            raise ValueError(
+                f"{name}: not a recording id: {r!r} (expected a whole number from 1 to {MAX_RECORDING_ID})"
+            )
+        out.append(int(r))
+    return tuple(out)
 
 
 def parse_recording_spec(spec: str) -> list[int]:

@@ -22,10 +22,17 @@ from gymnasium import spaces
 ACTION_TYPES = ("continuous", "discrete")
 
 
+MAX_FRAMES_PER_ACTION = 250  # [frames] 10 s at 25 Hz: a driver deciding less often is no driver (default 5)
+MAX_GRID_LEVELS = 64  # accelerations per axis of the discrete grid (default 6 x 3): 4096 actions at most
+
+
 def check_frames_per_action(value: Any) -> int:
-    """``value`` as an int; raises ValueError unless it is a whole number >= 1 (not a bool)."""
+    """``value`` as an int; raises ValueError unless it is a whole number (not a bool) from 1 to
+    :data:`MAX_FRAMES_PER_ACTION`."""
     if not isinstance(value, numbers.Integral) or isinstance(value, bool) or value < 1:
         raise ValueError(f"frames_per_action must be a whole number >= 1, got {value!r}")
+    if value > MAX_FRAMES_PER_ACTION:
+        raise ValueError(f"frames_per_action must be at most {MAX_FRAMES_PER_ACTION} frames, got {value!r}")
     return int(value)
 
 
@@ -64,8 +71,8 @@ class ControlConfig:
             raise ValueError("max_acc_lon and max_acc_lat must be positive")
         for name in ("discrete_acc_lon", "discrete_acc_lat"):
             grid = tuple(float(v) for v in getattr(self, name))
-            if not grid:
-                raise ValueError(f"{name} must hold at least one acceleration")
+            if not 1 <= len(grid) <= MAX_GRID_LEVELS:
+                raise ValueError(f"{name} must hold 1 to {MAX_GRID_LEVELS} accelerations, got {len(grid)}")
             object.__setattr__(self, name, grid)
         object.__setattr__(self, "frames_per_action", check_frames_per_action(self.frames_per_action))
 
