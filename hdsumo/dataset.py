@@ -98,17 +98,38 @@ class ExpertDataset:
 
     @classmethod
     def load(cls, path: Path | str) -> ExpertDataset:
+        """What :meth:`save` wrote; raises ValueError naming the file that is missing, truncated (an
+        interrupted save, a full disk) or not an expert dataset, with what to do."""
         path = Path(path)
-        with np.load(path, allow_pickle=False) as z:  # arrays only: a pickled object could run code
-            arrays = {k: z[k] for k in z.files}
-        meta = json.loads(path.with_suffix(".json").read_text())
-        cfg = meta["config"]
-        config = DatasetConfig(
-            cfg["frames_per_action"],
-            ObservationConfig(**cfg["observation"]),
-            tuple(cfg.get("classes", VEHICLE_CLASSES)),  # files written before the field held every class
-        )
-        return cls(**arrays, config=config)
+        again = "delete it (and its .json) to build the expert data again"
+        try:
+            with np.load(path, allow_pickle=False) as z:  # arrays only: a pickled object could run code
+                arrays = {k: z[k] for k in z.files}
+        # numpy raises whatever damaged bytes lead its zip, zlib or header parser to (BadZipFile,
+        # zlib.error, tokenize's TokenError, ...): any of them means the same to the user
+        except Exception as err:
+            raise ValueError(
+                f"{path}: truncated or corrupt expert data ({type(err).__name__}); {again}"
+            ) from None
+        rows = ("obs", "actions", "episode_starts", "recording", "vehicle", "frame")
+        if missing := sorted({*rows, "obs_mean", "obs_std"} - set(arrays)):
+            raise ValueError(f"{path}: not expert data, no array(s) {missing}; {again}")
+        if len({len(arrays[k]) for k in rows}) != 1 or arrays["obs"].ndim != 2:
+            shapes = {k: arrays[k].shape for k in rows}
+            raise ValueError(f"{path}: arrays of different lengths {shapes}; {again}")
+        meta_file = path.with_suffix(".json")
+        try:
+            cfg = json.loads(meta_file.read_text())["config"]
+            config = DatasetConfig(
+                cfg["frames_per_action"],
+                ObservationConfig(**cfg["observation"]),
+                tuple(cfg.get("classes", VEHICLE_CLASSES)),  # written before the field held every class
+            )
+        except (OSError, ValueError, KeyError, TypeError, AttributeError) as err:
+            raise ValueError(
+                f"{meta_file}: missing or corrupt ({type(err).__name__}: {err}); {again}"
+            ) from None
+        return cls(**{k: arrays[k] for k in (*rows, "obs_mean", "obs_std")}, config=config)
 
 
 def scenario_pairs(

@@ -12,6 +12,10 @@ from hdsumo.geometry import Road
 from hdsumo.observation import Snapshot
 
 EGO_ID = "ego"  # SUMO id of a lone ego; the egos of a multi-ego episode are ego0, ego1, ...
+MAX_EGOS_AT_ONCE = 256
+"""The most egos one episode drives at once (:class:`hdsumo.env.HighDMultiEnv`'s ``num_egos``, an
+evaluation's ``egos_at_once``): highD's 420 m stretch holds about 180 cars per carriageway bumper to bumper
+(3 lanes, 7 m a car)."""
 
 
 @dataclass

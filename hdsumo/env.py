@@ -35,8 +35,9 @@ import numpy as np
 from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
+from hdsumo.checks import check_count
 from hdsumo.control import HIGHD_FRAME_RATE, ControlConfig
-from hdsumo.ego import EGO_ID, Ego
+from hdsumo.ego import EGO_ID, MAX_EGOS_AT_ONCE, Ego
 from hdsumo.env_core import EnvCore
 from hdsumo.observation import ObservationConfig, observation_bounds
 from hdsumo.paths import SCENARIO_ROOT
@@ -291,9 +292,7 @@ class HighDMultiEnv(_EgoEnv, ParallelEnv):
         **overrides: Any,
     ) -> None:
         super().__init__(config, render_mode=render_mode, **overrides)
-        if num_egos < 1:
-            raise ValueError(f"num_egos must be >= 1, got {num_egos}")
-        self.num_egos = num_egos
+        self.num_egos = check_count("num_egos", num_egos, 1, MAX_EGOS_AT_ONCE)
         self.min_remaining = min_remaining
         self.possible_agents = [f"{EGO_ID}{k}" for k in range(num_egos)]
         self.observation_spaces = dict.fromkeys(self.possible_agents, self._obs_space)
@@ -321,6 +320,14 @@ class HighDMultiEnv(_EgoEnv, ParallelEnv):
         traj = loaded.scenario.trajectories
         if options.get("ego_ids"):
             ids = [int(v) for v in options["ego_ids"]]
+            if len(ids) > self.num_egos:  # each ego is one of possible_agents
+                agents = f"{self.possible_agents[0]} to {self.possible_agents[-1]}"
+                raise ValueError(
+                    f"ego_ids names {len(ids)} vehicles {ids[:8]}{' ...' if len(ids) > 8 else ''}, more than "
+                    f"num_egos = {self.num_egos} (agents {agents})"
+                )
+            if twice := sorted({v for v in ids if ids.count(v) > 1}):
+                raise ValueError(f"ego_ids names vehicle(s) {twice} more than once: one ego each")
             for vid in ids:
                 if vid not in loaded.rows_of:
                     raise ValueError(f"{name}: no recorded vehicle with id {vid}")

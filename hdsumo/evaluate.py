@@ -42,7 +42,9 @@ from hdsumo.backends import (
     backend_mapper,
     map_inline,
 )
-from hdsumo.converters.highd import recording_name
+from hdsumo.checks import check_count
+from hdsumo.converters.highd import check_recording_ids, recording_name
+from hdsumo.ego import MAX_EGOS_AT_ONCE
 from hdsumo.human import human_frames_per_action
 from hdsumo.metrics import HUMAN, summary_table
 from hdsumo.paths import SCENARIO_ROOT
@@ -78,6 +80,13 @@ __all__ = [  # with the results format's names that callers have long imported f
 ]  # fmt: skip
 
 
+# Bounds of an evaluation's sizes, checked when the config is made (CLI, Python, protocols), before any work.
+# A 60-recording study with every ego passes: a 20-minute recording holds a few thousand vehicles.
+MAX_EGOS_PER_RECORDING = 50_000  # egos drawn per recording (more than exist: all of them)
+MAX_ROLLOUTS = 100  # episodes per (stochastic policy, ego): the realism score uses 8; the plan lists them all
+MAX_WORKERS = 1024  # worker processes (Ray: a cluster's CPUs)
+
+
 @dataclass(frozen=True)
 class EvalConfig:
     """What to evaluate and how."""
@@ -105,23 +114,20 @@ class EvalConfig:
             str(Path(p).resolve()) for p in self.policies
         }:
             raise ValueError(f"stochastic names folders that are not among the policies: {sorted(unknown)}")
-        object.__setattr__(self, "recordings", tuple(sorted({int(r) for r in self.recordings})))
+        recordings = check_recording_ids("recordings", self.recordings)
+        object.__setattr__(self, "recordings", tuple(sorted(set(recordings))))
         if not self.recordings:
             raise ValueError("recordings must name at least one recording")
-        if self.egos_per_recording is not None and self.egos_per_recording < 1:
-            raise ValueError(f"egos_per_recording must be >= 1 (or None), got {self.egos_per_recording}")
-        if self.workers < 1:
-            raise ValueError(f"workers must be >= 1, got {self.workers}")
+        if self.egos_per_recording is not None:
+            check_count("egos_per_recording", self.egos_per_recording, 1, MAX_EGOS_PER_RECORDING)
+        check_count("workers", self.workers, 1, MAX_WORKERS)
         if self.backend not in BACKENDS:
             raise ValueError(f"backend must be one of {', '.join(BACKENDS)}, got {self.backend!r}")
-        if self.batch_size < 1:
-            raise ValueError(f"batch_size must be >= 1, got {self.batch_size}")
+        check_count("batch_size", self.batch_size, 1, MAX_EGOS_PER_RECORDING)
         if self.traffic not in ("replay", "reactive"):
             raise ValueError(f"traffic must be 'replay' or 'reactive', got {self.traffic!r}")
-        if self.egos_at_once < 1:
-            raise ValueError(f"egos_at_once must be >= 1, got {self.egos_at_once}")
-        if self.rollouts < 1:
-            raise ValueError(f"rollouts must be >= 1, got {self.rollouts}")
+        check_count("egos_at_once", self.egos_at_once, 1, MAX_EGOS_AT_ONCE)
+        check_count("rollouts", self.rollouts, 1, MAX_ROLLOUTS)
 
 
 @dataclass(frozen=True)
