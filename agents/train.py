@@ -197,7 +197,10 @@ def make_config(config_class: type, overrides: dict[str, Any]) -> Any:
     known = {f.name for f in fields(config_class)}
     if unknown := sorted(set(overrides) - known):
         raise ValueError(f"unknown {config_class.__name__} field(s) {unknown} (known: {sorted(known)})")
-    return config_class(**overrides)
+    try:
+        return config_class(**overrides)
+    except TypeError as err:  # a value of the wrong type compared with a bound (a --config JSON's string)
+        raise ValueError(f"{config_class.__name__}: {err}") from None
 
 
 # ---------------------------------------------------------------------------------------- validation

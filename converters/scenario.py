@@ -253,6 +253,7 @@ def _write_scenario(recording: Recording, out_root: Path, final: Path, config: C
     name = recording.name
     # Build next to the destination (same filesystem) so that the final rename is atomic.
     tmp = Path(tempfile.mkdtemp(prefix=f".{name}.", dir=out_root))
+    os.chmod(tmp, 0o777 & ~_umask())  # mkdtemp's 0700 would stay the folder's after the rename
     try:
         roads = carriageways(recording, config.margin)
         traj = trajectories(recording, roads)
@@ -275,6 +276,13 @@ def _write_scenario(recording: Recording, out_root: Path, final: Path, config: C
         if tmp.exists():
             shutil.rmtree(tmp, ignore_errors=True)
     return final
+
+
+def _umask() -> int:
+    """The process's umask (os.umask can only be read by setting it)."""
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
 
 
 def _scenario_json(recording: Recording, roads: list[Carriageway], traj: pd.DataFrame, step: float) -> dict:
@@ -324,6 +332,10 @@ def _scenario_json(recording: Recording, roads: list[Carriageway], traj: pd.Data
 
 
 # --------------------------------------------------------------------------- reading a scenario folder
+
+
+SCENARIO_FILE_KEYS = ("net", "routes", "config", "trajectories")
+"""The files a scenario folder's ``scenario.json`` names (``files``), every one written by the converter."""
 
 
 class ScenarioError(ValueError):
@@ -409,7 +421,7 @@ def load_scenario(name_or_path: str | Path, root: Path | str = SCENARIO_ROOT) ->
     files = dict(info["files"])
     for key in sorted(files):  # every file it names lies in this folder (SUMO opens them too)
         file_inside(folder, files[key], f"{info_file} (files.{key})", ScenarioError)
-    for key in ("net", "trajectories"):
+    for key in sorted({*SCENARIO_FILE_KEYS, *files}):  # SUMO reads routes and config, the env the rest
         if key not in files or not (folder / files[key]).is_file():
             missing = folder / files.get(key, f"<{key}>")
             raise ScenarioError(f"{missing}: file missing; re-run `hdsumo convert --force`")

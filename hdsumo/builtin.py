@@ -25,6 +25,7 @@ from hdsumo.converters.highd import (
 from hdsumo.converters.scenario import SCENARIO_FILE, Scenario, convert_recording, load_scenario, scenario_dir
 from hdsumo.paths import SCENARIO_ROOT
 from hdsumo.synth import SYNTH_FORMAT_VERSION, synthesize_recording
+from hdsumo.synth.plan import check_duration
 
 BUILTIN_DURATION = 300.0
 """Length of a built-in recording [s]: short enough to generate in seconds, long enough to train on."""
@@ -39,12 +40,9 @@ def builtin_duration() -> float:
     if not raw:
         return BUILTIN_DURATION
     try:
-        value = float(raw)
-    except ValueError:
-        raise ValueError(f"HDSUMO_BUILTIN_DURATION must be a number of seconds, got {raw!r}") from None
-    if value <= 0:
-        raise ValueError(f"HDSUMO_BUILTIN_DURATION must be positive, got {raw!r}")
-    return value
+        return check_duration(raw)
+    except ValueError as err:
+        raise ValueError(f"HDSUMO_BUILTIN_DURATION: {err}") from None
 
 
 def builtin_data_dir(recording_ids: Iterable[int]) -> Path:

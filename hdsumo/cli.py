@@ -3,6 +3,7 @@ and ``report``."""
 
 from __future__ import annotations
 
+import os
 import time
 from pathlib import Path
 from typing import Annotated
@@ -69,6 +70,13 @@ def main(
     ] = False,
 ) -> None:
     """highD drone recordings as SUMO scenarios, for human-like highway driving research."""
+    if os.environ.get("HDSUMO_BUILTIN_DURATION"):  # read deep inside a command, once at work: checked first
+        from hdsumo.builtin import builtin_duration
+
+        try:
+            builtin_duration()
+        except ValueError as e:
+            raise _fail(str(e)) from None
 
 
 @app.command()
@@ -94,11 +102,16 @@ def synth(
     """
     from hdsumo.converters.highd import parse_recording_spec
     from hdsumo.synth import synthesize_recording
+    from hdsumo.synth.plan import check_duration
 
     try:
         ids = parse_recording_spec(recordings)
     except ValueError as e:
         raise _fail(f"--recordings: {e}") from None
+    try:
+        duration = None if duration is None else check_duration(duration)
+    except ValueError as e:
+        raise _fail(f"--{e}") from None
     with _progress() as progress:
         task = progress.add_task("synth", total=len(ids))
         for rid in ids:
@@ -345,21 +358,21 @@ def evaluate(
     from hdsumo.metrics import HEADLINE, summary_table
     from hdsumo.results import ERRORS_FILE, failure_summary
     from hdsumo.simulation import SumoError
+    from hdsumo.videos import check_video_count
 
     if out_dir is None:
         out_dir = Path("results") / ("-".join(p.resolve().name for p in policies or ()) or "human")
     folders = [str(p) for p in policies or ()]
+    reference = None  # the constant-velocity driver's folder, saved once the arguments are checked
     if constant_velocity:
-        from hdsumo.agents.constant import save_reference
+        from hdsumo.agents.constant import LABEL, save_reference
 
-        try:
-            folders.append(str(save_reference(out_dir / "reference", folders)))
-        except (EvaluationError, OSError) as e:
-            raise _fail(str(e)) from None
+        reference = out_dir / "reference"
     try:
+        check_video_count(videos)
         ids = parse_recording_spec(recordings)
         config = EvalConfig(
-            policies=tuple(folders),
+            policies=(*folders, *([str(reference / LABEL)] if reference else [])),
             recordings=tuple(ids),
             egos_per_recording=None if all_egos else egos_per_recording,
             seed=seed,
@@ -375,6 +388,11 @@ def evaluate(
         )
     except ValueError as e:
         raise _fail(str(e)) from None
+    if reference is not None:
+        try:
+            save_reference(reference, folders)
+        except (EvaluationError, OSError) as e:
+            raise _fail(str(e)) from None
     if gui:
         from hdsumo.render import has_display
         from hdsumo.videos import watch_episode

@@ -23,6 +23,15 @@ from PIL import Image
 VIDEOS = "videos"
 COLLISION_CAP = 5  # collision episodes filmed per policy, beyond the first n episodes
 STILL = "-collision.png"  # the picture of a collision's last step, beside its video
+MAX_VIDEOS = 100  # episodes filmed per policy (--videos N): each is a SUMO run and an MP4 of megabytes
+
+
+def check_video_count(n: int) -> int:
+    """``n`` videos per policy; raises ValueError unless it is a whole number from 0 to :data:`MAX_VIDEOS`
+    (checked before the evaluation that they film starts)."""
+    from hdsumo.checks import check_count
+
+    return check_count("videos", n, 0, MAX_VIDEOS)
 
 
 def write_videos(results: Path | str, n: int) -> list[Path]:
@@ -34,6 +43,7 @@ def write_videos(results: Path | str, n: int) -> list[Path]:
     from hdsumo.results import MANIFEST, load_episodes
     from hdsumo.rollout import rollout
 
+    check_video_count(n)
     results = Path(results)
     manifest = json.loads((results / MANIFEST).read_text())
     episodes = load_episodes(results)

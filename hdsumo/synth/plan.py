@@ -15,6 +15,20 @@ FRAME_RATE = HIGHD_FRAME_RATE  # [Hz]
 STEP_LENGTH = 1.0 / FRAME_RATE  # [s], one SUMO step per frame
 DEFAULT_DURATION = 1020.0  # [s], 17 min: a typical highD recording
 WARM_UP = 120.0  # [s] simulated before frame 1: the slowest trucks cross the run-up, the window is full
+MAX_DURATION = 3600.0  # [s] one hour: highD's recordings run 17 to 20 minutes; SUMO's and numpy's work grows
+# with it (a frame of every vehicle, 25 a second)
+
+
+def check_duration(duration: float) -> float:
+    """A recording's length [s] as a float; raises ValueError unless it is a number in (0,
+    :data:`MAX_DURATION`]."""
+    try:
+        value = float(duration)
+    except (TypeError, ValueError):
+        raise ValueError(f"duration must be a number of seconds, got {duration!r}") from None
+    if not 0 < value <= MAX_DURATION:  # also NaN
+        raise ValueError(f"duration must be more than 0 and at most {MAX_DURATION:g} s, got {duration!r}")
+    return value
 
 
 @dataclass(frozen=True)
@@ -147,8 +161,7 @@ class RecordingPlan:
     start_time: str
 
     def __post_init__(self) -> None:
-        if not self.duration > 0:
-            raise ValueError(f"duration must be positive, got {self.duration}")
+        check_duration(self.duration)
 
     @property
     def window_length(self) -> float:
@@ -181,7 +194,7 @@ def recording_plan(
     """
     if recording_id < 1:
         raise ValueError(f"recording id must be positive, got {recording_id}")
-    duration = DEFAULT_DURATION if duration is None else float(duration)
+    duration = DEFAULT_DURATION if duration is None else check_duration(duration)  # before its events
     seed = default_seed(recording_id) if seed is None else int(seed)
     rng = np.random.default_rng([seed, recording_id, 0])
     loc = location_of(recording_id)
