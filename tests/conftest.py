@@ -8,8 +8,11 @@ to have them registered.
 
 from __future__ import annotations
 
+import json
 import os
 import shutil
+from collections.abc import Callable
+from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
@@ -146,6 +149,26 @@ class LogReplay(Policy):
     def _load_weights(self, directory: Path) -> None:
         with np.load(directory / "pairs.npz") as z:
             self.obs, self.actions = z["obs"], z["actions"]
+
+
+def save_tiny_policy(folder: Path) -> Path:
+    """An untrained BC policy saved as `hdsumo train` saves one (evaluate loads it like any other)."""
+    from hdsumo.agents.bc import BCConfig, BCPolicy
+
+    config = asdict(BCConfig(hidden=(8,))) | {"obs_dim": OBS_DIM, "frames_per_action": 5, "seed": 0}
+    ones = np.ones(OBS_DIM, dtype=np.float32)
+    return BCPolicy(config, Normaliser(0 * ones, ones), ActionSpec()).save(folder)
+
+
+def edit_policy_json(change: Callable[[dict], object]) -> Callable[[Path], None]:
+    """A corruption of a saved policy folder: ``change`` edits its policy.json's dict in place."""
+
+    def edit(folder: Path) -> None:
+        meta = json.loads((folder / "policy.json").read_text())
+        change(meta)
+        (folder / "policy.json").write_text(json.dumps(meta))
+
+    return edit
 
 
 @pytest.fixture(scope="session")

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Callable
 from dataclasses import asdict
 from pathlib import Path
 
@@ -12,6 +11,7 @@ import numpy as np
 import pytest
 import torch
 
+from conftest import edit_policy_json, save_tiny_policy
 from hdsumo.agents.common import (
     POLICIES,
     ActionSpec,
@@ -394,25 +394,6 @@ def test_ctrl_c_mid_epoch_then_resume_equals_an_uninterrupted_run(
     torch.testing.assert_close({k: resumed[k] for k in rest}, {k: straight[k] for k in rest}, rtol=0, atol=0)
 
 
-def save_tiny_policy(folder: Path) -> Path:
-    """An untrained BC policy saved as `hdsumo train` saves one (evaluate loads it like any other)."""
-    from hdsumo.agents.bc import BCConfig, BCPolicy
-    from hdsumo.observation import OBS_DIM
-
-    config = asdict(BCConfig(hidden=(8,))) | {"obs_dim": OBS_DIM, "frames_per_action": 5, "seed": 0}
-    ones = np.ones(OBS_DIM, dtype=np.float32)
-    return BCPolicy(config, Normaliser(0 * ones, ones), ActionSpec()).save(folder)
-
-
-def _edit_policy_json(change) -> Callable[[Path], None]:
-    def edit(folder: Path) -> None:
-        meta = json.loads((folder / "policy.json").read_text())
-        change(meta)
-        (folder / "policy.json").write_text(json.dumps(meta))
-
-    return edit
-
-
 def _truncate(folder: Path) -> None:
     weights = folder / "weights.pt"
     weights.write_bytes(weights.read_bytes()[:300])
@@ -423,11 +404,11 @@ BAD_POLICIES = [
     ("truncated-weights", _truncate, "weights.pt", "truncated or corrupt"),
     ("random-weights", lambda f: (f / "weights.pt").write_bytes(bytes(range(256)) * 4), "weights.pt",
      "truncated or corrupt"),
-    ("other-hidden-size", _edit_policy_json(lambda m: m["config"].update(hidden=[16])), "weights.pt",
+    ("other-hidden-size", edit_policy_json(lambda m: m["config"].update(hidden=[16])), "weights.pt",
      "does not fit the network policy.json describes .*size mismatch"),
     ("invalid-json", lambda f: (f / "policy.json").write_text('{"algo": "bc",'), "policy.json",
      "not valid JSON"),
-    ("frames-per-action-0", _edit_policy_json(lambda m: m["config"].update(frames_per_action=0)),
+    ("frames-per-action-0", edit_policy_json(lambda m: m["config"].update(frames_per_action=0)),
      "policy.json", "frames_per_action must be a whole number >= 1, got 0"),
 ]  # fmt: skip
 

@@ -11,11 +11,12 @@ from collections.abc import Callable
 from pathlib import Path
 
 import pytest
-from test_agents import BAD_POLICIES, save_tiny_policy
+from test_agents import BAD_POLICIES
 from test_highd import BAD_BYTES, BAD_CELLS, column, corrupt_bytes, edit_csv
 from test_replay import BAD_SCENARIOS
 from typer.testing import CliRunner
 
+from conftest import save_tiny_policy
 from hdsumo.cli import app
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import fcntl
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -19,7 +20,13 @@ import sumolib
 from conftest import first_recording_with
 from hdsumo.builtin import ensure_scenarios
 from hdsumo.converters.highd import HighDFormatError, generator_file, load_recording
-from hdsumo.converters.scenario import SCENARIO_FILE, TRAJECTORY_FILE, convert_recording
+from hdsumo.converters.scenario import (
+    SCENARIO_FILE,
+    TRAJECTORY_FILE,
+    ScenarioError,
+    convert_recording,
+    load_scenario,
+)
 from hdsumo.simulation import SumoSimulation, run_sumo_tool
 from hdsumo.sumo_setup import SUMO_OPTIONS
 from hdsumo.synth import SYNTH_FORMAT_VERSION
@@ -145,6 +152,31 @@ def test_scenario_json(scenarios) -> None:
     assert info["hdsumo_version"]
     assert Path(info["source"]["tracks"]).name == "07_tracks.csv"
     assert info["generator"]["generator"] == "hdsumo.synth" and info["generator"]["recording_id"] == 7
+
+
+@pytest.mark.parametrize("suffix", [".rou.xml", ".sumocfg", ".net.xml", ".parquet"])
+def test_every_file_a_scenario_names_must_be_there(scenarios, tmp_path: Path, suffix: str) -> None:
+    folder = tmp_path / "track_07"
+    shutil.copytree(scenarios[7], folder)
+    assert load_scenario(folder).num_frames > 0
+    (missing,) = folder.glob(f"*{suffix}")
+    missing.unlink()
+    with pytest.raises(ScenarioError, match="file missing") as info:
+        load_scenario(folder)
+    assert str(missing) in str(info.value)
+
+
+def test_scenario_folders_follow_the_umask(highd_dir: Path, tmp_path: Path) -> None:
+    recording = load_recording(highd_dir, 7)
+    for umask in (0o022, 0o027):
+        old = os.umask(umask)
+        try:
+            root = tmp_path / f"umask{umask:o}"
+            (root / "plain").mkdir(parents=True)  # what any other folder gets
+            folder, _ = convert_recording(recording, root)
+        finally:
+            os.umask(old)
+        assert folder.stat().st_mode & 0o777 == (root / "plain").stat().st_mode & 0o777 == 0o777 & ~umask
 
 
 def test_generator_records_are_plain_data_or_refused(recording_copy, tmp_path: Path) -> None:

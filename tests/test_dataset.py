@@ -56,6 +56,27 @@ def test_save_and_load_roundtrip(dataset: ExpertDataset, tmp_path: Path) -> None
     assert back.config == dataset.config and path.with_suffix(".json").is_file()
 
 
+@pytest.mark.parametrize(
+    "damage",
+    [
+        lambda p: p.write_bytes(p.read_bytes()[: len(p.read_bytes()) // 2]),  # cut: a full disk, a kill
+        lambda p: p.write_bytes(p.read_bytes()[:10]),
+        lambda p: p.write_bytes(b""),
+        lambda p: p.unlink(),
+        lambda p: p.with_suffix(".json").write_text("{"),
+        lambda p: p.with_suffix(".json").unlink(),
+        lambda p: np.savez(p, obs=np.zeros((3, 46))),  # a valid archive, but not of an expert dataset
+    ],
+    ids=["half", "ten-bytes", "empty", "missing", "bad-json", "no-json", "other-arrays"],
+)
+def test_damaged_expert_data_is_named(dataset: ExpertDataset, tmp_path: Path, damage) -> None:
+    path = dataset.save(tmp_path / "expert" / "train.npz")
+    damage(path)
+    with pytest.raises(ValueError, match="train.(npz|json): .*delete it") as info:
+        ExpertDataset.load(path)
+    assert "\n" not in str(info.value)
+
+
 def _egos(dataset: ExpertDataset, n: int) -> list[int]:
     ids, counts = np.unique(dataset.vehicle, return_counts=True)
     return [int(v) for v in ids[np.argsort(-counts)][:n]]

@@ -84,6 +84,30 @@ def test_bad_multi_input(multi) -> None:
         multi.reset(options={"ego_ids": [999999]})
 
 
+def test_impossible_ego_lists_are_refused(multi) -> None:
+    """Each ego is one of possible_agents (num_egos = 3) and one recorded vehicle."""
+    obs, infos = multi.reset(seed=0)
+    ids = [infos[a]["ego_id"] for a in sorted(obs)]
+    assert len(ids) >= 2  # the fixture's window has company for the anchor
+    with pytest.raises(ValueError, match=rf"ego_ids names vehicle\(s\) \[{ids[1]}\] more than once"):
+        multi.reset(options={"ego_ids": [ids[0], ids[1], ids[1]]})
+    many = [*ids, *(v for v in multi.eligible_egos("track_07") if v not in ids)][:4]
+    with pytest.raises(
+        ValueError, match=r"ego_ids names 4 vehicles .* more than num_egos = 3 \(agents ego0 to ego2\)"
+    ):
+        multi.reset(options={"ego_ids": many})
+    obs, _ = multi.reset(options={"ego_ids": ids[:2]})  # a possible list still goes
+    assert sorted(obs) == ["ego0", "ego1"]
+
+
+def test_num_egos_is_bounded(nets) -> None:
+    from hdsumo.ego import MAX_EGOS_AT_ONCE
+
+    for n in (0, MAX_EGOS_AT_ONCE + 1, 10**9):
+        with pytest.raises(ValueError, match=f"num_egos must be a whole number from 1 to {MAX_EGOS_AT_ONCE}"):
+            HighDMultiEnv(scenarios=("track_07",), scenario_root=str(nets), num_egos=n)
+
+
 def test_registered(nets) -> None:
     env = gym.make("hdsumo/HighDMulti-v0", scenarios=("track_07",), scenario_root=str(nets), num_egos=2)
     try:

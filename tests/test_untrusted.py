@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import HardBrake, _config, _identity
+from conftest import HardBrake, _config, _identity, edit_policy_json, save_tiny_policy
 from hdsumo.agents.common import ActionSpec, Normaliser
 from hdsumo.converters.scenario import SCENARIO_FILE, TRAJECTORY_FILE, ScenarioError, load_scenario
 from hdsumo.evaluate import EvalConfig, EvaluationError, evaluate
@@ -292,3 +292,57 @@ def test_run_files_sent_back_from_a_cluster_stay_in_their_folder(tmp_path: Path)
         with pytest.raises(TrainingJobError, match="inside|leads out"):
             write_files(run, {name: b"x"})
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run"]  # nothing written beside it
+
+
+# ----------------------------------------------------------------------------------------- policy.json sizes
+
+# (id, edit of policy.json's dict, what the message names): fields that would ask torch for gigabytes or
+# build a network the environment cannot feed; each is refused before any network is built
+BAD_POLICY_FIELDS = [
+    ("huge-layer", lambda m: m["config"].update(hidden=[1_000_000_000]), r"config\.hidden\[0\]"),
+    ("many-layers", lambda m: m["config"].update(hidden=[8] * 1000), r"config\.hidden must hold"),
+    ("layer-not-a-number", lambda m: m["config"].update(hidden=["8"]), r"config\.hidden\[0\]"),
+    ("hidden-not-a-list", lambda m: m["config"].update(hidden=8), r"config\.hidden must be a list"),
+    ("negative-obs-dim", lambda m: m["config"].update(obs_dim=-3), r"config\.obs_dim must be 46"),
+    ("other-obs-dim", lambda m: m["config"].update(obs_dim=47), r"config\.obs_dim must be 46"),
+    ("unknown-activation", lambda m: m["config"].update(activation="gelu"), r"config\.activation"),
+    ("huge-seed", lambda m: m["config"].update(seed=2**70), r"config\.seed"),
+    ("huge-interval", lambda m: m["config"].update(frames_per_action=10**9),
+     "frames_per_action must be at most"),
+    ("huge-grid", lambda m: m["action_spec"].update(action_type="discrete", discrete_acc_lon=[0.0] * 10**5),
+     "discrete_acc_lon must hold 1 to 64"),
+    ("short-normaliser", lambda m: m["normaliser"].update(mean=[0.0] * 3),
+     "normaliser: mean and std must hold 46"),
+]  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    ("edit", "named"), [c[1:] for c in BAD_POLICY_FIELDS], ids=[c[0] for c in BAD_POLICY_FIELDS]
+)
+def test_policy_json_sizes_are_checked_before_building_a_network(tmp_path: Path, edit, named: str) -> None:
+    from hdsumo.agents.common import load_policy
+
+    folder = save_tiny_policy(tmp_path / "bc")
+    edit_policy_json(edit)(folder)
+    t0 = time.perf_counter()
+    with pytest.raises(ValueError, match=named) as info:
+        load_policy(folder)
+    assert time.perf_counter() - t0 < 2.0  # refused, not built
+    assert str(folder / "policy.json") in str(info.value) and "\n" not in str(info.value)
+
+
+@pytest.mark.parametrize(
+    ("algo", "field", "value"),
+    [("mdn-bc", "components", 10**6), ("gan", "noise_dim", 10**9), ("gan", "action_std", [1.0]),
+     ("gail", "hidden", [10**9]), ("air-gail", "log_std_init", "big")],
+)  # fmt: skip
+def test_each_algorithms_policy_checks_its_own_fields(tmp_path: Path, algo: str, field: str, value) -> None:
+    from hdsumo.agents.common import load_policy
+
+    folder = save_tiny_policy(tmp_path / algo)
+    extra = {"components": 2, "sigma_floor": 0.02, "stochastic_mode": "sample", "low_noise_scale": 0.1,
+             "noise_dim": 4, "action_mean": [0.0, 0.0], "action_std": [1.0, 1.0],
+             "log_std_init": -1.0}  # fmt: skip
+    edit_policy_json(lambda m: (m.update(algo=algo), m["config"].update(extra | {field: value})))(folder)
+    with pytest.raises(ValueError, match=rf"policy\.json: config\.{field}"):
+        load_policy(folder)
