@@ -18,7 +18,7 @@ import torch
 
 from hdsumo.agents.common import ACTIVATIONS, MAX_BATCH_SIZE, MAX_EPOCHS, RunLogger, check_hidden, minibatches
 from hdsumo.agents.train import Trainer, TrainingData
-from hdsumo.checks import check_count
+from hdsumo.checks import check_count, check_number
 
 
 @dataclass(frozen=True)
@@ -40,8 +40,10 @@ class OfflineConfig:
         object.__setattr__(self, "batch_size", check_count("batch_size", self.batch_size, 1, MAX_BATCH_SIZE))
         if self.activation not in ACTIVATIONS:
             raise ValueError(f"activation must be one of {sorted(ACTIVATIONS)}, got {self.activation!r}")
-        if not self.lr > 0 or not self.max_grad_norm > 0 or not self.weight_decay >= 0:
-            raise ValueError("lr > 0, max_grad_norm > 0 and weight_decay >= 0 are required")
+        for name in ("lr", "max_grad_norm"):
+            if not check_number(name, getattr(self, name)) > 0:
+                raise ValueError(f"{name} must be positive, got {getattr(self, name)!r}")
+        check_number("weight_decay", self.weight_decay, 0.0)
 
 
 class OfflineTrainer(Trainer):

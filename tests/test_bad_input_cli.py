@@ -6,7 +6,9 @@ folders); here each goes through the command a user would run.
 
 from __future__ import annotations
 
+import json
 import shutil
+import time
 from collections.abc import Callable
 from pathlib import Path
 
@@ -99,3 +101,97 @@ def test_evaluate_refuses_a_corrupt_policy(tmp_path: Path, corrupt, file: str) -
     )
     assert str(policy / file) in output.replace("\n", "")
     assert not results.exists()
+
+
+# ------------------------------------------------------------------------------------------ bounds
+
+HUGE = str(10**9)
+
+
+def _refused_at_once(tmp_path: Path, named: str, *args: str, env: dict[str, str] | None = None) -> None:
+    """``hdsumo ARGS`` (run in ``tmp_path``) is refused before any work: exit status 2, one line naming
+    ``named``, within seconds (no SUMO started, no memory asked for), and nothing written."""
+    t0 = time.perf_counter()
+    result = CliRunner().invoke(app, list(args), env=env)
+    assert time.perf_counter() - t0 < 10.0
+    assert isinstance(result.exception, SystemExit), result.exception
+    assert result.exit_code == 2, result.output
+    lines = result.output.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: ") and named in lines[0], result.output
+    assert "Traceback" not in result.output
+    assert _files_under(tmp_path) == []
+
+
+@pytest.mark.parametrize(
+    ("named", "args"),
+    [
+        ("rollouts", ["--rollouts", HUGE]),
+        ("rollouts", ["--rollouts", HUGE, "--constant-velocity"]),  # not even the reference is saved
+        ("egos_per_recording", ["--egos-per-recording", HUGE]),
+        ("egos_at_once", ["--egos-at-once", HUGE]),
+        ("workers", ["--workers", HUGE]),
+        ("videos", ["--videos", HUGE]),
+        ("not a recording id", ["--recordings", "7" * 5000]),
+        ("not a recording id", ["--recordings", "1-100"]),
+    ],
+    ids=lambda v: v if isinstance(v, str) else "-".join(a[:12] for a in v),
+)
+def test_evaluate_bounds(tmp_path: Path, named: str, args: list[str]) -> None:
+    out = tmp_path / "results"
+    _refused_at_once(
+        tmp_path, named, "evaluate", "-r", "7", *args, "--scenario-root", str(tmp_path), "-o", str(out)
+    )
+
+
+@pytest.mark.parametrize(
+    ("named", "args"),
+    [
+        ("epochs", ["--algo", "bc", "--epochs", HUGE]),
+        ("timesteps", ["--algo", "gail", "--timesteps", str(10**12)]),
+        ("n_envs", ["--algo", "gail", "--workers", HUGE]),
+        ("val_episodes", ["--algo", "bc", "--val-episodes", HUGE]),
+    ],
+    ids=lambda v: v if isinstance(v, str) else v[1] + "-" + v[2],
+)
+def test_train_bounds(tmp_path: Path, named: str, args: list[str]) -> None:
+    out = tmp_path / "run"
+    _refused_at_once(tmp_path, named, "train", *args, "--scenario-root", str(tmp_path), "-o", str(out))
+
+
+@pytest.mark.parametrize(
+    ("named", "config"),
+    [
+        ("hidden[0]", {"algo": {"hidden": [10**9]}}),
+        ("batch_size", {"algo": {"batch_size": 10**12}}),
+        ("lr", {"algo": {"lr": "fast"}}),  # a wrong type, compared with its bound
+        ("threads", {"run": {"threads": 10**6}}),
+    ],
+    ids=lambda v: v if isinstance(v, str) else json.dumps(v)[:30],
+)
+def test_train_config_file_bounds(tmp_path: Path, named: str, config: dict) -> None:
+    config_file = tmp_path.parent / f"{tmp_path.name}-config.json"  # outside tmp_path, which stays empty
+    config_file.write_text(json.dumps(config))
+    out = tmp_path / "run"
+    args = [
+        "train",
+        "--algo",
+        "bc",
+        "--config",
+        str(config_file),
+        "--scenario-root",
+        str(tmp_path),
+        "-o",
+        str(out),
+    ]
+    _refused_at_once(tmp_path, named, *args)
+
+
+def test_synth_and_builtin_durations_are_bounded(tmp_path: Path) -> None:
+    _refused_at_once(
+        tmp_path, "--duration", "synth", "-r", "7", "--duration", "1e12", "-o", str(tmp_path / "d")
+    )
+    for value in ("1e12", "nan", "-5", "soon"):
+        env = {"HDSUMO_BUILTIN_DURATION": value}
+        _refused_at_once(
+            tmp_path, "HDSUMO_BUILTIN_DURATION", "convert", "7", "--scenario-root", str(tmp_path), env=env
+        )
