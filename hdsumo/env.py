@@ -311,8 +311,9 @@ class HighDMultiEnv(_EgoEnv, ParallelEnv):
         return [e.sumo_id for e in self._core.active()]
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
-        """``options``: ``recording``; ``ego_id`` (the anchor, else sampled); or ``ego_ids`` (recorded ids
-        present at ``frame``, default the first one's first frame) to choose every ego."""
+        """``options``: ``recording``; ``ego_id`` (the anchor, else sampled); or ``ego_ids`` (distinct
+        recorded ids, at most ``num_egos``, present at ``frame``, default the first one's first frame) to
+        choose every ego."""
         super().reset(seed=seed)
         options = options or {}
         core = self._core

@@ -145,7 +145,9 @@ def _interrupt(cmd: list[str], wait: Callable[[subprocess.Popen], None]) -> str:
 
 def test_ctrl_c_leaves_a_loadable_checkpoint(highd_dir: Path, root: Path, tmp_path: Path) -> None:
     out = tmp_path / "mdn"
-    cmd = _train(highd_dir, root, out, "--algo", "mdn-bc", "--epochs", "100000")
+    from hdsumo.agents.common import MAX_EPOCHS
+
+    cmd = _train(highd_dir, root, out, "--algo", "mdn-bc", "--epochs", str(MAX_EPOCHS))  # until interrupted
 
     def first_checkpoint(proc: subprocess.Popen) -> None:
         deadline = time.monotonic() + 120
