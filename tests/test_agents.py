@@ -434,3 +434,34 @@ def test_corrupt_policy_files_are_named(tmp_path: Path, corrupt, file: str, patt
     with pytest.raises(ValueError, match=pattern) as info:
         load_policy(folder)
     assert str(folder / file) in str(info.value)
+
+
+@pytest.mark.parametrize(
+    ("module", "name", "fields", "named"),
+    [
+        ("gail", "GAILConfig", {"n_steps": 10**9}, "n_steps"),
+        ("gail", "GAILConfig", {"disc_batch_size": 10**12}, "disc_batch_size"),  # rng.integers(size=...)
+        ("gail", "GAILConfig", {"n_epochs": 10**9}, "n_epochs"),
+        ("air_gail", "AIRGAILConfig", {"max_negatives": 10**12}, "max_negatives"),
+        ("air_gail", "AIRGAILConfig", {"augment_horizon": 10**9}, "augment_horizon"),
+        ("mdn", "MDNConfig", {"components": 10**6}, "components"),
+        ("gan", "GANConfig", {"noise_dim": 10**9}, "noise_dim"),
+        ("gan", "GANConfig", {"disc_hidden": [64] * 100}, "disc_hidden"),
+        ("bc", "BCConfig", {"epochs": 10**9}, "epochs"),
+        ("bc", "BCConfig", {"hidden": [8.5]}, r"hidden\[0\]"),
+    ],
+)
+def test_algorithm_configs_are_bounded(module: str, name: str, fields: dict, named: str) -> None:
+    """Every size a --config JSON or a protocol sets, refused in the config itself (so also for protocols)."""
+    import importlib
+
+    config_class = getattr(importlib.import_module(f"hdsumo.agents.{module}"), name)
+    config_class()  # the defaults pass
+    with pytest.raises(ValueError, match=rf"^{named} must"):
+        config_class(**fields)
+
+
+def test_train_config_recordings_are_recording_ids() -> None:
+    for bad in ((1000,), (7, 0), (True,), ("7",)):
+        with pytest.raises(ValueError, match=r"train_recordings: not a recording id"):
+            TrainConfig("bc", train_recordings=bad)

@@ -270,3 +270,23 @@ def test_policies_at_different_intervals_are_refused(nets: Path, tmp_path: Path)
         folders.append(policy.save(tmp_path / f"k{k}"))
     with pytest.raises(EvaluationError, match=r"different intervals \(\[3, 5\] frames\)"):
         evaluate(_config(nets, folders), tmp_path / "out")
+
+
+@pytest.mark.parametrize(
+    ("fields", "named"),
+    [
+        ({"rollouts": 10**9}, "rollouts"),  # the plan would list every episode
+        ({"egos_at_once": 10**6}, "egos_at_once"),
+        ({"egos_per_recording": 10**9}, "egos_per_recording"),
+        ({"workers": 10**6}, "workers"),
+        ({"batch_size": 10**9}, "batch_size"),
+        ({"rollouts": 2.5}, "rollouts"),
+        ({"recordings": (7, 1000)}, "recordings: not a recording id"),
+    ],
+)
+def test_eval_config_is_bounded(fields: dict, named: str) -> None:
+    """The Python API, the CLI and protocols share these checks: they are EvalConfig's."""
+    from hdsumo.evaluate import EvalConfig
+
+    with pytest.raises(ValueError, match=f"^{named}"):
+        EvalConfig(**({"recordings": (7,)} | fields))
