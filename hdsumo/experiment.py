@@ -61,9 +61,10 @@ from pathlib import Path
 from typing import Any
 
 from hdsumo.atomic import replacing, write_text
-from hdsumo.control import ACTION_TYPES, ControlConfig
+from hdsumo.control import ACTION_TYPES, MAX_FRAMES_PER_ACTION, ControlConfig
 from hdsumo.converters.highd import parse_recording_spec
 from hdsumo.dataset import VEHICLE_CLASSES
+from hdsumo.evaluate import MAX_EGOS_PER_RECORDING, MAX_ROLLOUTS, MAX_WORKERS
 from hdsumo.paths import SCENARIO_ROOT, finite_json
 
 PROTOCOL_FILE = "protocol.json"
@@ -78,11 +79,9 @@ _NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")  # a folder name: no separat
 SEED_MAX = 2**32 - 1  # seeds and eval_seed: numpy's seeds are unsigned 32-bit
 MAX_SEEDS = 100  # training seeds: each is one training run per driver
 MAX_DRIVERS = 100
-MAX_EGOS_PER_RECORDING = 10_000  # a highD recording holds a few thousand vehicles at most
-MAX_WORKERS = 256  # evaluation processes (or Ray tasks in flight); --workers too
-MAX_ROLLOUTS = 1_000  # episodes per (stochastic driver, ego)
-MAX_VAL_EPISODES = 10_000  # closed-loop validation episodes per run
-MAX_FRAMES_PER_ACTION = 250  # [frames] 10 s at 25 Hz: a longer interval drives blind
+# MAX_EGOS_PER_RECORDING, MAX_WORKERS, MAX_ROLLOUTS (hdsumo.evaluate) and MAX_FRAMES_PER_ACTION
+# (hdsumo.control) are the evaluation's and the runs' own: a protocol they would refuse is refused up front
+MAX_VAL_EPISODES = 10_000  # closed-loop validation episodes per run: agents.train.MAX_VAL_EPISODES
 MAX_NAME = 64  # characters of a protocol name or a driver label (folder names)
 
 

@@ -18,6 +18,7 @@ import pytest
 from typer.testing import CliRunner
 
 from hdsumo.cli import app
+from hdsumo.evaluate import MAX_EGOS_PER_RECORDING, MAX_ROLLOUTS, MAX_WORKERS
 from hdsumo.experiment import ProtocolError, load_protocol, run_experiment
 from hdsumo.results import LOCK_FILE
 
@@ -63,11 +64,11 @@ def _files(root: Path) -> set[str]:
     return {str(p.relative_to(root)) for p in root.rglob("*")}
 
 
-EGOS = 'egos_per_recording: expected a whole number in 1..10000 or "all"'
+EGOS = f'egos_per_recording: expected a whole number in 1..{MAX_EGOS_PER_RECORDING} or "all"'
 BAD = [
     # (protocol text, what the message names) — each a finding of the probe, or a key of the same kind
-    (_protocol("workers = 1.5"), "workers: expected a whole number in 1..256, got 1.5"),
-    (_protocol("workers = 100000"), "workers: expected a whole number in 1..256, got 100000"),
+    (_protocol("workers = 1.5"), f"workers: expected a whole number in 1..{MAX_WORKERS}, got 1.5"),
+    (_protocol("workers = 100000"), f"workers: expected a whole number in 1..{MAX_WORKERS}, got 100000"),
     (_protocol("seeds = [-1]"), "seeds[0]: expected a whole number in 0..4294967295, got -1"),
     (_protocol('seeds = ["a"]'), 'seeds[0]: expected a whole number in 0..4294967295, got "a"'),
     (_protocol("seeds = [true]"), "seeds[0]: expected a whole number in 0..4294967295, got true"),
@@ -75,7 +76,7 @@ BAD = [
     (_protocol("seeds = 3"), "seeds: expected a list of 1 to 100 items, got 3"),
     (_protocol('egos_per_recording = "many"'), EGOS),
     (_protocol("egos_per_recording = true"), EGOS),
-    (_protocol("rollouts = 1_000_000"), "rollouts: expected a whole number in 1..1000"),
+    (_protocol("rollouts = 1_000_000"), f"rollouts: expected a whole number in 1..{MAX_ROLLOUTS}"),
     (_protocol("val_episodes = -1"), "val_episodes: expected a whole number in 0..10000"),
     (_protocol("frames_per_action = 0"), "frames_per_action: expected a whole number in 1..250"),
     (_protocol("eval_seed = 1.0"), "eval_seed: expected a whole number"),
@@ -170,7 +171,7 @@ def test_bad_cli_arguments_are_refused_before_any_stage(study: tuple[Path, Path]
     file.write_text(_protocol())
     out = file.parent / "out"
     for args, message in [
-        (["--workers", "1000"], "--workers: expected a whole number in 1..256, got 1000"),
+        (["--workers", "100000"], f"--workers: expected a whole number in 1..{MAX_WORKERS}, got 100000"),
         (["--backend", "Ray"], "backend must be one of"),
         (["--highd-dir", str(file.parent / "nowhere")], "highD folder does not exist"),
         (["--scenario-root", str(file)], "exists and is not a folder"),
