@@ -61,8 +61,25 @@ ActionSpec = ControlConfig
 
 
 class Policy(ABC):
-    """A trained driver. Subclasses set :attr:`algo` and implement :meth:`_act`, :meth:`_save_weights`
-    and :meth:`_load_weights`.
+    """A trained driver: the interface every driver, built in or a plugin's (``docs/drivers.md``), provides.
+
+    A subclass provides:
+
+    * ``algo`` (class attribute): its name, as ``policy.json``, ``--algo`` and protocols write it; a
+      plugin's is its entry point's name in the ``hdsumo.drivers`` group.
+    * :meth:`_act`: normalised observations (B, OBS_DIM = 46) float32 -> environment actions, (B, 2)
+      float32 in [-1, 1] (acceleration / ``action_spec.scale``, (a_lon, a_lat)) for continuous control or
+      (B,) int64 indices into ``action_spec.grid`` for discrete control; ``action_spec.to_env`` turns
+      accelerations (B, 2) [m/s^2] into either.
+    * :meth:`_save_weights` / :meth:`_load_weights`: its learned state, in files of its own beside
+      ``policy.json`` (which :meth:`save` writes); ``_load_weights`` runs on a fresh instance built from the
+      saved config, reads only files inside ``directory`` and nothing that executes code (no pickle: run
+      folders travel between people).
+    * optionally :attr:`samples` (False for a driver that acts the same either way), :meth:`seed` (the
+      evaluation seeds every episode) and :meth:`saved_files` (the files evaluations fingerprint).
+
+    :meth:`act` is what callers use: raw observations (OBS_DIM,) or (B, OBS_DIM), normalised here with
+    :attr:`normaliser`, one decision every ``action_spec.frames_per_action`` frames.
 
     Args:
         config: the algorithm's resolved configuration (JSON-serialisable), saved with the weights.
@@ -110,11 +127,16 @@ class Policy(ABC):
         default every file there, as :meth:`_load_weights` may read any."""
         return sorted(p.name for p in Path(directory).iterdir() if p.is_file())
 
-    @abstractmethod
-    def _save_weights(self, directory: Path) -> None: ...
+    def seed(self, seed: int) -> None:  # noqa: B027 - optional hook: a deterministic driver has no RNG
+        """Reseed the policy's own random draws (called at every episode start by the evaluation)."""
 
     @abstractmethod
-    def _load_weights(self, directory: Path) -> None: ...
+    def _save_weights(self, directory: Path) -> None:
+        """Write the learned state into ``directory`` (it exists); ``policy.json`` is :meth:`save`'s."""
+
+    @abstractmethod
+    def _load_weights(self, directory: Path) -> None:
+        """Read what :meth:`_save_weights` wrote; raise ValueError naming a file that does not fit."""
 
     def save(self, directory: Path | str) -> Path:
         """Write ``policy.json`` (algo, config, normaliser, control as ``action_spec``, version) and the

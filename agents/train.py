@@ -30,8 +30,8 @@ import torch
 import hdsumo
 from hdsumo.agents.common import (
     Normaliser,
+    Policy,
     RunLogger,
-    TorchPolicy,
     first_line,
     load_torch,
     save_torch,
@@ -102,21 +102,32 @@ class TrainingData:
 
 
 class Trainer(ABC):
-    """One algorithm's training procedure. Subclasses set the class attributes and implement :meth:`fit`.
+    """One algorithm's training procedure: the interface every trainer, built in or a plugin's
+    (``docs/drivers.md``), provides. Subclasses set the class attributes and implement :meth:`fit`.
+
+    ``run_training`` builds it as ``cls(config, data, logger, seed)``: ``config`` is a ``config_class``
+    instance (the protocol's or ``--config``'s fields over its defaults), ``data`` the :class:`TrainingData`
+    (expert pairs: ``obs`` (M, 46) float32 raw units, ``actions`` (M, 2) (a_lon, a_lat) [m/s^2]; the
+    normaliser and the control the policy is built with). :meth:`make_policy` then builds ``self.policy``
+    from :meth:`policy_config`, and :meth:`fit` trains it, calling ``checkpoint()`` (which saves the policy
+    and :meth:`state_dict`) whenever it stands at a point ``--resume`` may continue from; ``--resume``
+    loads the policy's weights (``_load_weights``) and :meth:`load_state_dict` into a fresh trainer.
 
     Attributes:
         algo: the ``--algo`` name (also the policy's).
-        config_class: the algorithm's frozen config dataclass.
-        policy_class: the :class:`TorchPolicy` it trains.
-        budget_field: the config field with the total budget (``epochs`` or ``timesteps``).
+        config_class: the algorithm's frozen config dataclass (JSON-serialisable fields, saved in
+            ``config.json`` and the policy's config); it has the ``budget_field``.
+        policy_class: the :class:`~hdsumo.agents.common.Policy` it trains.
+        budget_field: the config field with the total budget, ``epochs`` (offline: ``hdsumo train --epochs``)
+            or ``timesteps`` (environment decisions: ``--timesteps``); protocols' ``[quick]`` sets it.
         action_types: the env action variants the algorithm trains for.
         threads: torch intra-op threads it trains with by default.
-        progress: budget spent so far (epochs or environment steps).
+        progress: budget spent so far (epochs or environment steps); :meth:`fit` stops at :attr:`budget`.
     """
 
     algo: ClassVar[str] = ""
     config_class: ClassVar[type]
-    policy_class: ClassVar[type[TorchPolicy]]
+    policy_class: ClassVar[type[Policy]]
     budget_field: ClassVar[str] = "epochs"
     action_types: ClassVar[tuple[str, ...]] = ("continuous", "discrete")
     threads: ClassVar[int] = 2  # minibatches of hundreds of pairs: both cores of the target machine help
@@ -130,7 +141,7 @@ class Trainer(ABC):
         self.seed = seed
         self.progress = 0
         torch.manual_seed(seed)
-        self.policy: TorchPolicy = self.make_policy()
+        self.policy: Any = self.make_policy()  # the policy_class's (offline learners use its .net)
 
     @property
     def budget(self) -> int:
@@ -144,7 +155,7 @@ class Trainer(ABC):
             "seed": self.seed,
         }
 
-    def make_policy(self) -> TorchPolicy:
+    def make_policy(self) -> Policy:
         return self.policy_class(self.policy_config(), self.data.normaliser, self.data.action_spec)
 
     @abstractmethod
@@ -202,7 +213,7 @@ def make_config(config_class: type, overrides: dict[str, Any]) -> Any:
 # ---------------------------------------------------------------------------------------- validation
 
 
-def action_errors(policy: TorchPolicy, dataset: ExpertDataset, constant: np.ndarray) -> dict[str, float]:
+def action_errors(policy: Policy, dataset: ExpertDataset, constant: np.ndarray) -> dict[str, float]:
     """Held-out action errors [m/s^2] of the deterministic policy and of a constant-action baseline.
 
     Both are compared with the expert action as the env can execute it (clipped, or snapped to the grid);
@@ -228,7 +239,7 @@ def action_errors(policy: TorchPolicy, dataset: ExpertDataset, constant: np.ndar
     }
 
 
-def closed_loop(policy: TorchPolicy, env_config: EnvConfig, episodes: int, seed: int = 0) -> dict[str, float]:
+def closed_loop(policy: Policy, env_config: EnvConfig, episodes: int, seed: int = 0) -> dict[str, float]:
     """Drive ``episodes`` episodes (random egos) with the deterministic policy; collision and off-road rates.
 
     Opens one simulation in this process: call only when no other is open here.

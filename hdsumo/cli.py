@@ -13,6 +13,7 @@ from rich.markup import escape
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
 import hdsumo
+from hdsumo.agents.registry import trainable
 from hdsumo.paths import SCENARIO_ROOT
 
 app = typer.Typer(
@@ -546,7 +547,7 @@ def report(
 
 @app.command()
 def train(
-    algo: Annotated[str, typer.Option("--algo", "-a", help="bc, mdn-bc, gan, gail or air-gail.")],
+    algo: Annotated[str, typer.Option("--algo", "-a", help=f"{trainable()}.")],
     train_recordings: Annotated[
         str, typer.Option("--train-recordings", help="Recordings to imitate, e.g. 1-15 or 1,3,5-7.")
     ] = "1-15",

@@ -61,6 +61,7 @@ from dataclasses import MISSING, asdict, dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
+from hdsumo.agents.registry import BUDGETS
 from hdsumo.control import ACTION_TYPES, ControlConfig
 from hdsumo.converters.highd import parse_recording_spec
 from hdsumo.dataset import VEHICLE_CLASSES
@@ -69,7 +70,7 @@ from hdsumo.paths import SCENARIO_ROOT, finite_json
 PROTOCOL_FILE = "protocol.json"
 TRAFFIC_MODES = ("replay", "reactive")
 DISCRETE_GRIDS = ("fitted", "fixed")  # hdsumo.agents.train.TrainConfig.discrete_grid
-QUICK_BUDGETS = ("epochs", "timesteps")  # --quick keys applied to every driver with that budget
+QUICK_BUDGETS = BUDGETS  # --quick keys applied to every driver with that budget (a Trainer's budget_field)
 _LABEL = re.compile(r"^[A-Za-z][A-Za-z0-9_.+-]*$")
 _NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")  # a folder name: no separator, not "." or ".."
 
