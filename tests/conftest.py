@@ -177,3 +177,37 @@ def reference(
     result = evaluate(_config(nets, [policies["replay"], policies["brake"]]), out)
     assert result.failed == 0 and result.ran == 3 * EGOS
     return result.episodes
+
+
+# ------------------------------------------------------------------------------------------ plugins
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def install_distribution(
+    site: Path, name: str, entry_points: dict[str, str], modules: dict[str, str] | None = None
+) -> Path:
+    """Install a distribution ``name`` 0.1 into the folder ``site`` as pip would lay it out: its modules
+    (module name -> source) and ``NAME-0.1.dist-info/`` with METADATA and the ``hdsumo.drivers`` entry
+    points (name -> value), which is what importlib.metadata reads. Returns ``site``, for PYTHONPATH."""
+    site.mkdir(parents=True, exist_ok=True)
+    for module, source in (modules or {}).items():
+        (site / f"{module}.py").write_text(source)
+    info = site / f"{name.replace('-', '_')}-0.1.dist-info"
+    info.mkdir()
+    (info / "METADATA").write_text(f"Metadata-Version: 2.1\nName: {name}\nVersion: 0.1\n")
+    lines = "".join(f"{k} = {v}\n" for k, v in entry_points.items())
+    (info / "entry_points.txt").write_text(f"[hdsumo.drivers]\n{lines}")
+    return site
+
+
+def with_pythonpath(*sites: Path) -> dict[str, str]:
+    """This process's environment with ``sites`` on PYTHONPATH (the CLI's subprocesses and their workers
+    see the distributions installed there)."""
+    return os.environ | {"PYTHONPATH": os.pathsep.join(map(str, sites)), "OMP_NUM_THREADS": "1"}
+
+
+def guide_driver() -> str:
+    """The example driver of docs/drivers.md (its first Python block): tested as written there."""
+    text = (REPO / "docs" / "drivers.md").read_text()
+    return text.split("```python\n", 1)[1].split("```", 1)[0]

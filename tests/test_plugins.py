@@ -1,0 +1,137 @@
+"""Drivers from other packages: a distribution declaring ``hdsumo.drivers`` entry points, installed on a
+temporary path, used through the real command line (``python -m hdsumo`` subprocesses with that path on
+PYTHONPATH): trained, evaluated (in worker processes), reported and named by a protocol; and the plugins
+that are refused."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from conftest import guide_driver, install_distribution, with_pythonpath
+
+LINEAR = {"linear": "linear_driver:LinearTrainer"}
+
+
+def _hdsumo(env: dict[str, str], *args: str, timeout: float = 240) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "hdsumo", *args], capture_output=True, text=True, timeout=timeout, env=env
+    )
+
+
+def _flat(text: str) -> str:
+    """Text as one line, without rich's panel borders and wrapping."""
+    return " ".join(text.replace("│", " ").split())
+
+
+def _python(env: dict[str, str], code: str, *args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True, env=env)
+
+
+def test_a_plugin_driver_trains_evaluates_and_reports(highd_dir: Path, nets: Path, tmp_path: Path) -> None:
+    site = install_distribution(tmp_path / "site", "hdsumo-linear", LINEAR, {"linear_driver": guide_driver()})
+    env = with_pythonpath(site)
+    assert "air-gail; installed plugins: linear." in _flat(_hdsumo(env, "train", "--help").stdout)
+
+    run = tmp_path / "runs" / "linear"
+    done = _hdsumo(env, "train", "--algo", "linear", "--epochs", "1", "--highd-dir", str(highd_dir),
+                   "--scenario-root", str(nets), "--train-recordings", "7", "--val-recordings", "none",
+                   "--out", str(run))  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    assert "epoch 1: mse" in done.stderr and "linear: 1 epochs" in done.stdout
+    assert json.loads((run / "policy.json").read_text())["algo"] == "linear"
+    assert len(json.loads((run / "linear.json").read_text())) == 47  # 46 features and the bias
+
+    results = tmp_path / "results"
+    done = _hdsumo(env, "evaluate", "-p", str(run), "-r", "7", "-n", "2", "-w", "2",
+                   "--scenario-root", str(nets), "-o", str(results))  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    assert "4 episodes run (0 failed)" in done.stdout  # 2 egos, Human and linear, on the pool's workers
+    done = _hdsumo(env, "report", str(results))
+    assert done.returncode == 0, done.stderr
+    table = pd.read_csv(results / "report" / "comparison.csv", index_col="metric")
+    assert list(table.columns) == ["unit", "Human", "linear"] and table.loc["episodes", "linear"] == 2
+
+    # a protocol names it too, and its config is checked against the plugin's config class
+    protocol = tmp_path / "p.toml"
+    for config, expected in (("{ epochs = 2 }", "linear 2"), ("{ lr = 0.1 }", "unknown LinearConfig field")):
+        protocol.write_text(f'name = "p"\ntrain_recordings = "7"\ntest_recordings = "8"\n'
+                            f'[[drivers]]\nlabel = "Lin"\nalgo = "linear"\nconfig = {config}\n')  # fmt: skip
+        code = "import sys; from hdsumo.experiment import load_protocol, ProtocolError\ntry:\n"
+        code += "    d = load_protocol(sys.argv[1]).drivers[0]; print(d.algo, d.config['epochs'])\n"
+        code += "except ProtocolError as e: print(e)"
+        assert expected in _python(env, code, str(protocol)).stdout
+
+    # a policy.json names an algo only: the plugin's module path is no name of a driver
+    meta = json.loads((run / "policy.json").read_text())
+    (run / "policy.json").write_text(json.dumps(meta | {"algo": LINEAR["linear"]}))
+    done = _hdsumo(env, "evaluate", "-p", str(run), "-r", "7", "-n", "1", "--scenario-root", str(nets),
+                   "-o", str(tmp_path / "r2"))  # fmt: skip
+    assert done.returncode == 2 and "unknown algo 'linear_driver:LinearTrainer'" in done.stderr
+    assert "Traceback" not in done.stderr
+
+
+def test_refused_plugins_are_named_without_a_traceback(tmp_path: Path) -> None:
+    def train(env: dict[str, str], algo: str) -> str:
+        done = _hdsumo(env, "train", "--algo", algo, "--out", str(tmp_path / "never"))
+        assert done.returncode == 2 and "Traceback" not in done.stderr, done.stderr
+        assert not (tmp_path / "never").exists()
+        return _flat(done.stderr)
+
+    # a built-in's name: refused while installed, the module never imported, the built-ins unharmed
+    imported = "raise SystemExit('imported')\n"
+    clash = install_distribution(tmp_path / "clash", "hdsumo-clash", {"bc": "clash_driver:Trainer"},
+                                 {"clash_driver": imported})  # fmt: skip
+    message = train(with_pythonpath(clash), "anything")
+    assert "distribution hdsumo-clash 0.1, entry point bc = 'clash_driver:Trainer'" in message
+    assert "'bc' is a built-in driver's name" in message and "imported" not in message
+    done = _python(with_pythonpath(clash), "from hdsumo.agents.train import get_trainer; "
+                   "print(get_trainer('bc').__name__)")  # fmt: skip
+    assert done.stdout.strip() == "BCTrainer", done.stderr
+    assert "installed plugins" not in _flat(_hdsumo(with_pythonpath(clash), "train", "--help").stdout)
+
+    # one that does not import, one that is no driver, one whose class has another name, a policy only
+    still = "class StillPolicy(Policy):\n    algo = 'still'\n    def _act(self, obs, d): return obs[:, :2]\n"
+    still += "    def _save_weights(self, d): pass\n    def _load_weights(self, d): pass\n"
+    site = install_distribution(
+        tmp_path / "site", "hdsumo-odd",
+        {"broken": "broken_driver:Trainer", "notdriver": "odd_driver:thing",
+         "renamed": "odd_driver:StillPolicy", "still": "odd_driver:StillPolicy"},
+        {"broken_driver": "import hdsumo_no_such_module\n",
+         "odd_driver": f"from hdsumo.agents.common import Policy\nthing = 42\n{still}"},
+    )  # fmt: skip
+    env = with_pythonpath(site)
+    message = train(env, "broken")
+    assert "--algo: distribution hdsumo-odd 0.1, entry point broken = 'broken_driver:Trainer'" in message
+    assert "does not import (ModuleNotFoundError: No module named 'hdsumo_no_such_module')" in message
+    assert "names 42, not a hdsumo Trainer or Policy subclass" in train(env, "notdriver")
+    assert "StillPolicy.algo is 'still', not the entry point's name" in train(env, "renamed")
+    assert "'still' is a driver nothing trains" in train(env, "still")
+    assert "unknown algo 'nosuch' (known: air-gail, bc, broken, gail" in train(env, "nosuch")
+
+    # a saved policy naming the broken plugin: evaluate says the same, before any episode
+    folder = tmp_path / "downloaded"
+    folder.mkdir()
+    (folder / "policy.json").write_text(json.dumps({"algo": "broken"}))
+    done = _hdsumo(env, "evaluate", "-p", str(folder), "-r", "7", "-o", str(tmp_path / "results"))
+    assert done.returncode == 2 and "Traceback" not in done.stderr
+    assert "entry point broken = 'broken_driver:Trainer'" in _flat(done.stderr)
+
+
+@pytest.mark.parametrize("twice", [False, True])
+def test_two_distributions_of_one_name(tmp_path: Path, twice: bool) -> None:
+    """Two distributions claiming one name are refused; one found twice on the path (one value) is one."""
+    a = install_distribution(tmp_path / "a", "hdsumo-a", {"dup": "a_driver:Trainer"})
+    b = install_distribution(tmp_path / "b", "hdsumo-b", {"dup": "a_driver:Trainer" if twice else "b:X"})
+    code = "from hdsumo.agents.registry import TRAINERS\n"
+    code += "try: TRAINERS.resolve('dup')\nexcept ValueError as e: print(e)"
+    out = _python(with_pythonpath(a, b), code).stdout
+    if twice:  # then it is looked up once, and fails to import as itself
+        assert "entry point dup = 'a_driver:Trainer'" in out and "does not import" in out
+    else:
+        assert "also declared by distribution hdsumo-a 0.1, entry point dup = 'a_driver:Trainer'" in out
