@@ -449,8 +449,13 @@ _SHORT_HEADERS = {  # metrics.HEADLINE column -> its header where shorter (the f
 @app.command()
 def experiment(
     protocol_file: Annotated[
-        Path, typer.Argument(help="A protocol TOML file, e.g. experiments/yildirim2023.toml.")
-    ],
+        Path | None,
+        typer.Argument(
+            help="A protocol TOML file, or the name of one shipped with hdsumo (e.g. yildirim2023; a file "
+            "of that name wins).",
+            show_default=False,
+        ),
+    ] = None,
     out_dir: Annotated[
         Path | None,
         typer.Option(
@@ -478,6 +483,9 @@ def experiment(
     ray_address: Annotated[
         str | None, typer.Option(help="Ray cluster address (ray.init). Default: start a local Ray.")
     ] = None,
+    list_shipped: Annotated[
+        bool, typer.Option("--list", help="List the protocols shipped with hdsumo and exit.")
+    ] = False,
 ) -> None:
     """Run a whole study from a protocol file: convert, expert data, train every driver for every seed,
     evaluate them and the Human baseline on the test recordings, and write the report (with the seed
@@ -485,9 +493,15 @@ def experiment(
     from hdsumo.converters.highd import HighDFormatError
     from hdsumo.converters.scenario import ScenarioError
     from hdsumo.evaluate import EvaluationError
-    from hdsumo.experiment import ProtocolError, load_protocol, run_experiment
+    from hdsumo.experiment import ProtocolError, load_protocol, run_experiment, shipped_descriptions
     from hdsumo.simulation import SumoError
 
+    if list_shipped:
+        for name, description in shipped_descriptions().items():
+            out.print(f"{name}: {description}", highlight=False, markup=False)
+        return
+    if protocol_file is None:
+        raise _fail("give a protocol file or a shipped protocol's name (`hdsumo experiment --list`)")
     try:
         protocol = load_protocol(protocol_file, quick=quick)
     except ProtocolError as e:

@@ -59,13 +59,16 @@ import tomllib
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import MISSING, asdict, dataclass, field, fields, replace
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from hdsumo.agents.registry import BUDGETS
 from hdsumo.control import ACTION_TYPES, ControlConfig
 from hdsumo.converters.highd import parse_recording_spec
 from hdsumo.dataset import VEHICLE_CLASSES
 from hdsumo.paths import SCENARIO_ROOT, finite_json
+
+if TYPE_CHECKING:
+    from importlib.resources.abc import Traversable
 
 PROTOCOL_FILE = "protocol.json"
 TRAFFIC_MODES = ("replay", "reactive")
@@ -387,8 +390,50 @@ class Protocol:
         return asdict(self)
 
 
-def load_protocol(path: Path | str, quick: bool = False) -> Protocol:
-    """Read a protocol TOML file; with ``quick``, its ``[quick]`` table overrides keys and budgets.
+SHIPPED = "hdsumo.protocols"
+"""The package holding the protocols shipped with hdsumo: the repository's ``experiments/*.toml``, mapped
+into the installed package (pyproject's ``package-dir``), so that an installed hdsumo has them too."""
+
+
+def shipped_protocols() -> dict[str, Traversable]:
+    """The protocols shipped with hdsumo, by name (file name without ``.toml``)."""
+    from importlib.resources import files
+
+    found = {p.name.removesuffix(".toml"): p for p in files(SHIPPED).iterdir() if p.name.endswith(".toml")}
+    return dict(sorted(found.items()))
+
+
+def find_protocol(name: Path | str) -> Path | Traversable:
+    """``name`` as a path where something of that name exists (a path wins), else the shipped protocol of
+    that name (``yildirim2023`` or ``yildirim2023.toml``).
+
+    Raises:
+        ProtocolError: neither, naming the shipped protocols.
+    """
+    path = Path(name)
+    if path.exists():
+        return path
+    shipped = shipped_protocols()
+    key = str(name).removesuffix(".toml")
+    if path.name == str(name) and key in shipped:  # a bare name: a path with folders is a path
+        return shipped[key]
+    raise ProtocolError(
+        f"{name}: no such file, and no protocol of that name is shipped with hdsumo "
+        f"(shipped: {', '.join(shipped)}; `hdsumo experiment --list` describes them)"
+    )
+
+
+def shipped_descriptions() -> dict[str, str]:
+    """Each shipped protocol's ``description``, by name: read, not checked (listing builds no driver)."""
+    return {
+        name: str(tomllib.loads(res.read_text(encoding="utf-8")).get("description", ""))
+        for name, res in shipped_protocols().items()
+    }
+
+
+def load_protocol(path: Path | str | Traversable, quick: bool = False) -> Protocol:
+    """Read a protocol TOML file, or a shipped protocol by name (:func:`find_protocol`); with ``quick``,
+    its ``[quick]`` table overrides keys and budgets.
 
     Every key is checked, the ``[quick]`` table's too (with or without ``quick``), and every run's
     training config is built, before this returns: nothing of a study starts on a malformed protocol.
@@ -396,7 +441,8 @@ def load_protocol(path: Path | str, quick: bool = False) -> Protocol:
     Raises:
         ProtocolError: the file is missing or malformed (the message names it and the key).
     """
-    path = Path(path)
+    if isinstance(path, Path | str):
+        path = find_protocol(path)
     try:
         raw = tomllib.loads(path.read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as e:

@@ -29,8 +29,17 @@ def _flat(text: str) -> str:
     return " ".join(text.replace("│", " ").split())
 
 
-def _python(env: dict[str, str], code: str, *args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True, env=env)
+def _outcomes(env: dict[str, str], *calls: str) -> list[str]:
+    """Evaluate each Python expression in one fresh interpreter with ``env``: the repr of its value, or the
+    message of the ValueError it raised (one line each)."""
+    code = "import sys\nfrom hdsumo.agents.common import load_policy\nfrom hdsumo.agents.registry import *\n"
+    code += "from hdsumo.agents.train import get_trainer\nfrom hdsumo.experiment import load_protocol\n"
+    code += "for call in sys.argv[1:]:\n"
+    code += "    try: print(repr(eval(call)))\n    except ValueError as e: print(e)"
+    done = subprocess.run([sys.executable, "-c", code, *calls], capture_output=True, text=True, env=env)
+    assert done.returncode == 0, done.stderr
+    assert len(done.stdout.splitlines()) == len(calls), done.stdout
+    return done.stdout.splitlines()
 
 
 def test_a_plugin_driver_trains_evaluates_and_reports(highd_dir: Path, nets: Path, tmp_path: Path) -> None:
@@ -57,23 +66,21 @@ def test_a_plugin_driver_trains_evaluates_and_reports(highd_dir: Path, nets: Pat
     table = pd.read_csv(results / "report" / "comparison.csv", index_col="metric")
     assert list(table.columns) == ["unit", "Human", "linear"] and table.loc["episodes", "linear"] == 2
 
-    # a protocol names it too, and its config is checked against the plugin's config class
+    # a protocol names it (its config checked against the plugin's config class); a policy.json names an
+    # algo only: the plugin's module path is no driver's name
     protocol = tmp_path / "p.toml"
-    for config, expected in (("{ epochs = 2 }", "linear 2"), ("{ lr = 0.1 }", "unknown LinearConfig field")):
-        protocol.write_text(f'name = "p"\ntrain_recordings = "7"\ntest_recordings = "8"\n'
-                            f'[[drivers]]\nlabel = "Lin"\nalgo = "linear"\nconfig = {config}\n')  # fmt: skip
-        code = "import sys; from hdsumo.experiment import load_protocol, ProtocolError\ntry:\n"
-        code += "    d = load_protocol(sys.argv[1]).drivers[0]; print(d.algo, d.config['epochs'])\n"
-        code += "except ProtocolError as e: print(e)"
-        assert expected in _python(env, code, str(protocol)).stdout
-
-    # a policy.json names an algo only: the plugin's module path is no name of a driver
+    protocol.write_text('name = "p"\ntrain_recordings = "7"\ntest_recordings = "8"\n'
+                        '[[drivers]]\nlabel = "Lin"\nalgo = "linear"\nconfig = { epochs = 2 }\n')  # fmt: skip
     meta = json.loads((run / "policy.json").read_text())
     (run / "policy.json").write_text(json.dumps(meta | {"algo": LINEAR["linear"]}))
-    done = _hdsumo(env, "evaluate", "-p", str(run), "-r", "7", "-n", "1", "--scenario-root", str(nets),
-                   "-o", str(tmp_path / "r2"))  # fmt: skip
-    assert done.returncode == 2 and "unknown algo 'linear_driver:LinearTrainer'" in done.stderr
-    assert "Traceback" not in done.stderr
+    (tmp_path / "q.toml").write_text(protocol.read_text().replace("epochs = 2", "lr = 0.1"))
+    driver, bad_config, module_path = _outcomes(
+        env, f"load_protocol({str(protocol)!r}).drivers[0].config",
+        f"load_protocol({str(tmp_path / 'q.toml')!r})", f"load_policy({str(run)!r})",
+    )  # fmt: skip
+    assert driver == "{'epochs': 2}"
+    assert "config: unknown LinearConfig field(s) ['lr'] (known: ['epochs', 'ridge'])" in bad_config
+    assert "unknown algo 'linear_driver:LinearTrainer'" in module_path
 
 
 def test_refused_plugins_are_named_without_a_traceback(tmp_path: Path) -> None:
@@ -90,10 +97,9 @@ def test_refused_plugins_are_named_without_a_traceback(tmp_path: Path) -> None:
     message = train(with_pythonpath(clash), "anything")
     assert "distribution hdsumo-clash 0.1, entry point bc = 'clash_driver:Trainer'" in message
     assert "'bc' is a built-in driver's name" in message and "imported" not in message
-    done = _python(with_pythonpath(clash), "from hdsumo.agents.train import get_trainer; "
-                   "print(get_trainer('bc').__name__)")  # fmt: skip
-    assert done.stdout.strip() == "BCTrainer", done.stderr
-    assert "installed plugins" not in _flat(_hdsumo(with_pythonpath(clash), "train", "--help").stdout)
+    assert _outcomes(with_pythonpath(clash), "get_trainer('bc').__name__", "trainable()") == [
+        "'BCTrainer'", "'bc, mdn-bc, gan, gail, air-gail'"
+    ]  # fmt: skip
 
     # one that does not import, one that is no driver, one whose class has another name, a policy only
     still = "class StillPolicy(Policy):\n    algo = 'still'\n    def _act(self, obs, d): return obs[:, :2]\n"
@@ -109,28 +115,24 @@ def test_refused_plugins_are_named_without_a_traceback(tmp_path: Path) -> None:
     message = train(env, "broken")
     assert "--algo: distribution hdsumo-odd 0.1, entry point broken = 'broken_driver:Trainer'" in message
     assert "does not import (ModuleNotFoundError: No module named 'hdsumo_no_such_module')" in message
-    assert "names 42, not a hdsumo Trainer or Policy subclass" in train(env, "notdriver")
-    assert "StillPolicy.algo is 'still', not the entry point's name" in train(env, "renamed")
-    assert "'still' is a driver nothing trains" in train(env, "still")
-    assert "unknown algo 'nosuch' (known: air-gail, bc, broken, gail" in train(env, "nosuch")
-
-    # a saved policy naming the broken plugin: evaluate says the same, before any episode
-    folder = tmp_path / "downloaded"
+    folder = tmp_path / "downloaded"  # a saved policy naming the broken plugin
     folder.mkdir()
     (folder / "policy.json").write_text(json.dumps({"algo": "broken"}))
-    done = _hdsumo(env, "evaluate", "-p", str(folder), "-r", "7", "-o", str(tmp_path / "results"))
-    assert done.returncode == 2 and "Traceback" not in done.stderr
-    assert "entry point broken = 'broken_driver:Trainer'" in _flat(done.stderr)
+    lines = _outcomes(env, *(f"get_trainer({a!r})" for a in ("notdriver", "renamed", "still", "nosuch")),
+                      f"load_policy({str(folder)!r})")  # fmt: skip
+    assert "entry point notdriver = 'odd_driver:thing'" in lines[0] and "names 42, not a hdsumo" in lines[0]
+    assert "StillPolicy.algo is 'still', not the entry point's name" in lines[1]
+    assert "'still' is a driver nothing trains" in lines[2]
+    assert "unknown algo 'nosuch' (known: air-gail, bc, broken, gail, gan, mdn-bc, notdriver" in lines[3]
+    assert "policy.json: distribution hdsumo-odd 0.1, entry point broken = " in lines[4]
 
 
 @pytest.mark.parametrize("twice", [False, True])
 def test_two_distributions_of_one_name(tmp_path: Path, twice: bool) -> None:
-    """Two distributions claiming one name are refused; one found twice on the path (one value) is one."""
+    """Two distributions naming other classes under one name are refused; the same class twice is one."""
     a = install_distribution(tmp_path / "a", "hdsumo-a", {"dup": "a_driver:Trainer"})
     b = install_distribution(tmp_path / "b", "hdsumo-b", {"dup": "a_driver:Trainer" if twice else "b:X"})
-    code = "from hdsumo.agents.registry import TRAINERS\n"
-    code += "try: TRAINERS.resolve('dup')\nexcept ValueError as e: print(e)"
-    out = _python(with_pythonpath(a, b), code).stdout
+    (out,) = _outcomes(with_pythonpath(a, b), "TRAINERS.resolve('dup')")
     if twice:  # then it is looked up once, and fails to import as itself
         assert "entry point dup = 'a_driver:Trainer'" in out and "does not import" in out
     else:
