@@ -38,6 +38,7 @@ nav:
       - Converting highD: guides/converting.md
       - The environments: guides/environments.md
       - Training a driver: guides/training.md
+      - Your own driver (plugins): drivers.md
       - Evaluating: guides/evaluating.md
       - A study from a protocol: guides/studies.md
       - Files that travel: guides/files.md
