@@ -595,6 +595,7 @@ def experiment(
     list_shipped: Annotated[
         bool, typer.Option("--list", help="List the protocols shipped with hdsumo and exit.")
     ] = False,
+    device: Annotated[str, _device_option("trains and acts (not part of the protocol)")] = "cpu",
 ) -> None:
     """Run a whole study from a protocol file: convert, expert data, train every driver for every seed,
     evaluate them and the Human baseline on the test recordings, and write the report (with the seed
@@ -616,6 +617,7 @@ def experiment(
         protocol = load_protocol(protocol_file, quick=quick)
     except ProtocolError as e:
         raise _fail(str(e)) from None
+    device = _check_device(device, exists=backend != "ray")
     out_dir = out_dir or Path("results") / (protocol.name + ("-quick" if quick else ""))
     t0 = time.perf_counter()
     progress = _progress()
@@ -637,7 +639,7 @@ def experiment(
             protocol, out_dir, quick=quick, workers=workers, scenario_root=str(root),
             highd_dir=str(highd_dir) if highd_dir else None,
             status=lambda m: err.print(m, highlight=False, markup=False), on_progress=on_progress,
-            backend=backend, ray_address=ray_address,
+            backend=backend, ray_address=ray_address, device=device,
         )  # fmt: skip
     except KeyboardInterrupt:
         progress.stop()

@@ -364,7 +364,9 @@ class Protocol:
                 except ProtocolError as e:
                     raise ProtocolError(f"drivers[{i}] ({driver.label}), seed {seed}: {e}") from None
 
-    def train_config(self, driver: Driver, seed: int, scenario_root: str = SCENARIO_ROOT, highd_dir=None):
+    def train_config(
+        self, driver: Driver, seed: int, scenario_root: str = SCENARIO_ROOT, highd_dir=None, device="cpu"
+    ):
         """The :class:`~hdsumo.agents.train.TrainConfig` of one run."""
         from hdsumo.agents.train import TrainConfig
 
@@ -381,6 +383,7 @@ class Protocol:
                 frames_per_action=self.frames_per_action,
                 seed=seed,
                 val_episodes=self.val_episodes,
+                device=device,
             )
         except ValueError as e:
             raise ProtocolError(str(e)) from None
@@ -600,6 +603,7 @@ def run_experiment(
     on_progress: Callable[[int, int], None] | None = None,
     backend: str = "local",
     ray_address: str | None = None,
+    device: str = "cpu",
 ) -> list[Path]:
     """Run (or resume) a study into ``out``; returns the report's files. See the module docstring.
 
@@ -616,6 +620,8 @@ def run_experiment(
             ``workers``; "ray": the cluster at ``ray_address``, or a local Ray); on Ray the training
             jobs run there too, one task per run (:mod:`hdsumo.ray_training`). Not part of what is
             compared on resume.
+        device: where every run trains and every policy acts (``hdsumo train --device``); not part of
+            what is compared on resume either.
     """
     from hdsumo.backends import BACKENDS
     from hdsumo.results import results_lock
@@ -624,6 +630,9 @@ def run_experiment(
         raise ValueError(f"backend must be one of {', '.join(BACKENDS)}, got {backend!r}")
     if workers is not None:
         _whole("--workers", workers, 1, MAX_WORKERS)
+    from hdsumo.agents.common import check_device
+
+    check_device(device)  # its form: where it runs, run_training and the workers resolve it
     if highd_dir is not None:
         from hdsumo.converters.highd import resolve_data_dir
 
@@ -636,7 +645,7 @@ def run_experiment(
     with results_lock(paths.root, holder="hdsumo experiment"):
         _check_protocol(paths, {"protocol": protocol.to_json(), "quick": quick, "highd_dir": highd_dir})
         return _stages(protocol, paths, quick, workers, scenario_root, highd_dir, status, on_progress,
-                       backend, ray_address)  # fmt: skip
+                       backend, ray_address, device)  # fmt: skip
 
 
 def _stages(
@@ -650,6 +659,7 @@ def _stages(
     on_progress: Callable[[int, int], None] | None,
     backend: str,
     ray_address: str | None,
+    device: str,
 ) -> list[Path]:
     """:func:`run_experiment`'s five stages, in a checked and locked study folder."""
     from hdsumo.agents.train import STATE_FILE, VALIDATION_FILE, expert_data, run_training
@@ -668,7 +678,7 @@ def _stages(
     status(f"[1/{stages}] scenarios ready under {scenario_root}/ ({time.perf_counter() - t0:.1f} s)")
 
     t0 = time.perf_counter()
-    first = protocol.train_config(protocol.drivers[0], protocol.seeds[0], scenario_root, highd_dir)
+    first = protocol.train_config(protocol.drivers[0], protocol.seeds[0], scenario_root, highd_dir, device)
     files = {"train": paths.expert / "train.npz", "val": paths.expert / "val.npz"}
     if files["train"].is_file() and (files["val"].is_file() or not protocol.val_recordings):
         train = ExpertDataset.load(files["train"])
@@ -692,7 +702,7 @@ def _stages(
         if (run_dir / VALIDATION_FILE).is_file():
             status(f"{head}: done before")
             continue
-        cfg = protocol.train_config(driver, seed, scenario_root, highd_dir)
+        cfg = protocol.train_config(driver, seed, scenario_root, highd_dir, device)
         jobs.append((head, TrainJob(cfg, dict(driver.config), run_dir)))
     if backend == "ray":  # one job per run on the cluster, each on one node
         from hdsumo.ray_training import train_on_ray
@@ -738,6 +748,7 @@ def _stages(
             rollouts=protocol.rollouts,
             backend=backend,
             ray_address=ray_address,
+            device=device,
         )
         status(f"[4/{stages}] evaluate, {traffic} traffic: {len(policies)} policies + Human ...")
         result = evaluate(config, folder, on_progress, warn=lambda m: status(f"warning: {m}"))

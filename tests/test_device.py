@@ -222,6 +222,11 @@ def test_a_bad_device_is_refused_before_any_work(tmp_path: Path) -> None:
                       "--scenario-root", str(tmp_path / "nets"))  # fmt: skip
         assert res.returncode == 2, res.stderr
         assert "--device" in res.stderr and message in res.stderr and not results.exists()
+        study = tmp_path / "study"
+        res = _hdsumo("experiment", "demo", "--quick", "--device", device, "--out", str(study),
+                      "--scenario-root", str(tmp_path / "nets"))  # fmt: skip
+        assert res.returncode == 2, res.stderr
+        assert "--device" in res.stderr and message in res.stderr and not study.exists()
     assert not (tmp_path / "nets").exists()
 
 
