@@ -534,7 +534,7 @@ def report(
     from hdsumo.report import ReportError, write_report
 
     try:
-        files = write_report(results, out_dir)
+        files = write_report(results, out_dir, warn=lambda m: err.print(f"warning: {m}", highlight=False))
     except ReportError as e:
         raise _fail(str(e)) from None
     for f in files:

@@ -465,6 +465,6 @@ def run_experiment(
     if quick:
         reference = replace(reference, note=(reference.note + " " if reference.note else "")
                             + "**A --quick study: every budget shrunk; not the result.**")  # fmt: skip
-    written = write_report(folders, paths.report, reference, human_all)
+    written = write_report(folders, paths.report, reference, human_all, lambda m: status(f"warning: {m}"))
     status(f"[5/{stages}] report: {paths.report / 'report.md'}")
     return written

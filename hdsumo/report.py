@@ -13,8 +13,8 @@ episodes of the same egos for the realism score's distributions, which would oth
 from __future__ import annotations
 
 import json
-from collections.abc import Iterable
-from dataclasses import dataclass
+from collections.abc import Callable, Iterable
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from urllib.parse import quote
 
@@ -44,6 +44,43 @@ AXIS_LABELS = {  # distribution name -> (axis label, unit as printed)
     "jerk_lon": ("longitudinal jerk", "m/s³"),
     "thw": ("time headway to the preceding vehicle", "s"),
 }
+
+
+BROKEN_RATE = 0.25
+"""A column that leaves the road or collides in more than this share of its episodes is flagged as a
+broken run, and a table must not let one pass for a result: the recorded drivers do neither, and the
+trained drivers of docs/results.md leave the road in at most 3 % of their episodes."""
+FLAGGED_METRICS = {"off_road_rate": "left the road", "collision_rate": "collided"}
+"""The per-episode rates (rows of :data:`hdsumo.metrics.TABLE_ROWS`) a column is flagged on, and what they
+say it did."""
+
+
+@dataclass(frozen=True)
+class Flag:
+    """A column whose ``metric`` (a :data:`FLAGGED_METRICS` rate) exceeds :data:`BROKEN_RATE`."""
+
+    column: str
+    metric: str
+    rate: float
+
+    @property
+    def message(self) -> str:
+        return (
+            f"{self.column} {FLAGGED_METRICS[self.metric]} in {100 * self.rate:.0f} % of its episodes; "
+            "treat its figures as a broken run, not a result."
+        )
+
+
+def broken_columns(table: pd.DataFrame) -> list[Flag]:
+    """The columns of a :func:`comparison_table` that leave the road or collide in more than
+    :data:`BROKEN_RATE` of their episodes, in column order."""
+    flags = []
+    for column in (c for c in table.columns if c != "unit"):
+        for metric in FLAGGED_METRICS:
+            rate = float(table.loc[metric, column])
+            if np.isfinite(rate) and rate > BROKEN_RATE:
+                flags.append(Flag(str(column), metric, rate))
+    return flags
 
 
 class ReportError(ValueError):
@@ -409,10 +446,12 @@ def write_report(
     out_dir: Path | str | None = None,
     reference: Reference | None = None,
     human_all: pd.DataFrame | None = None,
+    warn: Callable[[str], None] | None = None,
 ) -> list[Path]:
     """Write the table (Markdown, CSV, JSON), the seed paper's Table 3 of each folder (``table3.json``, with
     ``reference``'s published figures beside where given), the per-recording CSV and the figures; returns
-    the files."""
+    the files. Each column :func:`broken_columns` flags gets a warning at the top of ``report.md``, an
+    entry in ``comparison.json``'s ``flags`` and a call of ``warn`` with its message."""
     results = [Path(r) for r in results]
     if not results:
         raise ReportError("give at least one results folder")
@@ -424,6 +463,9 @@ def write_report(
     realism_table.to_csv(out / "realism.csv", index=False)
     table = comparison_table(episodes, order)
     table.to_csv(out / "comparison.csv")
+    flags = broken_columns(table)
+    for flag in flags if warn is not None else []:
+        warn(flag.message)
     json_table = {
         p: {m: (None if not np.isfinite(v) else float(v)) for m, v in table[p].items()} for p in order
     }
@@ -434,6 +476,7 @@ def write_report(
                 "results": [str(r) for r in results],
                 "units": table["unit"].to_dict(),
                 "table": json_table,
+                "flags": [asdict(f) | {"threshold": BROKEN_RATE, "message": f.message} for f in flags],
             },
             indent=2,
         )  # fmt: skip
@@ -453,6 +496,7 @@ def write_report(
         "",
         f"Data: {data_source(results)}.",
         "",
+        *(line for f in flags for line in (f"**Warning:** {escape_markdown(f.message)}", "")),
         *paper_lines,
         *realism,
         "## Every metric",

@@ -16,7 +16,7 @@ from conftest import EGOS, _config
 from hdsumo.cli import app
 from hdsumo.evaluate import evaluate
 from hdsumo.metrics import HUMAN, TABLE_ROWS, summary_table
-from hdsumo.report import ReportError, write_report
+from hdsumo.report import BROKEN_RATE, ReportError, write_report
 from hdsumo.synth import SYNTH_FORMAT_VERSION
 
 
@@ -45,6 +45,24 @@ def test_table_and_figures(run: Path, tmp_path: Path) -> None:
         assert table.loc["collisions", policy] == summary.loc[policy, "collisions"]
     for png in (f for f in files if f.suffix == ".png"):
         assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 10_000, png
+
+
+def test_a_broken_column_is_flagged_and_a_good_one_is_not(run: Path, tmp_path: Path) -> None:
+    # the hard-braking ego is run into by the log-replayed followers, which cannot see it
+    warned: list[str] = []
+    write_report([run], tmp_path / "rep", warn=warned.append)
+    data = json.loads((tmp_path / "rep" / "comparison.json").read_text())
+    assert data["table"]["brake"]["collision_rate"] > BROKEN_RATE, "the fixture no longer collides"
+    assert data["table"]["replay"]["collision_rate"] <= BROKEN_RATE
+    assert [(f["column"], f["metric"]) for f in data["flags"]] == [("brake", "collision_rate")]
+    flag = data["flags"][0]
+    assert flag["threshold"] == BROKEN_RATE and flag["rate"] == data["table"]["brake"]["collision_rate"]
+    assert warned == [flag["message"]] and "a broken run, not a result" in flag["message"]
+    md = (tmp_path / "rep" / "report.md").read_text()
+    head = md.split("## ")[0]  # before the first table
+    assert f"**Warning:** {flag['message']}" in head and head.count("**Warning:**") == 1
+    res = CliRunner().invoke(app, ["report", str(run), "--out", str(tmp_path / "cli")])
+    assert res.exit_code == 0 and f"warning: {flag['message']}" in res.stderr, res.output
 
 
 def test_several_runs_are_merged(run: Path, nets: Path, policies, tmp_path: Path) -> None:  # noqa: F811
