@@ -62,6 +62,16 @@ def test_shipped_protocols_load(name: str) -> None:
     assert offline and all(d.config["epochs"] == 1 for d in offline)
 
 
+def test_demo_protocol_trains_what_the_readme_says() -> None:
+    # BC-MDN's learning rate is what keeps its seeds on the road (experiments/demo.toml says why)
+    p = load_protocol(REPO / "experiments" / "demo.toml")
+    budgets = {d.algo: d.config for d in p.drivers}
+    assert budgets == {"mdn-bc": {"epochs": 24, "lr": 1e-4}, "bc": {"epochs": 8}}
+    assert len(p.seeds) == 2 and p.traffic == ("replay", "reactive")
+    readme = " ".join((REPO / "README.md").read_text().split())
+    assert "trains mdn-bc (24 epochs at learning rate 1e-4) and bc (8 epochs) with two seeds each" in readme
+
+
 def test_yildirim_protocol_is_the_papers() -> None:
     p = load_protocol(REPO / "experiments" / "yildirim2023.toml")
     assert len(p.train_recordings) == 15 and len(p.test_recordings) == 15 and len(p.seeds) == 3
