@@ -464,8 +464,9 @@ def write_report(
     table = comparison_table(episodes, order)
     table.to_csv(out / "comparison.csv")
     flags = broken_columns(table)
-    for flag in flags if warn is not None else []:
-        warn(flag.message)
+    for flag in flags:
+        if warn is not None:
+            warn(flag.message)
     json_table = {
         p: {m: (None if not np.isfinite(v) else float(v)) for m, v in table[p].items()} for p in order
     }
