@@ -45,7 +45,7 @@ def test_malformed_actions_are_refused(control: ControlConfig, action, pattern: 
     [
         ({"action_type": "binary"}, "action_type"),
         ({"max_acc_lon": 0.0}, "positive"),
-        ({"discrete_acc_lat": ()}, "at least one"),
+        ({"discrete_acc_lat": ()}, "must hold 1 to"),
         ({"frames_per_action": 0}, "whole number >= 1, got 0"),
         ({"frames_per_action": True}, "whole number"),
         ({"frames_per_action": 2.5}, "whole number"),

@@ -113,8 +113,9 @@ def test_failed_episodes_fail_the_command(nets: Path, tmp_path: Path) -> None:
     from hdsumo.observation import OBS_DIM
 
     config = {"obs_dim": OBS_DIM, "hidden": [8], "activation": "tanh", "log_std_init": -1.0}
-    nan = Normaliser(np.zeros(OBS_DIM, np.float32), np.full(OBS_DIM, np.nan, np.float32))
-    policy = GAILPolicy(config, nan, ActionSpec()).save(tmp_path / "nan")  # every action NaN
+    # a std of 1e-45 (finite, as JSON must be) makes every observation infinite, every action NaN
+    tiny = Normaliser(np.zeros(OBS_DIM, np.float32), np.full(OBS_DIM, 1e-45, np.float32))
+    policy = GAILPolicy(config, tiny, ActionSpec()).save(tmp_path / "nan")
     out = tmp_path / "out"
     res = _cli(
         "evaluate", "-p", str(policy), "-r", "7", "-n", "2", "--scenario-root", str(nets), "--out", str(out)

@@ -10,6 +10,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 import pytest
 
@@ -111,6 +112,13 @@ def test_json_with_non_finite_numbers_is_refused(recording_copy, scenario_copy_r
     (scenario / SCENARIO_FILE).write_text(text.replace("{", '{"x": Infinity, ', 1))
     with pytest.raises(ScenarioError, match="scenario.json: missing or corrupt.*not a finite number"):
         load_scenario(scenario)
+    from hdsumo.agents.common import Normaliser, load_policy
+    from hdsumo.observation import OBS_DIM
+
+    nan = Normaliser(np.zeros(OBS_DIM, np.float32), np.full(OBS_DIM, np.nan, np.float32))
+    policy = HardBrake({}, nan, ActionSpec()).save(scenario_copy_root / "nan-policy")
+    with pytest.raises(ValueError, match=r"policy\.json: not valid JSON \(NaN is not a finite number"):
+        load_policy(policy)
 
 
 @pytest.fixture
