@@ -202,6 +202,9 @@ class Policy(ABC):
                     f"normaliser: mean and std must hold {OBS_DIM} numbers each (the observation's "
                     f"features), got shapes {normaliser.mean.shape} and {normaliser.std.shape}"
                 )
+            if not np.isfinite(normaliser.mean).all() or not (normaliser.std > 0).all():
+                # a std of 0 or below divides every observation into NaN or flips it: no driver
+                raise ValueError("normaliser: mean must be finite and every std a positive number")
             policy = cls(meta["config"], normaliser, ControlConfig(**meta["action_spec"]))
         except KeyError as err:
             raise ValueError(f"{meta_file}: missing key {err}") from None

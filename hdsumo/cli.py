@@ -573,7 +573,7 @@ def experiment(
     quick: Annotated[
         bool,
         typer.Option(
-            "--quick", help="Shrink every budget (the protocol's [quick] table): minutes, not the result."
+            "--quick", help="Shrink every budget (the protocol's \\[quick] table): minutes, not the result."
         ),
     ] = False,
     workers: Annotated[
@@ -643,7 +643,10 @@ def experiment(
         )  # fmt: skip
     except KeyboardInterrupt:
         progress.stop()
-        again = f"hdsumo experiment {protocol_file} --out {out_dir}" + (" --quick" if quick else "")
+        # every option that says where the study's inputs are: a rerun from elsewhere resumes the same study
+        again = f"hdsumo experiment {protocol_file} --out {out_dir} --scenario-root {root}" + (
+            f" --highd-dir {highd_dir}" if highd_dir else ""
+        ) + (" --quick" if quick else "")
         err.print(f"interrupted; rerun the same command to resume: {again}", markup=False)
         raise typer.Exit(code=130) from None
     except (ProtocolError, EvaluationError, ScenarioError, HighDFormatError, SumoError, ValueError) as e:

@@ -23,6 +23,7 @@ ACTION_TYPES = ("continuous", "discrete")
 
 
 MAX_FRAMES_PER_ACTION = 250  # [frames] 10 s at 25 Hz: a driver deciding less often is no driver (default 5)
+MAX_ACCELERATION = 20.0  # [m/s^2] an action range's bound: 2 g, beyond any car's braking or grip
 MAX_GRID_LEVELS = 64  # accelerations per axis of the discrete grid (default 6 x 3): 4096 actions at most
 
 
@@ -67,8 +68,11 @@ class ControlConfig:
     def __post_init__(self) -> None:
         if self.action_type not in ACTION_TYPES:
             raise ValueError(f"action_type must be 'continuous' or 'discrete', got {self.action_type!r}")
-        if not self.max_acc_lon > 0 or not self.max_acc_lat > 0:
-            raise ValueError("max_acc_lon and max_acc_lat must be positive")
+        if not 0 < self.max_acc_lon <= MAX_ACCELERATION or not 0 < self.max_acc_lat <= MAX_ACCELERATION:
+            raise ValueError(
+                f"max_acc_lon and max_acc_lat must be positive and at most {MAX_ACCELERATION:g} m/s², "
+                f"got {self.max_acc_lon!r} and {self.max_acc_lat!r}"
+            )
         for name in ("discrete_acc_lon", "discrete_acc_lat"):
             grid = tuple(float(v) for v in getattr(self, name))
             if not 1 <= len(grid) <= MAX_GRID_LEVELS:

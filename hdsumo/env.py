@@ -25,6 +25,7 @@ Reward (default, imitation learners replace it): ``progress_weight`` x metres dr
 
 from __future__ import annotations
 
+import numbers
 import time
 from dataclasses import dataclass, field, replace
 from functools import cached_property
@@ -321,7 +322,12 @@ class HighDMultiEnv(_EgoEnv, ParallelEnv):
         name, loaded = core.pick_scenario(options, self.np_random)
         traj = loaded.scenario.trajectories
         if options.get("ego_ids"):
-            ids = [int(v) for v in options["ego_ids"]]
+            given = options["ego_ids"]
+            if isinstance(given, str | bytes) or not all(
+                isinstance(v, numbers.Integral) and not isinstance(v, bool) for v in given
+            ):
+                raise ValueError(f"ego_ids must list recorded vehicle ids (whole numbers), got {given!r}")
+            ids = [int(v) for v in given]
             if len(ids) > self.num_egos:  # each ego is one of possible_agents
                 agents = f"{self.possible_agents[0]} to {self.possible_agents[-1]}"
                 raise ValueError(

@@ -278,6 +278,11 @@ class Driver:
                 f"label: letters, digits and _.+- only, starting with a letter, at most {MAX_NAME} "
                 f"characters, and not ending in -sN (run folders add that), got {_shown(self.label)}"
             )
+        from hdsumo.agents.constant import LABEL as FLOOR
+        from hdsumo.metrics import HUMAN
+
+        if self.label in (HUMAN, FLOOR):  # the report's own columns: a driver named so would merge into one
+            raise ProtocolError(f"label: {self.label!r} is the report's own column; choose another")
         _flag("stochastic", self.stochastic)
         if not isinstance(self.config, Mapping):
             raise ProtocolError(f"config: expected a table, got {_shown(self.config)}")

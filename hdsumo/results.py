@@ -119,9 +119,19 @@ def read_manifest(out_dir: Path | str) -> dict[str, Any]:
             f"{path}: not a results manifest (expected an object with policies [{{label, folder, ...}}], "
             "recordings [...], egos {...})"
         )
+    from hdsumo.metrics import HUMAN
+
+    labels = [p["label"] for p in manifest["policies"]]
     for p in manifest["policies"]:
         if not isinstance(p["label"], str) or not isinstance(p["folder"], str):
             raise ResultsError(f"{path}: a policy's label and folder must be strings, got {p['label']!r}")
+        label = p["label"]
+        if label in ("", ".", "..", HUMAN) or "/" in label or "\\" in label or labels.count(label) > 1:
+            # labels are folder names (of videos too) and report columns: one each, none the Human's
+            raise ResultsError(
+                f"{path}: policy label {label!r} is not a folder name of its own (empty, a path, "
+                f"{HUMAN!r} or given twice)"
+            )
         if "module" in p:  # hdsumo <= 0.1 wrote it and imported it: a file must never choose code to run
             raise ResultsError(
                 f"{path}: policy {p['label']!r} names a module to import ({p['module']!r}); hdsumo loads a "

@@ -91,6 +91,9 @@ def test_impossible_ego_lists_are_refused(multi) -> None:
     assert len(ids) >= 2  # the fixture's window has company for the anchor
     with pytest.raises(ValueError, match=rf"ego_ids names vehicle\(s\) \[{ids[1]}\] more than once"):
         multi.reset(options={"ego_ids": [ids[0], ids[1], ids[1]]})
+    for bad in (["x", "y"], "16,13", [True, ids[0]], [float(ids[0])]):  # ids are whole numbers, listed
+        with pytest.raises(ValueError, match="ego_ids must list recorded vehicle ids"):
+            multi.reset(options={"ego_ids": bad})
     many = [*ids, *(v for v in multi.eligible_egos("track_07") if v not in ids)][:4]
     with pytest.raises(
         ValueError, match=r"ego_ids names 4 vehicles .* more than num_egos = 3 \(agents ego0 to ego2\)"

@@ -94,6 +94,8 @@ BAD = [
     (_protocol("", driver=DRIVER.replace("1 }", '"many" }')), "drivers[0].config.epochs: expected a whole"),
     (_protocol("", driver=DRIVER.replace("1 }", "1.5 }")), "drivers[0].config.epochs: expected a whole"),
     (_protocol("", driver=DRIVER.replace('"BC"', "1")), "drivers[0].label: letters, digits"),
+    (_protocol("", driver=DRIVER.replace('"BC"', '"Human"')), "drivers[0].label: 'Human' is the report"),
+    (_protocol("", driver=DRIVER.replace('"BC"', '"ConstantVelocity"')), "drivers[0].label: 'ConstantVel"),
     (_protocol("", driver=DRIVER + "seed = 1\n"), "drivers[0]: unknown keys ['seed']"),
     (_protocol("", tail="[quick]\nseeds = [-1]\n"), "quick.seeds[0]: expected a whole number"),
     (_protocol("", tail="[quick]\nepochs = 0.5\n"), "quick.epochs: expected a whole number >= 0"),

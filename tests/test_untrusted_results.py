@@ -144,3 +144,35 @@ def test_one_label_from_two_studies_is_told_apart_by_its_study(nets: Path, tmp_p
     assert set(json.loads((tmp_path / "report" / "table3.json").read_text())) == {
         "study-a/eval/replay", "study-b/eval/replay"
     }  # fmt: skip
+
+
+def test_manifest_labels_are_folder_names_of_their_own(nets: Path, tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    evaluate(_config(nets, [_brake(tmp_path / "brake")], egos_per_recording=1), out)
+    manifest = json.loads((out / MANIFEST).read_text())
+    for label in (HUMAN, "../../../tmp/x", "", "brake-twice"):
+        policies = [p | {"label": label} for p in manifest["policies"]]
+        if label == "brake-twice":
+            policies = [policies[0], policies[0]]
+        (out / MANIFEST).write_text(json.dumps(manifest | {"policies": policies}))
+        with pytest.raises(ReportError, match="is not a folder name of its own"):
+            write_report([out], tmp_path / "report")
+
+
+def test_a_policy_that_cannot_drive_is_refused_at_load(tmp_path: Path) -> None:
+    from hdsumo.agents.common import Normaliser, load_policy
+    from hdsumo.observation import OBS_DIM
+
+    mean = np.zeros(OBS_DIM, np.float32)
+    for std in (0.0, -1.0):  # every observation NaN, or mirrored
+        folder = HardBrake({}, Normaliser(mean, np.full(OBS_DIM, std, np.float32)), ActionSpec()).save(
+            tmp_path / f"std{std}"
+        )
+        with pytest.raises(ValueError, match=r"policy\.json: normaliser: .* every std a positive number"):
+            load_policy(folder)
+    folder = _brake(tmp_path / "fast")
+    meta = json.loads((folder / "policy.json").read_text())
+    meta["action_spec"]["max_acc_lon"] = 1e300  # an action range no car has
+    (folder / "policy.json").write_text(json.dumps(meta))
+    with pytest.raises(ValueError, match=r"policy\.json: max_acc_lon and max_acc_lat must be positive"):
+        load_policy(folder)
