@@ -1,13 +1,15 @@
-"""Two environments in one process: what the second one, on a TraCI connection of its own, costs.
+"""Two environments in one process: what the second one costs, in a worker process or over TraCI.
 
     python benchmarks/bench_envs_in_one_process.py [--steps N] [--duration S]
 
 libsumo holds one simulation per process, so a second ``HighDEnv`` in the same process (SB3's default
-``DummyVecEnv``, PettingZoo's and Gymnasium's determinism checks) runs SUMO as a process of its own over
-TraCI (:mod:`hdsumo.simulation`). Prints environment steps per second with a random policy on a dense
-built-in recording (``frames_per_action = 5``), one process: the lone environment on libsumo, then the
-second environment on TraCI while the first is open, and SB3's ``SubprocVecEnv`` of two (each its own
-libsumo: the faster way the warning names) for comparison.
+``DummyVecEnv``, PettingZoo's and Gymnasium's determinism checks) cannot have it. Two ways were measured,
+and the faster is hdsumo's: the environment in a worker process of its own behind the same API
+(:mod:`hdsumo.env_worker`), or its simulation over a TraCI connection of its own (what
+:class:`hdsumo.simulation.SumoSimulation` does for any other second simulation). Prints environment steps
+per second with a random policy on a dense built-in recording (``frames_per_action = 5``): the lone
+environment on libsumo, then a second environment while the first is open, in a worker and over TraCI, and
+SB3's ``SubprocVecEnv`` of two (each its own libsumo: the way the warning names) for comparison.
 """
 
 from __future__ import annotations
@@ -20,6 +22,13 @@ import numpy as np
 
 from benchdata import full_size_scenario
 from hdsumo.env import HighDEnv
+
+
+class _OverTraci(HighDEnv):
+    """A second environment kept in this process: its simulation falls back to TraCI."""
+
+    def _in_worker(self):  # noqa: ANN202 - the measurement's alternative, not hdsumo's way
+        return None
 
 
 def steps_per_second(env: HighDEnv, steps: int, seed: int = 0) -> float:
@@ -57,21 +66,22 @@ def main() -> None:
     args = parser.parse_args()
     scenario = full_size_scenario(dense=True, duration=args.duration)
     kwargs = {"scenarios": (str(scenario.folder),), "scenario_root": str(scenario.folder.parent)}
-    first, second = HighDEnv(**kwargs), HighDEnv(**kwargs)
+    first, second, third = HighDEnv(**kwargs), HighDEnv(**kwargs), _OverTraci(**kwargs)
     try:
         alone = steps_per_second(first, args.steps)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # the one-time notice of the second simulation
             beside = steps_per_second(second, args.steps)
-        assert first.replay.sim.backend == "libsumo" and second.replay.sim.backend == "traci"
+            traci = steps_per_second(third, args.steps)
+        assert second.runs_in_worker and third.replay.sim.backend == "traci"
     finally:
-        first.close()
-        second.close()
+        for env in (first, second, third):
+            env.close()
     sub = subproc_steps_per_second(kwargs, args.steps)
     print(f"dense recording {scenario.folder.name} ({args.duration:g} s), random policy, {args.steps} steps")
     print(f"  first environment, libsumo:                    {alone:6.0f} steps/s")
-    slower = f"({alone / beside:.1f}x slower)"
-    print(f"  second environment in the same process, TraCI: {beside:6.0f} steps/s {slower}")
+    print(f"  second environment, in a worker process:       {beside:6.0f} steps/s ({beside / alone:.2f}x)")
+    print(f"  second environment, over TraCI instead:        {traci:6.0f} steps/s ({traci / alone:.2f}x)")
     print(f"  SB3 SubprocVecEnv of 2 (one libsumo each):     {sub:6.0f} steps/s in all")
 
 

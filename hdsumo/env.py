@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import numbers
 import time
+import warnings
 from dataclasses import dataclass, field, replace
 from functools import cached_property
 from typing import Any
@@ -41,10 +42,14 @@ from hdsumo.control import HIGHD_FRAME_RATE, ControlConfig
 from hdsumo.deprecation import moved, no_attribute
 from hdsumo.ego import EGO_ID, MAX_EGOS_AT_ONCE, Ego
 from hdsumo.env_core import EnvCore
+from hdsumo.env_worker import SECOND_SIMULATION, EnvWorker
 from hdsumo.observation import ObservationConfig, observation_bounds
 from hdsumo.paths import SCENARIO_ROOT
 from hdsumo.render import Window
 from hdsumo.replay import Replay
+from hdsumo.simulation import libsumo_taken
+
+_said_second = False  # SECOND_SIMULATION is said once per process
 
 
 @dataclass(frozen=True)
@@ -142,6 +147,31 @@ class _EgoEnv(gym.Env):
         self._obs_space = spaces.Box(low.astype(np.float32), high.astype(np.float32), dtype=np.float32)
         self._act_space = c.control.action_space()
         self._core = EnvCore(self.config, gui=gui)
+        self._worker: EnvWorker | None = None  # where its simulation runs when another holds libsumo
+
+    @property
+    def runs_in_worker(self) -> bool:
+        """Whether this environment's episodes run in a worker process (:mod:`hdsumo.env_worker`): it
+        reset while another simulation of this process held libsumo."""
+        return self._worker is not None
+
+    def _worker_args(self) -> tuple[tuple, dict[str, Any]]:
+        """How the worker builds the same environment."""
+        return (self.config,), {"render_mode": self.render_mode}
+
+    def _in_worker(self) -> EnvWorker | None:
+        """This environment's worker, started at the first reset that finds libsumo taken by another."""
+        global _said_second
+        replay = self._core.replay
+        if self._worker is None and not self._gui and libsumo_taken(replay.sim if replay else None):
+            if replay is not None:
+                self._core.close()  # its own (stopped) simulation: the worker has one of its own now
+            if not _said_second:
+                _said_second = True
+                warnings.warn(SECOND_SIMULATION, stacklevel=4)
+            args, kwargs = self._worker_args()
+            self._worker = EnvWorker(type(self), args, kwargs)
+        return self._worker
 
     @property
     def frame_dt(self) -> float:
@@ -179,6 +209,12 @@ class _EgoEnv(gym.Env):
                 "render() without a render_mode: make the environment with render_mode='rgb_array'"
             )
             return None
+        if self._worker is not None:
+            frames = self._worker.call("render")
+            if self._window is not None:  # the window is this process's
+                self._window.show(frames)
+                return None
+            return frames
         if self.render_mode == "rgb_array_list":
             frames, self._frames = self._frames, []
             return frames
@@ -206,6 +242,9 @@ class _EgoEnv(gym.Env):
     def close(self) -> None:
         if self._window is not None:
             self._window.close()
+        if self._worker is not None:
+            self._worker.close()
+            self._worker = None
         self._core.close()
 
 
@@ -234,6 +273,8 @@ class HighDEnv(_EgoEnv):
         """Start an episode. ``options``: ``recording`` (a scenario of the config), ``ego_id`` (a recorded
         vehicle id), ``hold_on_log`` (place the ego on its log, ignoring actions)."""
         super().reset(seed=seed)
+        if worker := self._in_worker():
+            return worker.call("reset", seed=seed, options=options)
         options = options or {}
         core = self._core
         name, loaded = core.pick_scenario(options, self.np_random)
@@ -251,6 +292,8 @@ class HighDEnv(_EgoEnv):
         return core.observe(ego), core.info(ego)
 
     def step(self, action: Any):
+        if self._worker is not None:
+            return self._worker.call("step", action)
         core = self._core
         if not core.egos or core.egos[0].done or core.stopped:
             raise RuntimeError("the episode has ended (or never started): call reset() first")
@@ -310,13 +353,20 @@ class HighDMultiEnv(_EgoEnv, ParallelEnv):
 
     @property
     def agents(self) -> list[str]:
+        if self._worker is not None:
+            return self._worker.call("agents")
         return [e.sumo_id for e in self._core.active()]
+
+    def _worker_args(self) -> tuple[tuple, dict[str, Any]]:
+        return (self.config, self.num_egos, self.min_remaining), {"render_mode": self.render_mode}
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         """``options``: ``recording``; ``ego_id`` (the anchor, else sampled); or ``ego_ids`` (distinct
         recorded ids, at most ``num_egos``, present at ``frame``, default the first one's first frame) to
         choose every ego."""
         super().reset(seed=seed)
+        if worker := self._in_worker():
+            return worker.call("reset", seed=seed, options=options)
         options = options or {}
         core = self._core
         name, loaded = core.pick_scenario(options, self.np_random)
@@ -371,6 +421,8 @@ class HighDMultiEnv(_EgoEnv, ParallelEnv):
         return obs, infos
 
     def step(self, actions: dict[str, Any]):  # type: ignore[override]
+        if self._worker is not None:
+            return self._worker.call("step", actions)
         if not self._core.egos or not self.agents:
             raise RuntimeError("every ego has finished (or none started): call reset() first")
         unknown = set(actions) - set(self.agents)

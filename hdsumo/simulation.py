@@ -4,11 +4,11 @@ Everything in hdsumo that runs SUMO goes through :class:`SumoSimulation`: it sta
 process by default, TraCI over a socket when a GUI is wanted), steps it and closes it. Nothing happens at
 import time: libsumo is imported on first start, so that worker processes import it themselves.
 
-libsumo holds one simulation per process. A second simulation started while the first is open (two
-environments in one process: SB3's ``DummyVecEnv``, PettingZoo's and Gymnasium's determinism checks) runs
-SUMO as a process of its own over a TraCI connection of its own, the same commands through the same
-:attr:`SumoSimulation.api`; it says so once, naming the faster way (one environment per process). Asking
-for ``backend="libsumo"`` explicitly while libsumo is taken raises :class:`SumoError` instead.
+libsumo holds one simulation per process. A second environment in a process runs in a worker process of
+its own (:mod:`hdsumo.env_worker`, the faster way, measured); any other simulation started while libsumo is
+taken (a replay beside an environment) runs SUMO as a process of its own over a TraCI connection of its
+own, the same commands through the same :attr:`SumoSimulation.api`, and says so once. Asking for
+``backend="libsumo"`` explicitly while libsumo is taken raises :class:`SumoError` instead.
 """
 
 from __future__ import annotations
@@ -35,6 +35,11 @@ SECOND_SIMULATION = (
 
 class SumoError(RuntimeError):
     """SUMO could not be started, or refused a command."""
+
+
+def libsumo_taken(mine: SumoSimulation | None = None) -> bool:
+    """Whether a libsumo simulation other than ``mine`` runs in this process (a start would go to TraCI)."""
+    return _active is not None and _active is not mine
 
 
 def sumo_home() -> Path:

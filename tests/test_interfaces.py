@@ -96,10 +96,10 @@ def test_multi_env_passes_pettingzoo_parallel_api_test(nets) -> None:
 
 def test_sb3_default_vec_env_runs_two_environments_in_one_process(nets) -> None:
     """SB3's make_vec_env uses DummyVecEnv: both environments live in this process. The first runs on
-    libsumo, the second on a TraCI connection of its own, said once; they step alike from the same seed."""
+    this process's libsumo, the second in a worker process of its own, said once."""
     from stable_baselines3.common.env_util import make_vec_env
 
-    from hdsumo.simulation import SECOND_SIMULATION
+    from hdsumo.env_worker import SECOND_SIMULATION
 
     kwargs = {"scenarios": ("track_07",), "scenario_root": str(nets)}
     with warnings.catch_warnings(record=True) as caught:
@@ -108,8 +108,7 @@ def test_sb3_default_vec_env_runs_two_environments_in_one_process(nets) -> None:
         try:
             venv.seed(3)  # both the same seed: the same ego, the same episode
             obs = venv.reset()
-            backends = [env.unwrapped.replay.sim.backend for env in venv.envs]
-            assert backends == ["libsumo", "traci"]
+            assert [env.unwrapped.runs_in_worker for env in venv.envs] == [False, True]
             for _ in range(30):
                 action = np.tile(venv.action_space.sample(), (2, 1))
                 obs, rewards, dones, _ = venv.step(action)
@@ -127,7 +126,7 @@ def test_gymnasium_environments_match_in_one_process(nets) -> None:
     try:
         envs[1].action_space.seed(0)
         check_environments_match(envs[0], envs[1], num_steps=60, seed=7, skip_render=True)
-        assert {e.replay.sim.backend for e in envs} == {"libsumo", "traci"}
+        assert [e.runs_in_worker for e in envs] == [False, True]
     finally:
         for env in envs:
             env.close()
@@ -156,3 +155,24 @@ def test_an_explicit_libsumo_still_refuses_a_second_simulation(nets) -> None:
     finally:
         first.close()
         second.close()
+
+
+def test_a_second_environment_renders_and_fails_as_the_first(nets) -> None:
+    """In its worker, the second environment draws the same pictures and raises the same errors."""
+    kwargs = {"scenarios": ("track_07",), "scenario_root": str(nets), "render_mode": "rgb_array"}
+    first, second = HighDEnv(**kwargs), HighDEnv(**kwargs)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # said once per process
+            for env in (first, second):
+                env.reset(seed=5)
+                env.step(np.zeros(2, dtype=np.float32))
+        assert second.runs_in_worker and not first.runs_in_worker
+        np.testing.assert_array_equal(first.render(), second.render())
+        for env in (first, second):
+            with pytest.raises(ValueError, match="no recorded vehicle with id 999999"):
+                env.reset(options={"ego_id": 999999})
+    finally:
+        first.close()
+        second.close()
+    assert not second.runs_in_worker  # closed with its environment
