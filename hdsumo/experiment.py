@@ -41,7 +41,8 @@ Folder written (``--out``)::
     expert/              train.npz, val.npz (+ .json): the expert pairs every run trains on
     runs/LABEL-sSEED/    one training run each (``hdsumo train``'s run folder)
     eval/TRAFFIC/        one evaluation per traffic mode (``hdsumo evaluate``'s results folder)
-    report/              ``hdsumo report`` of every evaluation, with the seed paper's Table 3
+    report/              ``hdsumo report`` of every evaluation, with the seed paper's Table 3, and
+                         stage_times.csv: this run's wall time per stage (:class:`StageTimes`)
 
 Every stage is resumable: finished runs and episodes are skipped, an interrupted run resumes from its last
 checkpoint.
@@ -653,6 +654,32 @@ def run_experiment(
                        backend, ray_address, device)  # fmt: skip
 
 
+STAGE_TIMES_FILE = "stage_times.csv"  # beside the report: where a study's wall time went
+
+
+class StageTimes:
+    """Wall time per stage of one :func:`run_experiment` call: what it prints at its end and writes beside
+    the report (``report/stage_times.csv``: stage, runs, seconds, share). "runs" counts the work the call
+    did (recordings, runs trained, episodes driven); work found done before counts 0."""
+
+    def __init__(self) -> None:
+        self.rows: list[tuple[str, int, float]] = []
+
+    def add(self, stage: str, runs: int, seconds: float) -> None:
+        self.rows.append((stage, runs, seconds))
+
+    def lines(self) -> list[str]:
+        total = sum(s for _, _, s in self.rows) or 1.0
+        out = [f"{'stage':<28} {'runs':>7} {'seconds':>9} {'share':>6}"]
+        out += [f"{stage:<28} {runs:>7} {s:>9.1f} {s / total:>6.1%}" for stage, runs, s in self.rows]
+        return [*out, f"{'total':<28} {'':>7} {total:>9.1f} {1:>6.0%}"]
+
+    def csv(self) -> str:
+        total = sum(s for _, _, s in self.rows) or 1.0
+        rows = [f"{stage},{runs},{s:.3f},{s / total:.4f}" for stage, runs, s in self.rows]
+        return "\n".join(["stage,runs,seconds,share", *rows]) + "\n"
+
+
 def _stages(
     protocol: Protocol,
     paths: StudyPaths,
@@ -675,11 +702,13 @@ def _stages(
     from hdsumo.report import Reference, write_report
 
     stages = 5
+    times = StageTimes()
 
     t0 = time.perf_counter()
     every = sorted({*protocol.train_recordings, *protocol.val_recordings, *protocol.test_recordings})
     status(f"[1/{stages}] scenarios: {len(every)} recordings ...")
     ensure_scenarios(every, highd_dir, scenario_root)
+    times.add("scenarios", len(every), time.perf_counter() - t0)
     status(f"[1/{stages}] scenarios ready under {scenario_root}/ ({time.perf_counter() - t0:.1f} s)")
 
     t0 = time.perf_counter()
@@ -689,6 +718,7 @@ def _stages(
         train = ExpertDataset.load(files["train"])
         val = ExpertDataset.load(files["val"]) if protocol.val_recordings else None
         status(f"[2/{stages}] expert data: {len(train)} training pairs (built before)")
+        times.add("expert data", 0, time.perf_counter() - t0)
     else:
         status(f"[2/{stages}] expert data: building ...")
         train, val = expert_data(first, workers or protocol.workers, backend, ray_address)
@@ -696,6 +726,7 @@ def _stages(
             val.save(files["val"])
         train.save(files["train"])  # last: its presence says the stage is done
         held = len(val) if val is not None else 0
+        times.add("expert data", 1, time.perf_counter() - t0)
         status(f"[2/{stages}] expert data: {len(train)} training / {held} held-out pairs "
                f"({time.perf_counter() - t0:.1f} s)")  # fmt: skip
 
@@ -709,6 +740,7 @@ def _stages(
             continue
         cfg = protocol.train_config(driver, seed, scenario_root, highd_dir, device)
         jobs.append((head, TrainJob(cfg, dict(driver.config), run_dir)))
+    t_train = time.perf_counter()
     if backend == "ray":  # one job per run on the cluster, each on one node
         from hdsumo.ray_training import train_on_ray
 
@@ -721,14 +753,21 @@ def _stages(
                                ray_address, status=lambda m: status(f"[3/{stages}] {m}"))  # fmt: skip
         for job, summary in trained:
             status(_trained_line(heads[job.label], time.perf_counter() - t0, summary))
+        times.add("train (Ray)", len(jobs), time.perf_counter() - t_train)
     else:
+        per_algo: dict[str, list[float]] = {}
         for head, job in jobs:
             t0 = time.perf_counter()
             resume = (job.out / STATE_FILE).is_file()  # else run_training starts over what is there
             status(f"{head}: {'resuming' if resume else 'training'} {job.cfg.algo} ...")
             summary = run_training(job.cfg, job.overrides, job.out, resume=resume, status=lambda m: None,
                                    expert=(train, val))  # fmt: skip
+            per_algo.setdefault(job.cfg.algo, []).append(time.perf_counter() - t0)
             status(_trained_line(head, time.perf_counter() - t0, summary))
+        for algo, seconds in per_algo.items():
+            times.add(f"train {algo}", len(seconds), sum(seconds))
+        if not jobs:
+            times.add("train", 0, time.perf_counter() - t_train)
 
     folders = []
     for traffic in protocol.traffic:
@@ -758,18 +797,26 @@ def _stages(
         status(f"[4/{stages}] evaluate, {traffic} traffic: {len(policies)} policies + Human ...")
         result = evaluate(config, folder, on_progress, warn=lambda m: status(f"warning: {m}"))
         took = time.perf_counter() - t0
+        times.add(f"evaluate {traffic}", result.ran, took)
         status(f"[4/{stages}] evaluate, {traffic} traffic: {result.ran} episodes run "
                f"({result.failed} failed), {result.skipped} done before ({took:.1f} s)")  # fmt: skip
         folders.append(folder)
 
     human_all = None
     if protocol.human_all_vehicles:
+        t0 = time.perf_counter()
         human_all = _human_all_vehicles(paths, every, protocol.frames_per_action, scenario_root, status)
+        times.add("Human over all vehicles", len(every), time.perf_counter() - t0)
+    t0 = time.perf_counter()
     ref = protocol.reference
     reference = Reference(dict(ref.get("values", {})), str(ref.get("source", "")), str(ref.get("note", "")))
     if quick:
         reference = replace(reference, note=(reference.note + " " if reference.note else "")
                             + "**A --quick study: every budget shrunk; not the result.**")  # fmt: skip
     written = write_report(folders, paths.report, reference, human_all, lambda m: status(f"warning: {m}"))
+    times.add("report", 1, time.perf_counter() - t0)
     status(f"[5/{stages}] report: {paths.report / 'report.md'}")
-    return written
+    write_text(paths.report / STAGE_TIMES_FILE, times.csv())
+    for line in times.lines():
+        status(line)
+    return [*written, paths.report / STAGE_TIMES_FILE]

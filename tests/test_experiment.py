@@ -155,6 +155,17 @@ def test_study_runs_resumes_and_refuses_a_changed_protocol(highd_dir: Path, tmp_
     status, lines = stop_at("never")
     files = run_experiment(protocol, out, status=status, **kw)
     assert sum(": done before" in line for line in lines) == 4  # every run trained before: none again
+    # where this call's time went: the stages it ran, what each did, and their shares of the total
+    times = pd.read_csv(out / "report" / "stage_times.csv").set_index("stage")
+    assert files[-1] == out / "report" / "stage_times.csv"
+    assert list(times.index) == [
+        "scenarios", "expert data", "train", "evaluate replay", "Human over all vehicles", "report"
+    ]  # fmt: skip
+    assert times.loc["expert data", "runs"] == 0 and times.loc["train", "runs"] == 0  # done before
+    ran = next(line for line in lines if line.startswith("[4/5] evaluate, replay traffic:") and "run" in line)
+    assert f"{times.loc['evaluate replay', 'runs']} episodes run" in ran
+    assert times["share"].sum() == pytest.approx(1.0, abs=1e-3) and (times["seconds"] >= 0).all()
+    assert lines[-1].startswith("total") and lines[-1].rstrip().endswith("100%")
     assert (out / "runs" / "BC-s0" / "weights.pt").read_bytes() == weights
     report = (out / "report" / "report.md").read_text()
     assert "## The seed paper's Table 3" in report and "BC (2 seeds)" in report and "**11.43**" in report
