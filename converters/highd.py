@@ -7,7 +7,6 @@ column and line at fault. Line numbers are file lines: the header is line 1, the
 
 from __future__ import annotations
 
-import numbers
 import os
 import re
 from collections.abc import Iterable
@@ -21,6 +20,7 @@ import pyarrow.compute as pc
 import pyarrow.csv as pacsv
 
 from hdsumo.atomic import replacing
+from hdsumo.checks import is_whole
 from hdsumo.paths import finite_json
 
 RECORDING_META_COLUMNS = (
@@ -222,7 +222,7 @@ def check_recording_ids(name: str, ids: Iterable[object]) -> tuple[int, ...]:
     unless each is a whole number from 1 to :data:`MAX_RECORDING_ID`."""
     out = []
     for r in ids:
-        if not isinstance(r, numbers.Integral) or isinstance(r, bool) or not 1 <= r <= MAX_RECORDING_ID:
+        if not is_whole(r) or not 1 <= r <= MAX_RECORDING_ID:
             raise ValueError(
                 f"{name}: not a recording id: {r!r} (expected a whole number from 1 to {MAX_RECORDING_ID})"
             )

@@ -9,10 +9,16 @@ import numbers
 from typing import Any
 
 
+def is_whole(value: Any) -> bool:
+    """Whether ``value`` is a whole number: an integer type, but not a bool (``True`` is an int in Python,
+    and a JSON or TOML ``true`` must not count as 1)."""
+    return isinstance(value, numbers.Integral) and not isinstance(value, bool)
+
+
 def check_count(name: str, value: Any, low: int, high: int) -> int:
-    """``value`` as an int; raises ValueError naming ``name`` unless it is a whole number (not a bool) from
-    ``low`` to ``high``."""
-    if not isinstance(value, numbers.Integral) or isinstance(value, bool) or not low <= value <= high:
+    """``value`` as an int; raises ValueError naming ``name`` unless it is a whole number (:func:`is_whole`)
+    from ``low`` to ``high``."""
+    if not is_whole(value) or not low <= value <= high:
         raise ValueError(f"{name} must be a whole number from {low:,} to {high:,}, got {value!r}")
     return int(value)
 

@@ -12,12 +12,13 @@ stated here only; the environment, the training run and the dataset take theirs 
 
 from __future__ import annotations
 
-import numbers
 from dataclasses import asdict, dataclass
 from typing import Any
 
 import numpy as np
 from gymnasium import spaces
+
+from hdsumo.checks import is_whole
 
 ACTION_TYPES = ("continuous", "discrete")
 
@@ -30,7 +31,7 @@ MAX_GRID_LEVELS = 64  # accelerations per axis of the discrete grid (default 6 x
 def check_frames_per_action(value: Any) -> int:
     """``value`` as an int; raises ValueError unless it is a whole number (not a bool) from 1 to
     :data:`MAX_FRAMES_PER_ACTION`."""
-    if not isinstance(value, numbers.Integral) or isinstance(value, bool) or value < 1:
+    if not is_whole(value) or value < 1:
         raise ValueError(f"frames_per_action must be a whole number >= 1, got {value!r}")
     if value > MAX_FRAMES_PER_ACTION:
         raise ValueError(f"frames_per_action must be at most {MAX_FRAMES_PER_ACTION} frames, got {value!r}")

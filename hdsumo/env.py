@@ -25,7 +25,6 @@ Reward (default, imitation learners replace it): ``progress_weight`` x metres dr
 
 from __future__ import annotations
 
-import numbers
 import time
 import warnings
 from dataclasses import dataclass, field, replace
@@ -37,7 +36,7 @@ import numpy as np
 from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
-from hdsumo.checks import check_count
+from hdsumo.checks import check_count, is_whole
 from hdsumo.control import HIGHD_FRAME_RATE, ControlConfig
 from hdsumo.deprecation import moved, no_attribute
 from hdsumo.ego import EGO_ID, MAX_EGOS_AT_ONCE, Ego
@@ -373,9 +372,7 @@ class HighDMultiEnv(_EgoEnv, ParallelEnv):
         traj = loaded.scenario.trajectories
         if options.get("ego_ids"):
             given = options["ego_ids"]
-            if isinstance(given, str | bytes) or not all(
-                isinstance(v, numbers.Integral) and not isinstance(v, bool) for v in given
-            ):
+            if isinstance(given, str | bytes) or not all(map(is_whole, given)):
                 raise ValueError(f"ego_ids must list recorded vehicle ids (whole numbers), got {given!r}")
             ids = [int(v) for v in given]
             if len(ids) > self.num_egos:  # each ego is one of possible_agents

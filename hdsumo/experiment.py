@@ -52,7 +52,6 @@ from __future__ import annotations
 
 import json
 import math
-import numbers
 import re
 import time
 import tomllib
@@ -63,6 +62,7 @@ from typing import TYPE_CHECKING, Any
 
 from hdsumo.agents.registry import BUDGETS
 from hdsumo.atomic import replacing, write_text
+from hdsumo.checks import is_whole
 from hdsumo.control import ACTION_TYPES, MAX_FRAMES_PER_ACTION, ControlConfig
 from hdsumo.converters.highd import parse_recording_spec
 from hdsumo.dataset import VEHICLE_CLASSES
@@ -102,12 +102,7 @@ def _shown(value: Any) -> str:
 
 def _whole(key: str, value: Any, lo: int | None = None, hi: int | None = None) -> int:
     # bool is an int in Python: true must not run as seed 1
-    if (
-        not isinstance(value, numbers.Integral)
-        or isinstance(value, bool)
-        or (lo is not None and value < lo)
-        or (hi is not None and value > hi)
-    ):
+    if not is_whole(value) or (lo is not None and value < lo) or (hi is not None and value > hi):
         want = f" in {lo}..{hi}" if hi is not None else f" >= {lo}" if lo is not None else ""
         raise ProtocolError(f"{key}: expected a whole number{want}, got {_shown(value)}")
     return int(value)
@@ -158,11 +153,9 @@ def _name(key: str, value: Any) -> str:
 
 
 def _recordings(key: str, value: Any) -> tuple[int, ...]:
-    if isinstance(value, list | tuple) and all(
-        isinstance(v, str | numbers.Integral) and not isinstance(v, bool) for v in value
-    ):
+    if isinstance(value, list | tuple) and all(isinstance(v, str) or is_whole(v) for v in value):
         value = ",".join(str(v) for v in value)
-    elif isinstance(value, numbers.Integral) and not isinstance(value, bool):
+    elif is_whole(value):
         value = str(value)
     if not isinstance(value, str):
         raise ProtocolError(f'{key}: expected recordings like "1-15" or [1, 2], got {_shown(value)}')
@@ -175,11 +168,7 @@ def _recordings(key: str, value: Any) -> tuple[int, ...]:
 def _egos(key: str, value: Any) -> int | None:
     if value is None or value == "all":  # None: how "all" is held
         return None
-    if (
-        not isinstance(value, numbers.Integral)
-        or isinstance(value, bool)
-        or not 1 <= value <= MAX_EGOS_PER_RECORDING
-    ):
+    if not is_whole(value) or not 1 <= value <= MAX_EGOS_PER_RECORDING:
         raise ProtocolError(
             f'{key}: expected a whole number in 1..{MAX_EGOS_PER_RECORDING} or "all", got {_shown(value)}'
         )
