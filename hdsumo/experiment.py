@@ -28,11 +28,11 @@ Every key is checked before anything is written (a :class:`ProtocolError` names 
 ``name`` is a plain folder name (letters, digits and ``_.-``, starting with a letter or digit, at most
 :data:`MAX_NAME` characters); ``seeds`` and ``eval_seed`` are whole numbers in 0..:data:`SEED_MAX`, at most
 :data:`MAX_SEEDS` seeds; ``egos_per_recording`` is 1..:data:`MAX_EGOS_PER_RECORDING` or "all"; ``workers``
-1..:data:`MAX_WORKERS`; ``rollouts`` 1..:data:`MAX_ROLLOUTS`; ``val_episodes`` 0..:data:`MAX_VAL_EPISODES`;
-``frames_per_action`` 1..:data:`MAX_FRAMES_PER_ACTION`; ``traffic``, ``action_type``, ``discrete_grid`` and
-``expert_classes`` name known values; at most :data:`MAX_DRIVERS` drivers. Whole numbers are TOML integers
-(not ``true``, not ``1.5``). The ``[quick]`` table is checked too, with or without ``--quick``, and every
-driver x seed run's training config is built.
+1..:data:`MAX_WORKERS`; ``rollouts`` 1..:data:`MAX_ROLLOUTS`; ``val_episodes`` 0..the runs'
+``MAX_VAL_EPISODES``; ``frames_per_action`` 1..:data:`MAX_FRAMES_PER_ACTION`; ``traffic``,
+``action_type``, ``discrete_grid`` and ``expert_classes`` name known values; at most :data:`MAX_DRIVERS`
+drivers. Whole numbers are TOML integers (not ``true``, not ``1.5``). The ``[quick]`` table is checked
+too, with or without ``--quick``, and every driver x seed run's training config is built.
 
 Folder written (``--out``)::
 
@@ -84,9 +84,9 @@ _NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")  # a folder name: no separat
 SEED_MAX = 2**32 - 1  # seeds and eval_seed: numpy's seeds are unsigned 32-bit
 MAX_SEEDS = 100  # training seeds: each is one training run per driver
 MAX_DRIVERS = 100
-# MAX_EGOS_PER_RECORDING, MAX_WORKERS, MAX_ROLLOUTS (hdsumo.evaluate) and MAX_FRAMES_PER_ACTION
-# (hdsumo.control) are the evaluation's and the runs' own: a protocol they would refuse is refused up front
-MAX_VAL_EPISODES = 10_000  # closed-loop validation episodes per run: agents.train.MAX_VAL_EPISODES
+# MAX_EGOS_PER_RECORDING, MAX_WORKERS, MAX_ROLLOUTS (hdsumo.evaluate), MAX_FRAMES_PER_ACTION
+# (hdsumo.control) and MAX_VAL_EPISODES (hdsumo.agents.train) are the evaluation's and the runs' own: a
+# protocol they would refuse is refused up front
 MAX_NAME = 64  # characters of a protocol name or a driver label (folder names)
 
 
@@ -175,6 +175,13 @@ def _egos(key: str, value: Any) -> int | None:
     return int(value)
 
 
+def _val_episodes(key: str, value: Any) -> int:
+    # the run's own bound; agents.train (torch) is imported by then: every Driver checks its algo there
+    from hdsumo.agents.train import MAX_VAL_EPISODES
+
+    return _whole(key, value, 0, MAX_VAL_EPISODES)
+
+
 def _reference(key: str, value: Any) -> dict[str, Any]:
     """The ``[reference]`` table's shape; its driver labels and rows are checked against the protocol."""
     if not isinstance(value, Mapping):
@@ -221,7 +228,7 @@ _FIELDS: dict[str, Callable[[str, Any], Any]] = {
     "discrete_grid": _choice(DISCRETE_GRIDS),
     "frames_per_action": lambda k, v: _whole(k, v, 1, MAX_FRAMES_PER_ACTION),
     "expert_classes": _items(_choice(VEHICLE_CLASSES), len(VEHICLE_CLASSES)),
-    "val_episodes": lambda k, v: _whole(k, v, 0, MAX_VAL_EPISODES),
+    "val_episodes": _val_episodes,
     "human_all_vehicles": _flag,
     "workers": lambda k, v: _whole(k, v, 1, MAX_WORKERS),
     "eval_seed": lambda k, v: _whole(k, v, 0, SEED_MAX),

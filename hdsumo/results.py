@@ -334,12 +334,13 @@ def load_episodes(
     """
     folder = Path(out_dir) / PARTS_DIR
     files = [*sorted(folder.glob("part-*.parquet")), *sorted(folder.glob("journal-*.jsonl"))]
+    declared = _declared(manifest) if manifest is not None else None
     tables = []
     for path in files:
         table = _read_part(path) if path.suffix == ".parquet" else _read_journal(path)
         if table is not None:
-            if manifest is not None:
-                _check_declared(path, table, manifest)
+            if declared is not None:
+                _check_declared(path, table, declared)
             tables.append(table)
     if not tables:
         return pd.DataFrame(columns=[*KEY, "status"])
@@ -353,11 +354,15 @@ def load_episodes(
     return df.reset_index(drop=True)
 
 
-def _check_declared(path: Path, table: pa.Table, manifest: dict[str, Any]) -> None:
+def _declared(manifest: dict[str, Any]) -> dict[str, set[str]]:
+    """The policies (and Human) and recordings a manifest declares, by episode column."""
     from hdsumo.metrics import HUMAN
 
-    declared = {"policy": {HUMAN, *(p["label"] for p in manifest["policies"])},
-                "recording": set(manifest["recordings"])}  # fmt: skip
+    return {"policy": {HUMAN, *(p["label"] for p in manifest["policies"])},
+            "recording": set(manifest["recordings"])}  # fmt: skip
+
+
+def _check_declared(path: Path, table: pa.Table, declared: dict[str, set[str]]) -> None:
     for column, known in declared.items():
         values = {str(v) for v in pc.unique(table.column(column)).to_pylist()}
         if unknown := sorted(values - known):
