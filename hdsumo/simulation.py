@@ -28,8 +28,8 @@ _said_second = False
 
 SECOND_SIMULATION = (
     "a libsumo simulation is already running in this process, so this one runs SUMO as a separate process "
-    "over TraCI (several times slower per step; benchmarks/bench_replay.py measures both). For speed, run "
-    "one environment per process: SB3's SubprocVecEnv, hdsumo.vec_env.SumoVecEnv or worker processes."
+    "over TraCI (several times slower per step; benchmarks/bench_envs_in_one_process.py measures it). For "
+    "speed, run one simulation per process (worker processes)."
 )
 
 
