@@ -47,13 +47,13 @@ nav:
       - Results: results.md
   - API:
       - hdsumo.env: api/env.md
-      - hdsumo.simulation: api/simulation.md
-      - hdsumo.dynamics: api/dynamics.md
-      - hdsumo.metrics: api/metrics.md
-      - hdsumo.evaluate: api/evaluate.md
-      - hdsumo.results: api/results.md
-      - hdsumo.report: api/report.md
-      - hdsumo.experiment: api/experiment.md
+      - hdsumo.sim.simulation: api/simulation.md
+      - hdsumo.datatypes.dynamics: api/dynamics.md
+      - hdsumo.eval.metrics: api/metrics.md
+      - hdsumo.eval.evaluate: api/evaluate.md
+      - hdsumo.eval.results: api/results.md
+      - hdsumo.study.report: api/report.md
+      - hdsumo.study.experiment: api/experiment.md
       - hdsumo.converters.highd: api/converters.highd.md
       - hdsumo.converters.scenario: api/converters.scenario.md
       - hdsumo.agents.common: api/agents.common.md

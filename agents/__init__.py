@@ -2,4 +2,7 @@
 
 The algorithms and their ``--algo`` names are listed in :mod:`hdsumo.agents.registry`; importing this package
 imports none of them.
+
+May import: :mod:`hdsumo.common`, :mod:`hdsumo.datatypes`, :mod:`hdsumo.sim`, :mod:`hdsumo.converters`,
+:mod:`hdsumo.env`, :mod:`hdsumo.data`.
 """

@@ -22,7 +22,7 @@ import numpy as np
 import torch
 
 from hdsumo.agents.gail import GAILConfig, GAILPolicy, GAILTrainer
-from hdsumo.checks import check_count
+from hdsumo.common.checks import check_count
 
 MAX_NEGATIVES = 1_000_000  # pairs in the collision buffer (default 50,000): 200 MB of 48 float32 each
 MAX_AUGMENT_HORIZON = 250  # decisions before a failure kept as negatives: 50 s (default 5, 1 s)

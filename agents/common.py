@@ -4,7 +4,7 @@ I/O and loading a saved policy by its ``algo`` (:mod:`hdsumo.agents.registry`).
 A policy acts on raw environment observations (shape (OBS_DIM,) or (B, OBS_DIM)); it normalises them with
 the statistics saved beside its weights and returns actions the environment it was trained for accepts:
 ``(2,)``/``(B, 2)`` float32 in [-1, 1] for the continuous variant, ``int``/``(B,)`` int64 grid indices for the
-discrete one, every ``frames_per_action`` frames: its :class:`~hdsumo.control.ControlConfig` (saved as
+discrete one, every ``frames_per_action`` frames: its :class:`~hdsumo.env.control.ControlConfig` (saved as
 ``action_spec``). :attr:`Policy.env_kwargs` are the :class:`hdsumo.env.EnvConfig` fields to build that env.
 """
 
@@ -26,14 +26,14 @@ from torch import nn
 
 import hdsumo
 from hdsumo.agents.registry import POLICIES
-from hdsumo.atomic import write_bytes, write_text
-from hdsumo.checks import check_count
-from hdsumo.control import ControlConfig
-from hdsumo.observation import OBS_DIM
-from hdsumo.paths import file_inside, finite_json
+from hdsumo.common.atomic import write_bytes, write_text
+from hdsumo.common.checks import check_count
+from hdsumo.common.paths import file_inside, finite_json
+from hdsumo.env.control import ControlConfig
+from hdsumo.env.observation import OBS_DIM
 
 if TYPE_CHECKING:
-    from hdsumo.dataset import ExpertDataset
+    from hdsumo.data.dataset import ExpertDataset
 
 POLICY_FILE = "policy.json"
 
@@ -337,8 +337,8 @@ def mlp(in_dim: int, hidden: Sequence[int], out_dim: int, activation: str = "rel
 
 def save_torch(obj: Any, path: Path) -> None:
     """``torch.save`` of CPU tensors (:func:`on_cpu`) into memory, then written whole
-    (:func:`hdsumo.atomic.write_bytes`), so that an interrupted save never leaves a torn file; torch's own
-    file writer would report a full disk as a RuntimeError that does not say so."""
+    (:func:`hdsumo.common.atomic.write_bytes`), so that an interrupted save never leaves a torn file; torch's
+    own file writer would report a full disk as a RuntimeError that does not say so."""
     buffer = io.BytesIO()
     torch.save(on_cpu(obj), buffer)
     write_bytes(path, buffer.getvalue())

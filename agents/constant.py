@@ -1,4 +1,5 @@
-"""The constant-velocity driver: the realism score's floor (:mod:`hdsumo.realism`), evaluated like any policy.
+"""The constant-velocity driver: the realism score's floor (:mod:`hdsumo.eval.realism`), evaluated like any
+policy.
 
 It holds the speed and the lateral position the ego starts with: no longitudinal acceleration, and a lateral
 one that cancels its lateral speed (clipped to the action range), so that it keeps to its lane instead of
@@ -13,9 +14,10 @@ from pathlib import Path
 import numpy as np
 
 from hdsumo.agents.common import Normaliser, Policy
-from hdsumo.control import FRAME_S, ControlConfig
-from hdsumo.metrics import V_LAT
-from hdsumo.observation import OBS_DIM
+from hdsumo.common.deprecation import moved_attributes
+from hdsumo.env.control import FRAME_S, ControlConfig
+from hdsumo.env.observation import OBS_DIM
+from hdsumo.env.trace import V_LAT
 
 LABEL = "ConstantVelocity"
 """Its label (results folder name) in evaluations and reports."""
@@ -50,10 +52,5 @@ class ConstantVelocityPolicy(Policy):
         pass
 
 
-def save_reference(directory: Path | str, policies: list[str]) -> Path:
-    """Save the constant-velocity driver as ``directory/ConstantVelocity``, deciding at ``policies``' own
-    interval (they share one: the Human baseline's), to be evaluated beside them."""
-    from hdsumo.evaluate import human_frames_per_action, policy_specs
-
-    k = human_frames_per_action(policy_specs(policies))
-    return ConstantVelocityPolicy.create(k).save(Path(directory) / LABEL)
+# save_reference moved to the evaluation layer in 0.3 (it reads the policies' specs there)
+__getattr__ = moved_attributes(__name__, {"save_reference": "hdsumo.eval.evaluate"})

@@ -50,9 +50,9 @@ from hdsumo.agents.common import (
     mlp,
 )
 from hdsumo.agents.train import Trainer
-from hdsumo.checks import check_count, check_number
-from hdsumo.env import EnvConfig, HighDEnv
-from hdsumo.vec_env import SumoVecEnv
+from hdsumo.common.checks import check_count, check_number
+from hdsumo.env.envs import EnvConfig, HighDEnv
+from hdsumo.env.vec_env import SumoVecEnv
 
 LEGACY_PPO_FILE = "ppo.zip"  # what older versions saved PPO in; refused on --resume
 
@@ -66,7 +66,7 @@ MAX_DISC_UPDATES = 10_000  # discriminator steps per PPO iteration (default 10)
 @dataclass(frozen=True)
 class GAILConfig:
     timesteps: int = 300_000  # environment decisions (0.2 s each), all workers together
-    # environments (the first in this process, see hdsumo.vec_env.SumoVecEnv); why 2: benchmarks/README.md
+    # environments (the first in this process, see hdsumo.env.vec_env.SumoVecEnv); why 2: benchmarks/README.md
     n_envs: int = 2
     hidden: tuple[int, ...] = (128, 128)  # PPO actor and critic
     activation: str = "tanh"

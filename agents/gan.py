@@ -36,7 +36,7 @@ from torch import nn
 
 from hdsumo.agents.common import ACTIVATIONS, TorchPolicy, check_hidden, mlp
 from hdsumo.agents.offline import OfflineConfig, OfflineTrainer
-from hdsumo.checks import check_count, check_number
+from hdsumo.common.checks import check_count, check_number
 
 VARIANT_DEFAULTS: dict[str, dict[str, Any]] = {
     # what each variant trains with where the config leaves the field None (Gulrajani et al.'s for wgan-gp)

@@ -26,7 +26,7 @@ from torch import nn
 
 from hdsumo.agents.common import TorchPolicy, mlp
 from hdsumo.agents.offline import OfflineConfig, OfflineTrainer
-from hdsumo.checks import check_count
+from hdsumo.common.checks import check_count
 
 MODES = ("mode", "sample", "low_noise")
 MAX_COMPONENTS = 64  # K: a 2-D action over a few manoeuvres needs a handful (default 5); 5K outputs

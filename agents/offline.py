@@ -18,7 +18,7 @@ import torch
 
 from hdsumo.agents.common import ACTIVATIONS, MAX_BATCH_SIZE, MAX_EPOCHS, RunLogger, check_hidden, minibatches
 from hdsumo.agents.train import Trainer, TrainingData
-from hdsumo.checks import check_count, check_number
+from hdsumo.common.checks import check_count, check_number
 
 
 @dataclass(frozen=True)

@@ -42,14 +42,14 @@ from hdsumo.agents.common import (
     save_torch,
 )
 from hdsumo.agents.registry import TRAINERS
-from hdsumo.atomic import write_text
-from hdsumo.checks import check_count
-from hdsumo.control import ControlConfig
-from hdsumo.converters.highd import check_recording_ids
-from hdsumo.dataset import DatasetConfig, ExpertDataset, load_expert_data
-from hdsumo.env import EnvConfig
-from hdsumo.observation import OBS_DIM
-from hdsumo.paths import SCENARIO_ROOT, finite_json
+from hdsumo.common.atomic import write_text
+from hdsumo.common.checks import check_count
+from hdsumo.common.paths import SCENARIO_ROOT, finite_json
+from hdsumo.data.dataset import DatasetConfig, ExpertDataset, load_expert_data
+from hdsumo.datatypes.scenario import check_recording_ids
+from hdsumo.env.control import ControlConfig
+from hdsumo.env.envs import EnvConfig
+from hdsumo.env.observation import OBS_DIM
 
 # Bounds of the run fields (the algorithms' own are beside their configs and in agents.common)
 MAX_VAL_EPISODES = 10_000  # closed-loop held-out episodes (default 10): hours of SUMO already
@@ -272,8 +272,8 @@ def closed_loop(policy: Policy, env_config: EnvConfig, episodes: int, seed: int 
 
     Opens one simulation in this process: call only when no other is open here.
     """
-    from hdsumo.env import HighDEnv
-    from hdsumo.rollout import rollout
+    from hdsumo.env.envs import HighDEnv
+    from hdsumo.env.rollout import rollout
 
     env = HighDEnv(env_config, **policy.env_kwargs)
     ends = {"collision": 0, "off_road": 0}
@@ -304,7 +304,7 @@ def env_config_for(
 ) -> EnvConfig:
     """The environment over the given recordings' scenarios, controlled by ``action_spec`` (None: the
     run's action variant with the default ranges and grid)."""
-    from hdsumo.converters.scenario import scenario_dir
+    from hdsumo.datatypes.scenario import scenario_dir
 
     control = action_spec or ControlConfig(cfg.action_type, frames_per_action=cfg.frames_per_action)
     return EnvConfig(
@@ -387,7 +387,7 @@ def run_training(
         expert: the (training, held-out) expert pairs, already built as ``cfg`` says (a study builds them
             once for all its runs); None builds them here.
         on_checkpoint: called after each checkpoint is written to ``out`` (a Ray training job sends it to
-            the driver from there, see :mod:`hdsumo.ray_training`).
+            the driver from there, see :mod:`hdsumo.study.ray_training`).
 
     Raises:
         FileExistsError: ``out`` holds a run and ``resume`` is False (a run that stopped before its first

@@ -20,7 +20,7 @@ import pyarrow.csv as pacsv
 from benchdata import BENCH_DIR, full_size_data
 from hdsumo.converters.highd import load_recording, recording_files
 from hdsumo.converters.scenario import convert_recording
-from hdsumo.synth import DEFAULT_DURATION
+from hdsumo.data.synth import DEFAULT_DURATION
 
 
 def main() -> None:

@@ -11,7 +11,7 @@ from __future__ import annotations
 import time
 
 from benchdata import full_size_scenario
-from hdsumo.dataset import build_dataset
+from hdsumo.data.dataset import build_dataset
 
 
 def main() -> None:

@@ -5,8 +5,8 @@
 libsumo holds one simulation per process, so a second ``HighDEnv`` in the same process (SB3's default
 ``DummyVecEnv``, PettingZoo's and Gymnasium's determinism checks) cannot have it. Two ways were measured,
 and the faster is hdsumo's: the environment in a worker process of its own behind the same API
-(:mod:`hdsumo.env_worker`), or its simulation over a TraCI connection of its own (what
-:class:`hdsumo.simulation.SumoSimulation` does for any other second simulation). Prints environment steps
+(:mod:`hdsumo.env.worker`), or its simulation over a TraCI connection of its own (what
+:class:`hdsumo.sim.simulation.SumoSimulation` does for any other second simulation). Prints environment steps
 per second with a random policy on a dense built-in recording (``frames_per_action = 5``): the lone
 environment on libsumo, then a second environment while the first is open, in a worker and over TraCI, and
 SB3's ``SubprocVecEnv`` of two (each its own libsumo: the way the warning names) for comparison.

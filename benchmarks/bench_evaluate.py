@@ -23,11 +23,12 @@ import numpy as np
 
 from benchdata import BENCH_DIR
 from hdsumo.converters.highd import load_recording, parse_recording_spec, recording_files
-from hdsumo.converters.scenario import SCENARIO_FILE, convert_recording, scenario_dir
-from hdsumo.evaluate import EvalConfig, evaluate
-from hdsumo.metrics import HUMAN
-from hdsumo.observation import OBS_DIM
-from hdsumo.synth import DEFAULT_DURATION, synthesize_recording
+from hdsumo.converters.scenario import convert_recording
+from hdsumo.data.synth import DEFAULT_DURATION, synthesize_recording
+from hdsumo.datatypes.scenario import SCENARIO_FILE, scenario_dir
+from hdsumo.env.observation import OBS_DIM
+from hdsumo.eval.evaluate import EvalConfig, evaluate
+from hdsumo.eval.metrics import HUMAN
 
 
 def constant_speed_bc(directory: Path) -> Path:

@@ -20,11 +20,11 @@ from pathlib import Path
 from bench_evaluate import constant_speed_bc, scenarios
 
 from benchdata import BENCH_DIR
-from hdsumo.backends import materialise, ship, start_local_ray
 from hdsumo.converters.highd import parse_recording_spec
-from hdsumo.converters.scenario import load_scenario, scenario_dir
-from hdsumo.evaluate import EvalConfig, evaluate, policy_specs, scenario_files
-from hdsumo.metrics import HUMAN
+from hdsumo.data.backends import materialise, ship, start_local_ray
+from hdsumo.datatypes.scenario import load_scenario, scenario_dir
+from hdsumo.eval.evaluate import EvalConfig, evaluate, policy_specs, scenario_files
+from hdsumo.eval.metrics import HUMAN
 
 
 def _cache_timings(cache: str, shipped) -> tuple[float, float]:

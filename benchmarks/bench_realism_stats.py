@@ -19,8 +19,8 @@ import argparse
 import numpy as np
 import pandas as pd
 
-from hdsumo.builtin import builtin_data_dir
 from hdsumo.converters.highd import load_recording, parse_recording_spec
+from hdsumo.data.builtin import builtin_data_dir
 
 LATERAL_ACTIVE = 0.1
 """|yVelocity| [m/s] above which a vehicle counts as moving sideways (the brief's threshold)."""

@@ -16,7 +16,7 @@ import numpy as np
 
 from benchdata import full_size_scenario
 from hdsumo.env import HighDEnv
-from hdsumo.render import StretchView
+from hdsumo.sim.render import StretchView
 
 
 def main() -> None:

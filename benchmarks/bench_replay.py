@@ -32,9 +32,9 @@ import numpy as np
 from gymnasium import spaces
 
 from benchdata import full_size_scenario
-from hdsumo.converters.scenario import Scenario
-from hdsumo.replay import MATCH_RADIUS, Replay
-from hdsumo.simulation import SumoSimulation
+from hdsumo.datatypes.scenario import Scenario
+from hdsumo.sim.replay import MATCH_RADIUS, Replay
+from hdsumo.sim.simulation import SumoSimulation
 
 
 def replay_seconds(scenario: Scenario, frames: int | None, backend: str) -> tuple[float, int]:
@@ -115,7 +115,7 @@ def env_steps_per_second(scenario: Scenario, steps: int, workers: int, vec: str)
     SubprocVecEnv). Resets happen inside (auto-reset), as in training."""
     from stable_baselines3.common.vec_env import SubprocVecEnv
 
-    from hdsumo.vec_env import SumoVecEnv
+    from hdsumo.env.vec_env import SumoVecEnv
 
     root, name = str(scenario.folder.parent), scenario.folder.name
     fns = [_make_env(root, name)] * workers
@@ -157,7 +157,7 @@ class _FixedTimeEnv(gym.Env):
 
 def vec_env_overhead_us(steps: int = 3000, step_s: float = 0.8e-3) -> dict[int, float]:
     """Microseconds a vector step takes beyond one fixed-time env step, for SumoVecEnv over 1 and 2 envs."""
-    from hdsumo.vec_env import SumoVecEnv
+    from hdsumo.env.vec_env import SumoVecEnv
 
     out = {}
     for n in (1, 2):

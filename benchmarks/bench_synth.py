@@ -12,8 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
-from hdsumo import synth
 from hdsumo.converters.highd import load_recording
+from hdsumo.data import synth
 
 
 def main() -> None:

@@ -20,9 +20,9 @@ import torch
 
 from hdsumo.agents.common import ActionSpec, Normaliser, RunLogger
 from hdsumo.agents.train import TrainConfig, TrainingData, env_config_for, get_trainer
+from hdsumo.common.paths import SCENARIO_ROOT
 from hdsumo.converters.highd import parse_recording_spec
-from hdsumo.dataset import load_expert_data
-from hdsumo.paths import SCENARIO_ROOT
+from hdsumo.data.dataset import load_expert_data
 
 
 def main() -> None:

@@ -5,8 +5,9 @@ from __future__ import annotations
 from pathlib import Path
 
 from hdsumo.converters.highd import load_recording, recording_files
-from hdsumo.converters.scenario import SCENARIO_FILE, Scenario, convert_recording, load_scenario, scenario_dir
-from hdsumo.synth import DEFAULT_DURATION, recording_plan, synthesize_recording
+from hdsumo.converters.scenario import convert_recording
+from hdsumo.data.synth import DEFAULT_DURATION, recording_plan, synthesize_recording
+from hdsumo.datatypes.scenario import SCENARIO_FILE, Scenario, load_scenario, scenario_dir
 
 BENCH_DIR = Path(".cache/bench-highd")
 

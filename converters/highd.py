@@ -8,8 +8,6 @@ column and line at fault. Line numbers are file lines: the header is line 1, the
 from __future__ import annotations
 
 import os
-import re
-from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -19,9 +17,10 @@ import pyarrow as pa
 import pyarrow.compute as pc
 import pyarrow.csv as pacsv
 
-from hdsumo.atomic import replacing
-from hdsumo.checks import is_whole
-from hdsumo.paths import finite_json
+from hdsumo.common.atomic import replacing
+from hdsumo.common.deprecation import moved_attributes
+from hdsumo.common.paths import finite_json
+from hdsumo.datatypes.scenario import parse_recording_id, recording_name
 
 RECORDING_META_COLUMNS = (
     "id", "frameRate", "locationId", "speedLimit", "month", "weekDay", "startTime", "duration",
@@ -67,11 +66,6 @@ SPEED_SUMMARY_TOLERANCE = 0.5
 """How far [m/s] tracksMeta's speed summaries may stray from the tracks' |xVelocity|: loose enough for any
 way of rounding or averaging them, tight enough to catch km/h, a sign convention mixed up, or another
 vehicle's numbers."""
-
-
-def recording_name(rid: int) -> str:
-    """hdsumo's name of recording ``rid`` (and of its scenario folder): ``track_07``."""
-    return f"track_{int(rid):02d}"
 
 
 class HighDFormatError(ValueError):
@@ -200,36 +194,6 @@ def sumo_lane_index(lane_id: np.ndarray, direction: np.ndarray, n_upper: int, n_
 # --------------------------------------------------------------------------- locating files
 
 
-MAX_RECORDING_ID = 99
-"""The largest recording id: highD's files are named ``NN_*.csv`` with two digits (highD has 60), so that a
-spec names at most 99 recordings."""
-
-
-def parse_recording_id(value: str | int) -> int:
-    """Recording id of ``track_07``, ``07``, ``7`` or ``7``; raises ValueError otherwise."""
-    # at most 3 digits after leading zeros: a longer number is no id (and int() refuses 4,300 digits)
-    m = re.fullmatch(r"(?:track_?)?0*(\d{1,3})", str(value).strip())
-    if m is None or not 1 <= int(m.group(1)) <= MAX_RECORDING_ID:
-        raise ValueError(
-            f"not a recording id: {str(value)[:40]!r} "
-            f"(expected e.g. track_07, 07 or 7, from 1 to {MAX_RECORDING_ID})"
-        )
-    return int(m.group(1))
-
-
-def check_recording_ids(name: str, ids: Iterable[object]) -> tuple[int, ...]:
-    """Recording ids given as numbers (a config's, a protocol's) as ints; raises ValueError naming ``name``
-    unless each is a whole number from 1 to :data:`MAX_RECORDING_ID`."""
-    out = []
-    for r in ids:
-        if not is_whole(r) or not 1 <= r <= MAX_RECORDING_ID:
-            raise ValueError(
-                f"{name}: not a recording id: {r!r} (expected a whole number from 1 to {MAX_RECORDING_ID})"
-            )
-        out.append(int(r))
-    return tuple(out)
-
-
 def parse_recording_spec(spec: str) -> list[int]:
     """Recording ids of a spec like ``7``, ``track_07``, ``1-15`` or ``1-3,7,10-12``, ascending."""
     ids: set[int] = set()
@@ -301,7 +265,7 @@ def load_recording(source: str | Path | None, recording: str | int | Path) -> Re
 
     Args:
         source: highD folder (with or without its ``data/``); None: ``$HDSUMO_HIGHD_DIR``.
-            :func:`hdsumo.builtin.highd_data_dir` gives the built-in recordings' folder where neither is
+            :func:`hdsumo.data.builtin.highd_data_dir` gives the built-in recordings' folder where neither is
             given.
         recording: ``track_07``, ``07``, ``7``, or the path of one of the recording's files.
 
@@ -765,3 +729,7 @@ def write_recording(
         with replacing(files[kind]) as tmp:
             _write_table(tmp, frame, columns, ints, strs)
     return files
+
+
+# recording ids moved to the data model in 0.3 (every layer names recordings; only this one reads highD)
+__getattr__ = moved_attributes(__name__, {"check_recording_ids": "hdsumo.datatypes.scenario"})

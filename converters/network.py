@@ -14,17 +14,9 @@ from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
-from hdsumo.simulation import run_sumo_tool
-
-
-def edge_id(direction: int) -> str:
-    """SUMO edge of a highD driving direction (1: upper carriageway towards -x, 2: lower towards +x)."""
-    return f"dir{direction}"
-
-
-def route_id(direction: int) -> str:
-    """SUMO route of a highD driving direction: its one edge, :func:`edge_id`."""
-    return f"route_{edge_id(direction)}"
+from hdsumo.common.deprecation import moved_attributes
+from hdsumo.datatypes.scenario import edge_id
+from hdsumo.sim.simulation import run_sumo_tool
 
 
 @dataclass(frozen=True)
@@ -136,3 +128,7 @@ def write_network(out_dir: Path, name: str, carriageways: list[Carriageway], lan
     if 0 <= start < end:
         net.write_text(text[:start] + text[end + 3 :].lstrip("\n"))
     return net
+
+
+# the network's SUMO ids moved to the data model in 0.3, beside the scenario that names them
+__getattr__ = moved_attributes(__name__, {"route_id": "hdsumo.datatypes.scenario"})

@@ -1,4 +1,5 @@
-"""highD recording -> SUMO scenario folder (``sumo_nets/track_NN/``; see :data:`hdsumo.paths.SCENARIO_ROOT`).
+"""highD recording -> SUMO scenario folder (``sumo_nets/track_NN/``; see
+:data:`hdsumo.common.paths.SCENARIO_ROOT`).
 
 A scenario folder holds::
 
@@ -24,9 +25,8 @@ import shutil
 import tempfile
 from collections.abc import Iterator
 from contextlib import contextmanager
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
-from xml.etree import ElementTree
 from xml.sax.saxutils import quoteattr
 
 import numpy as np
@@ -35,20 +35,19 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 import hdsumo
-from hdsumo.atomic import naming
-from hdsumo.converters.highd import (
-    Recording,
-    parse_recording_id,
-    recording_name,
-    sumo_lane_index,
+from hdsumo.common.atomic import naming
+from hdsumo.common.deprecation import moved_attributes
+from hdsumo.common.paths import SCENARIO_ROOT
+from hdsumo.converters.highd import Recording, sumo_lane_index
+from hdsumo.converters.network import Carriageway, write_network
+from hdsumo.datatypes.scenario import (
+    SCENARIO_FILE,
+    TRAJECTORY_FILE,
+    edge_id,
+    route_id,
+    scenario_dir,
 )
-from hdsumo.converters.network import Carriageway, edge_id, route_id, write_network
-from hdsumo.geometry import Road
-from hdsumo.paths import SCENARIO_ROOT, file_inside, finite_json
-from hdsumo.sumo_setup import SUMO_OPTIONS, VEHICLE_TYPES, vtype_xml
-
-TRAJECTORY_FILE = "trajectories.parquet"
-SCENARIO_FILE = "scenario.json"
+from hdsumo.sim.sumo_setup import SUMO_OPTIONS, VEHICLE_TYPES, vtype_xml
 
 MIN_HEADING_SPEED = 1.0
 """Below this speed [m/s] the velocity's direction is noise; the heading falls back to the road's."""
@@ -168,7 +167,7 @@ def _routes_xml(recording: Recording, traj: pd.DataFrame, max_speed: float) -> s
 
 
 def _sumocfg_xml(name: str, step_length: float, end: float) -> str:
-    """The scenario's configuration: its files and times, then :data:`hdsumo.sumo_setup.SUMO_OPTIONS`
+    """The scenario's configuration: its files and times, then :data:`hdsumo.sim.sumo_setup.SUMO_OPTIONS`
     (SUMO reads options in any section)."""
     options = "\n".join(f"        <{k} value={quoteattr(v)}/>" for k, v in SUMO_OPTIONS.items())
     return f"""<configuration>
@@ -186,10 +185,6 @@ def _sumocfg_xml(name: str, step_length: float, end: float) -> str:
     </processing>
 </configuration>
 """
-
-
-def scenario_dir(out_root: Path, recording_id: int) -> Path:
-    return Path(out_root) / recording_name(recording_id)
 
 
 def convert_recording(
@@ -333,189 +328,14 @@ def _scenario_json(recording: Recording, roads: list[Carriageway], traj: pd.Data
     }
 
 
-# --------------------------------------------------------------------------- reading a scenario folder
-
-
-SCENARIO_FILE_KEYS = ("net", "routes", "config", "trajectories")
-"""The files a scenario folder's ``scenario.json`` names (``files``), every one written by the converter."""
-
-
-class ScenarioError(ValueError):
-    """A scenario folder is missing, incomplete or corrupt."""
-
-
-@dataclass(frozen=True)
-class Scenario:
-    """A converted scenario, as the replay engine and the environment read it.
-
-    Attributes:
-        folder: the scenario folder.
-        info: the parsed ``scenario.json``.
-        trajectories: see :func:`trajectories`; sorted by (frame, id).
-        frame_offsets: rows of frame f are ``trajectories[frame_offsets[f - 1]:frame_offsets[f]]``,
-            shape (num_frames + 1,).
-    """
-
-    folder: Path
-    info: dict
-    trajectories: pd.DataFrame = field(repr=False)
-    frame_offsets: np.ndarray = field(repr=False)
-
-    @property
-    def name(self) -> str:
-        return str(self.info["name"])
-
-    @property
-    def net_file(self) -> Path:
-        return self.folder / self.info["files"]["net"]
-
-    @property
-    def step_length(self) -> float:
-        return float(self.info["step_length"])
-
-    @property
-    def num_frames(self) -> int:
-        return len(self.frame_offsets) - 1
-
-    def lane_markings(self, direction: int) -> np.ndarray:
-        """Image y of a carriageway's lane markings, ascending, shape (num_lanes + 1,) [m]."""
-        return np.array(self.info["lanes"][edge_id(direction)]["markings_image_y"], dtype=float)
-
-    def road(self, direction: int, s_range: tuple[float, float] = (0.0, 0.0)) -> Road:
-        """The road frame of a carriageway (1 or 2), over ``s_range`` [m] along it."""
-        return Road.from_markings(direction, self.lane_markings(direction), *s_range)
-
-    def frame_slice(self, frame: int) -> slice:
-        """Rows of ``trajectories`` at a frame (1-based); empty outside the recording."""
-        if not 1 <= frame <= self.num_frames:
-            return slice(0, 0)
-        return slice(int(self.frame_offsets[frame - 1]), int(self.frame_offsets[frame]))
-
-
-def resolve_scenario(name_or_path: str | Path, root: Path | str = SCENARIO_ROOT) -> Path:
-    """Scenario folder of ``track_07``/``07``/``7`` under ``root``, or an explicit folder path."""
-    path = Path(name_or_path)
-    if path.is_dir():
-        return path
-    try:
-        return scenario_dir(Path(root), parse_recording_id(str(name_or_path)))
-    except ValueError:
-        raise ScenarioError(f"{name_or_path}: neither a scenario folder nor a recording id") from None
-
-
-def load_scenario(name_or_path: str | Path, root: Path | str = SCENARIO_ROOT) -> Scenario:
-    """Read a scenario folder written by :func:`convert_recording`.
-
-    Raises:
-        ScenarioError: the folder or one of its files is missing or unreadable.
-    """
-    folder = resolve_scenario(name_or_path, root)
-    if not folder.is_dir():
-        raise ScenarioError(f"{folder}: no such scenario folder (run `hdsumo convert {folder.name}` first)")
-    info_file = folder / SCENARIO_FILE
-    try:
-        info = finite_json(info_file.read_text())
-    except (OSError, ValueError) as err:
-        raise ScenarioError(
-            f"{info_file}: missing or corrupt ({err}); re-run `hdsumo convert --force`"
-        ) from None
-    _check_info(info_file, info)
-    files = dict(info["files"])
-    for key in sorted(files):  # every file it names lies in this folder (SUMO opens them too)
-        file_inside(folder, files[key], f"{info_file} (files.{key})", ScenarioError)
-    for key in sorted({*SCENARIO_FILE_KEYS, *files}):  # SUMO reads routes and config, the env the rest
-        if key not in files or not (folder / files[key]).is_file():
-            missing = folder / files.get(key, f"<{key}>")
-            raise ScenarioError(f"{missing}: file missing; re-run `hdsumo convert --force`")
-    try:
-        traj = pq.read_table(folder / files["trajectories"]).to_pandas()
-    except (OSError, pa.ArrowException) as err:
-        raise ScenarioError(f"{folder / files['trajectories']}: unreadable ({err})") from None
-    expected = {"frame", "id", "x", "y", "angle", "speed", "edge", "lane", "lane_pos", "direction", "length"}
-    if not expected <= set(traj.columns):
-        missing = ", ".join(sorted(expected - set(traj.columns)))
-        raise ScenarioError(f"{folder / files['trajectories']}: missing column(s) {missing}")
-    _check_time_scale(folder, info, traj)
-    frames = traj["frame"].to_numpy()
-    num_frames = int(frames.max())
-    offsets = np.searchsorted(frames, np.arange(1, num_frames + 2), side="left")
-    return Scenario(folder=folder, info=info, trajectories=traj, frame_offsets=offsets)
-
-
-_REQUIRED_INFO = {  # key -> (type, what the readers need it for)
-    "name": (str, "the scenario's name"),
-    "recording_id": (int, "the expert pairs' recording"),
-    "frame_rate": ((int, float), "the recording's frames per second"),
-    "step_length": ((int, float), "SUMO's step [s]"),
-    "files": (dict, "net and trajectories file names"),
-    "lanes": (dict, "each direction's lane markings"),
-}
-
-
-def _info_error(info_file: Path, key: str, problem: str) -> ScenarioError:
-    return ScenarioError(f"{info_file}: key {key!r}: {problem}; re-run `hdsumo convert --force`")
-
-
-def _check_info(info_file: Path, info: object) -> None:
-    """The keys the replay, the environment and the dataset read, with their types and lanes."""
-    if not isinstance(info, dict):
-        raise ScenarioError(f"{info_file}: expected a JSON object; re-run `hdsumo convert --force`")
-    for key, (kind, what) in _REQUIRED_INFO.items():
-        if key not in info:
-            raise _info_error(info_file, key, f"missing ({what})")
-        if not isinstance(info[key], kind) or isinstance(info[key], bool):
-            raise _info_error(info_file, key, f"{info[key]!r} is not {what}")
-    for key in ("net", "trajectories"):
-        if not isinstance(info["files"].get(key), str):
-            raise _info_error(info_file, f"files.{key}", "missing (a file name in the folder)")
-    for d in (1, 2):
-        lanes = info["lanes"].get(edge_id(d))
-        markings = lanes.get("markings_image_y") if isinstance(lanes, dict) else None
-        try:
-            ok = len(markings) >= 2 and bool(np.all(np.diff(np.asarray(markings, dtype=float)) > 0))
-        except (TypeError, ValueError):
-            ok = False
-        if not ok:
-            raise _info_error(
-                info_file,
-                f"lanes.{edge_id(d)}.markings_image_y",
-                "missing or not ascending image y markings [m]",
-            )
-    rate, step = info["frame_rate"], info["step_length"]
-    if rate <= 0 or step <= 0 or abs(rate * step - 1) > 1e-6:
-        raise _info_error(
-            info_file, "frame_rate", f"{rate} Hz disagrees with step_length {step} s (expected 1/frame_rate)"
-        )
-
-
-def _check_time_scale(folder: Path, info: dict, traj: pd.DataFrame) -> None:
-    """The .sumocfg's step and the trajectories' times agree with scenario.json's frame rate, so that
-    nothing replays at another time scale."""
-    rate = info["frame_rate"]
-    config = folder / str(info["files"].get("config", ""))
-    if config.is_file() and config.suffix == ".sumocfg":
-        try:
-            node = ElementTree.parse(config).find("time/step-length")
-        except ElementTree.ParseError as err:
-            raise ScenarioError(f"{config}: not readable XML ({err})") from None
-        value = node.get("value") if node is not None else None
-        try:
-            ok = value is not None and abs(float(value) * rate - 1) <= 1e-6
-        except ValueError:
-            ok = False
-        if not ok:
-            raise ScenarioError(
-                f"{config}: step-length {value} disagrees with {SCENARIO_FILE}'s frame_rate {rate} "
-                f"(expected {1 / rate:g} s); re-run `hdsumo convert --force`"
-            )
-    if not len(traj):
-        raise ScenarioError(f"{folder / info['files']['trajectories']}: no rows")
-    if "time" in traj.columns:
-        drift = np.abs(traj["time"].to_numpy() - (traj["frame"].to_numpy() - 1) / rate)
-        if drift.max() > 1e-6:
-            i = int(drift.argmax())
-            raise ScenarioError(
-                f"{folder / info['files']['trajectories']}: column 'time' {traj['time'].iloc[i]} s at "
-                f"frame {traj['frame'].iloc[i]} disagrees with {SCENARIO_FILE}'s frame_rate {rate} "
-                "(expected (frame - 1) / frame_rate); re-run `hdsumo convert --force`"
-            )
+# the scenario model moved to the data model in 0.3: runtime code reads scenarios without the converter
+__getattr__ = moved_attributes(
+    __name__,
+    {
+        "Scenario": "hdsumo.datatypes.scenario",
+        "ScenarioError": "hdsumo.datatypes.scenario",
+        "SCENARIO_FILE_KEYS": "hdsumo.datatypes.scenario",
+        "load_scenario": "hdsumo.datatypes.scenario",
+        "resolve_scenario": "hdsumo.datatypes.scenario",
+    },
+)

@@ -8,6 +8,8 @@ from importlib.metadata import PackageNotFoundError, version
 
 import gymnasium
 
+from hdsumo.common.deprecation import alias_moved_modules
+
 try:
     __version__ = version("hdsumo")
 except PackageNotFoundError:  # running from a source tree without installation
@@ -17,12 +19,13 @@ except PackageNotFoundError:  # running from a source tree without installation
 def register_envs() -> None:
     """Register ``hdsumo/HighD-v0`` and ``hdsumo/HighDMulti-v0`` with Gymnasium (idempotent)."""
     if "hdsumo/HighD-v0" not in gymnasium.registry:
-        gymnasium.register(id="hdsumo/HighD-v0", entry_point="hdsumo.env:HighDEnv")
+        gymnasium.register(id="hdsumo/HighD-v0", entry_point="hdsumo.env.envs:HighDEnv")
     if "hdsumo/HighDMulti-v0" not in gymnasium.registry:
         # Its dict-per-agent API is PettingZoo's, not Gymnasium's, so Gymnasium's checker must stay off.
         gymnasium.register(
-            id="hdsumo/HighDMulti-v0", entry_point="hdsumo.env:HighDMultiEnv", disable_env_checker=True
+            id="hdsumo/HighDMulti-v0", entry_point="hdsumo.env.envs:HighDMultiEnv", disable_env_checker=True
         )
 
 
 register_envs()
+alias_moved_modules()  # 0.2's flat module names (hdsumo.replay, ...) for one more release

@@ -17,7 +17,7 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 
 import hdsumo
 from hdsumo.agents.registry import trainable
-from hdsumo.paths import SCENARIO_ROOT
+from hdsumo.common.paths import SCENARIO_ROOT
 
 app = typer.Typer(
     name="hdsumo",
@@ -98,7 +98,7 @@ R = TypeVar("R")
 def _stops_on_os_errors(command: Callable[P, R]) -> Callable[P, R]:
     """``command``, ended by an ``OSError`` (a full disk, an unwritable --out) with one error line naming the
     file and the reason, not a traceback. The files a command writes are written whole or not at all
-    (:mod:`hdsumo.atomic`), so a rerun once there is room finds nothing half-written."""
+    (:mod:`hdsumo.common.atomic`), so a rerun once there is room finds nothing half-written."""
 
     @functools.wraps(command)
     def run(*args: P.args, **kwargs: P.kwargs) -> R:
@@ -111,7 +111,7 @@ def _stops_on_os_errors(command: Callable[P, R]) -> Callable[P, R]:
 
 
 def _os_error_line(e: OSError) -> str:
-    from hdsumo.atomic import while_writing
+    from hdsumo.common.atomic import while_writing
 
     # pyarrow's message, imageio-ffmpeg's pages: the errno says it in the words every tool uses
     reason = os.strerror(e.errno) if e.errno else (str(e).splitlines() or [type(e).__name__])[0]
@@ -145,7 +145,7 @@ def main(
 ) -> None:
     """highD drone recordings as SUMO scenarios, for human-like highway driving research."""
     if os.environ.get("HDSUMO_BUILTIN_DURATION"):  # read deep inside a command, once at work: checked first
-        from hdsumo.builtin import builtin_duration
+        from hdsumo.data.builtin import builtin_duration
 
         try:
             builtin_duration()
@@ -176,8 +176,8 @@ def synth(
     traffic, cars and trucks; the same id and seed always give the same files.
     """
     from hdsumo.converters.highd import parse_recording_spec
-    from hdsumo.synth import synthesize_recording
-    from hdsumo.synth.plan import check_duration
+    from hdsumo.data.synth import synthesize_recording
+    from hdsumo.data.synth.plan import check_duration
 
     try:
         ids = parse_recording_spec(recordings)
@@ -201,7 +201,8 @@ def synth(
 
 
 def _available_recordings(highd_dir: Path | None) -> list[int]:
-    from hdsumo.converters.highd import parse_recording_id, resolve_data_dir
+    from hdsumo.converters.highd import resolve_data_dir
+    from hdsumo.datatypes.scenario import parse_recording_id
 
     data_dir = resolve_data_dir(highd_dir)
     if data_dir is None:
@@ -233,11 +234,12 @@ def convert(
     Writes SCENARIO_ROOT/track_NN/ atomically; an existing folder is kept unless --force is given.
     """
     root = _scenario_root(ctx, root, old_out, "--out")
-    from hdsumo.builtin import highd_data_dir, older_builtin_version
-    from hdsumo.converters.highd import HighDFormatError, load_recording, parse_recording_spec, recording_name
+    from hdsumo.converters.highd import HighDFormatError, load_recording, parse_recording_spec
     from hdsumo.converters.scenario import convert_recording
-    from hdsumo.simulation import SumoError
-    from hdsumo.synth import SYNTH_FORMAT_VERSION
+    from hdsumo.data.builtin import highd_data_dir, older_builtin_version
+    from hdsumo.data.synth import SYNTH_FORMAT_VERSION
+    from hdsumo.datatypes.scenario import recording_name
+    from hdsumo.sim.simulation import SumoError
 
     if all_recordings == (recordings is not None):
         raise _fail("give either recordings (e.g. track_07 or 1-15) or --all")
@@ -307,21 +309,21 @@ def replay(
     end (closing its window ends the replay).
     """
     root = _scenario_root(ctx, root, old_root, "--root")
-    from hdsumo.converters.scenario import ScenarioError, load_scenario
-    from hdsumo.replay import replay_scenario
-    from hdsumo.simulation import SumoError
+    from hdsumo.datatypes.scenario import ScenarioError, load_scenario
+    from hdsumo.sim.replay import replay_scenario
+    from hdsumo.sim.simulation import SumoError
 
     if begin is not None and end is not None and end <= begin:
         raise _fail(f"--end ({end}) must be after --begin ({begin})")
     if video is not None and (gui or fcd_output):
         raise _fail("--video replays headless by itself: use it without --gui and --fcd-output")
     if gui:
-        from hdsumo.render import has_display
+        from hdsumo.sim.render import has_display
 
         if not has_display():
             raise _fail("--gui needs a display (DISPLAY is not set); --video writes the replay headless")
     if video is not None:
-        from hdsumo.render import replay_video
+        from hdsumo.sim.render import replay_video
 
         try:
             t0 = time.perf_counter()
@@ -440,13 +442,13 @@ def evaluate(
     from rich.table import Table
 
     from hdsumo.converters.highd import HighDFormatError, parse_recording_spec
-    from hdsumo.converters.scenario import ScenarioError
-    from hdsumo.evaluate import EvalConfig, EvaluationError
-    from hdsumo.evaluate import evaluate as run_evaluation
-    from hdsumo.metrics import HEADLINE, summary_table
-    from hdsumo.results import ERRORS_FILE, failure_summary
-    from hdsumo.simulation import SumoError
-    from hdsumo.videos import check_video_count
+    from hdsumo.datatypes.scenario import ScenarioError
+    from hdsumo.eval.evaluate import EvalConfig, EvaluationError
+    from hdsumo.eval.evaluate import evaluate as run_evaluation
+    from hdsumo.eval.metrics import HEADLINE, summary_table
+    from hdsumo.eval.results import ERRORS_FILE, failure_summary
+    from hdsumo.sim.simulation import SumoError
+    from hdsumo.study.videos import check_video_count
 
     # Ray's workers resolve it on their own nodes: here only its form is checked
     device = _check_device(device, exists=backend != "ray")
@@ -455,7 +457,8 @@ def evaluate(
     folders = [str(p) for p in policies or ()]
     reference = None  # the constant-velocity driver's folder, saved once the arguments are checked
     if constant_velocity:
-        from hdsumo.agents.constant import LABEL, save_reference
+        from hdsumo.agents.constant import LABEL
+        from hdsumo.eval.evaluate import save_reference
 
         reference = out_dir / "reference"
     try:
@@ -485,8 +488,8 @@ def evaluate(
         except (EvaluationError, OSError) as e:
             raise _fail(str(e)) from None
     if gui:
-        from hdsumo.render import has_display
-        from hdsumo.videos import watch_episode
+        from hdsumo.sim.render import has_display
+        from hdsumo.study.videos import watch_episode
 
         if not has_display():
             raise _fail("--gui needs a display (DISPLAY is not set); --videos N films episodes headless")
@@ -532,7 +535,7 @@ def evaluate(
             table.add_row(str(row["policy"]), *(f"{row[n]:.3g}" for n in HEADLINE))
         out.print(table)
     if videos:
-        from hdsumo.videos import write_videos
+        from hdsumo.study.videos import write_videos
 
         films = write_videos(out_dir, videos)
         out.print(f"{len(films)} videos in {out_dir / 'videos'}", highlight=False)
@@ -602,10 +605,10 @@ def experiment(
     paper's Table 3 and confidence intervals). A rerun resumes; a changed protocol is refused."""
     root = _scenario_root(ctx, root, old_root, "--root")
     from hdsumo.converters.highd import HighDFormatError
-    from hdsumo.converters.scenario import ScenarioError
-    from hdsumo.evaluate import EvaluationError
-    from hdsumo.experiment import ProtocolError, load_protocol, run_experiment, shipped_descriptions
-    from hdsumo.simulation import SumoError
+    from hdsumo.datatypes.scenario import ScenarioError
+    from hdsumo.eval.evaluate import EvaluationError
+    from hdsumo.sim.simulation import SumoError
+    from hdsumo.study.experiment import ProtocolError, load_protocol, run_experiment, shipped_descriptions
 
     if list_shipped:
         for name, description in shipped_descriptions().items():
@@ -644,9 +647,11 @@ def experiment(
     except KeyboardInterrupt:
         progress.stop()
         # every option that says where the study's inputs are: a rerun from elsewhere resumes the same study
-        again = f"hdsumo experiment {protocol_file} --out {out_dir} --scenario-root {root}" + (
-            f" --highd-dir {highd_dir}" if highd_dir else ""
-        ) + (" --quick" if quick else "")
+        again = (
+            f"hdsumo experiment {protocol_file} --out {out_dir} --scenario-root {root}"
+            + (f" --highd-dir {highd_dir}" if highd_dir else "")
+            + (" --quick" if quick else "")
+        )
         err.print(f"interrupted; rerun the same command to resume: {again}", markup=False)
         raise typer.Exit(code=130) from None
     except (ProtocolError, EvaluationError, ScenarioError, HighDFormatError, SumoError, ValueError) as e:
@@ -668,7 +673,7 @@ def report(
     ] = None,
 ) -> None:
     """Write the comparison table (Markdown, CSV, JSON) and figures of one or more evaluations."""
-    from hdsumo.report import ReportError, write_report
+    from hdsumo.study.report import ReportError, write_report
 
     try:
         files = write_report(results, out_dir, warn=lambda m: err.print(f"warning: {m}", highlight=False))

@@ -12,7 +12,7 @@ rm -rf results/demo
 $hd experiment experiments/demo.toml --out results/demo
 # a headless SUMO run of one scenario, as sumo -c would do it
 .venv/bin/python - <<'PY'
-from hdsumo.simulation import run_sumo_tool
+from hdsumo.sim.simulation import run_sumo_tool
 proc = run_sumo_tool("sumo", ["-c", "sumo_nets/track_05/track_05.sumocfg", "--duration-log.statistics", "true"])
 keep = ("Inserted", "Running", "Waiting", "Collisions", "Teleports")
 print("sumo -c track_05:", " | ".join(line.strip() for line in proc.stdout.splitlines() if line.strip().startswith(keep)))

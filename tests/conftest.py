@@ -25,10 +25,10 @@ import pytest
 
 from hdsumo.agents.common import ActionSpec, Normaliser, Policy, register_policy
 from hdsumo.converters.highd import load_recording, recording_files
-from hdsumo.dataset import build_dataset
-from hdsumo.evaluate import EvalConfig, evaluate
-from hdsumo.observation import OBS_DIM
-from hdsumo.synth import recording_plan, synthesize_recording
+from hdsumo.data.dataset import build_dataset
+from hdsumo.data.synth import recording_plan, synthesize_recording
+from hdsumo.env.observation import OBS_DIM
+from hdsumo.eval.evaluate import EvalConfig, evaluate
 
 SHORT_DURATION = 40.0  # [s]: a few hundred vehicles' worth of frames; enough for geometry and format checks
 

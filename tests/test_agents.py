@@ -22,7 +22,7 @@ from hdsumo.agents.common import (
 )
 from hdsumo.agents.mdn import mixture_nll, mixture_params
 from hdsumo.agents.train import TRAINERS, TrainConfig, TrainingData, action_errors, get_trainer
-from hdsumo.dataset import DatasetConfig, ExpertDataset, build_dataset
+from hdsumo.data.dataset import DatasetConfig, ExpertDataset, build_dataset
 from hdsumo.env import EnvConfig
 
 ALGOS = {"bc", "mdn-bc", "gan", "gail", "air-gail"}
@@ -160,7 +160,7 @@ def expert_300s(tmp_path_factory: pytest.TempPathFactory) -> ExpertDataset:
     vehicles, whose few seconds each are mostly steady driving."""
     from hdsumo.converters.highd import load_recording
     from hdsumo.converters.scenario import convert_recording
-    from hdsumo.synth import synthesize_recording
+    from hdsumo.data.synth import synthesize_recording
 
     root = tmp_path_factory.mktemp("highd300")
     synthesize_recording(1, root / "data", duration=300.0)
@@ -177,7 +177,7 @@ def test_bc_and_mdn_fit_held_out_better_than_constant(expert_300s: ExpertDataset
     bc.fit(lambda: None)
     assert action_errors(bc.policy, held, constant)["mse_ratio"] < 0.85
 
-    # 15 epochs: the built-in drivers' steadier accelerations (hdsumo.synth 4) make the constant a tight
+    # 15 epochs: the built-in drivers' steadier accelerations (hdsumo.data.synth 4) make the constant a tight
     # baseline; at 5 the mixture is not yet past it
     mdn = _trainer("mdn-bc", _data(train), epochs=15, batch_size=256)
     mdn.fit(lambda: None)

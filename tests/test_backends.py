@@ -1,4 +1,4 @@
-"""The evaluation's backends (:mod:`hdsumo.backends`): the pool's scheduling and its workers' threads."""
+"""The evaluation's backends (:mod:`hdsumo.data.backends`): the pool's scheduling and its workers' threads."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from hdsumo.backends import _next
+from hdsumo.data.backends import _next
 
 
 def test_a_worker_keeps_to_its_recording() -> None:
@@ -24,7 +24,7 @@ def test_pool_workers_run_torch_on_one_thread(tmp_path: Path) -> None:
     script = tmp_path / "threads.py"
     script.write_text(
         "import torch\n"
-        "from hdsumo.backends import local_pool\n\n"
+        "from hdsumo.data.backends import local_pool\n\n"
         "def threads(_):\n    return torch.get_num_threads()\n\n"
         "if __name__ == '__main__':\n"
         "    torch.set_num_threads(2)\n"

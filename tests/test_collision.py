@@ -1,4 +1,5 @@
-"""Collisions and fault as pure functions of road-frame boxes (hdsumo.collision): values worked out by hand.
+"""Collisions and fault as pure functions of road-frame boxes (hdsumo.env.collision): values worked out by
+hand.
 
 Road: three 3.5 m lanes (lane edges at d = 0, 3.5, 7, 10.5 m). The ego is 4 m x 2 m.
 """
@@ -10,8 +11,8 @@ import math
 import numpy as np
 import pytest
 
-from hdsumo.collision import Others, at_fault, first_overlap, follower_gap, half_extents, is_cut_in
-from hdsumo.geometry import Road
+from hdsumo.datatypes.geometry import Road
+from hdsumo.env.collision import Others, at_fault, first_overlap, follower_gap, half_extents, is_cut_in
 
 ROAD = Road(2, np.array([0.0, 3.5, 7.0, 10.5]), 0.0, 0.0, 500.0)
 LANE_1 = 5.25  # [m] centre of the middle lane

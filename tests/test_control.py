@@ -7,8 +7,8 @@ from dataclasses import asdict, replace
 import numpy as np
 import pytest
 
-from hdsumo.control import ControlConfig, decision_frames
 from hdsumo.env import EnvConfig
+from hdsumo.env.control import ControlConfig, decision_frames
 
 
 def test_single_and_batched_mappings_agree() -> None:

@@ -18,18 +18,13 @@ import pytest
 import sumolib
 
 from conftest import first_recording_with
-from hdsumo.builtin import ensure_scenarios
 from hdsumo.converters.highd import HighDFormatError, generator_file, load_recording
-from hdsumo.converters.scenario import (
-    SCENARIO_FILE,
-    TRAJECTORY_FILE,
-    ScenarioError,
-    convert_recording,
-    load_scenario,
-)
-from hdsumo.simulation import SumoSimulation, run_sumo_tool
-from hdsumo.sumo_setup import SUMO_OPTIONS
-from hdsumo.synth import SYNTH_FORMAT_VERSION
+from hdsumo.converters.scenario import convert_recording
+from hdsumo.data.builtin import ensure_scenarios
+from hdsumo.data.synth import SYNTH_FORMAT_VERSION
+from hdsumo.datatypes.scenario import SCENARIO_FILE, TRAJECTORY_FILE, ScenarioError, load_scenario
+from hdsumo.sim.simulation import SumoSimulation, run_sumo_tool
+from hdsumo.sim.sumo_setup import SUMO_OPTIONS
 
 
 @pytest.fixture(scope="module")
@@ -151,7 +146,7 @@ def test_scenario_json(scenarios) -> None:
     assert info["lanes"]["dir1"]["num_lanes"] == 3 and info["lanes"]["dir2"]["num_lanes"] == 3
     assert info["hdsumo_version"]
     assert Path(info["source"]["tracks"]).name == "07_tracks.csv"
-    assert info["generator"]["generator"] == "hdsumo.synth" and info["generator"]["recording_id"] == 7
+    assert info["generator"]["generator"] == "hdsumo.data.synth" and info["generator"]["recording_id"] == 7
 
 
 @pytest.mark.parametrize("suffix", [".rou.xml", ".sumocfg", ".net.xml", ".parquet"])

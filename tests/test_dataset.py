@@ -7,8 +7,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hdsumo.converters.scenario import load_scenario
-from hdsumo.dataset import DatasetConfig, ExpertDataset, build_dataset
+from hdsumo.data.dataset import DatasetConfig, ExpertDataset, build_dataset
+from hdsumo.datatypes.scenario import load_scenario
 from hdsumo.env import HighDEnv
 
 DRIFT_BOUND = 0.5  # [m] documented bound on an ego replaying its recorded actions for 10 s

@@ -3,22 +3,24 @@
 from __future__ import annotations
 
 import importlib
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
 
-from hdsumo.converters.scenario import load_scenario
+from hdsumo.datatypes.scenario import load_scenario
 
 MOVED = [  # (old module, name, new module)
     ("hdsumo.env", "register_envs", "hdsumo"),
-    ("hdsumo.evaluate", "recorded_pairs", "hdsumo.human"),
-    ("hdsumo.evaluate", "INPUTS_CACHE", "hdsumo.backends"),
-    ("hdsumo.evaluate", "RAY_CONNECT_TIMEOUT_S", "hdsumo.backends"),
-    ("hdsumo.evaluate", "RAY_RETRIES", "hdsumo.backends"),
-    ("hdsumo.evaluate", "REQUIRED", "hdsumo.results"),
-    ("hdsumo.replay", "VEHICLE_TYPES", "hdsumo.sumo_setup"),
-    ("hdsumo.replay", "GUI_COLOURS", "hdsumo.sumo_setup"),
-    ("hdsumo.replay", "GUI_WINDOW", "hdsumo.sumo_setup"),
+    ("hdsumo.eval.evaluate", "recorded_pairs", "hdsumo.eval.human"),
+    ("hdsumo.eval.evaluate", "INPUTS_CACHE", "hdsumo.data.backends"),
+    ("hdsumo.eval.evaluate", "RAY_CONNECT_TIMEOUT_S", "hdsumo.data.backends"),
+    ("hdsumo.eval.evaluate", "RAY_RETRIES", "hdsumo.data.backends"),
+    ("hdsumo.eval.evaluate", "REQUIRED", "hdsumo.eval.results"),
+    ("hdsumo.sim.replay", "VEHICLE_TYPES", "hdsumo.sim.sumo_setup"),
+    ("hdsumo.sim.replay", "GUI_COLOURS", "hdsumo.sim.sumo_setup"),
+    ("hdsumo.sim.replay", "GUI_WINDOW", "hdsumo.sim.sumo_setup"),
 ]
 
 
@@ -42,10 +44,30 @@ def test_unknown_names_still_raise_attribute_error() -> None:
 
 
 def test_geometry_road_of_is_scenario_road(nets: Path) -> None:
-    from hdsumo.geometry import road_of
+    from hdsumo.datatypes.geometry import road_of
 
     scenario = load_scenario("track_07", nets)
-    new = r"hdsumo\.converters\.scenario\.Scenario\.road;"
-    with pytest.warns(DeprecationWarning, match=rf"hdsumo\.geometry\.road_of is deprecated, use {new}"):
+    new = r"hdsumo\.datatypes\.scenario\.Scenario\.road;"
+    with pytest.warns(
+        DeprecationWarning, match=rf"hdsumo\.datatypes\.geometry\.road_of is deprecated, use {new}"
+    ):
         road = road_of(scenario, 2, (0.0, 400.0))
     assert repr(road) == repr(scenario.road(2, (0.0, 400.0)))
+
+
+@pytest.mark.parametrize("old", ["hdsumo.replay", "hdsumo.metrics", "hdsumo.synth", "hdsumo.results"])
+def test_a_module_that_moved_into_a_layer_imports_by_its_old_name_with_a_warning(old: str) -> None:
+    from hdsumo.common.deprecation import MOVED_MODULES
+
+    code = (
+        "import importlib, sys, warnings\n"
+        "warnings.simplefilter('error')\n"
+        f"try:\n    importlib.import_module({old!r})\nexcept DeprecationWarning as w:\n    print(w)\n"
+        "warnings.simplefilter('ignore')\n"
+        f"print(importlib.import_module({old!r}).__name__)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    package = next(o for o in MOVED_MODULES if old == o or old.startswith(o + "."))
+    new = MOVED_MODULES[package] + old[len(package) :]
+    warning = f"module {old} is deprecated, use {new}; the old name will be removed in 0.4"
+    assert out.splitlines() == [warning, new]

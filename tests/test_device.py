@@ -26,9 +26,9 @@ from hdsumo.agents.common import (
     save_torch,
 )
 from hdsumo.agents.train import TrainConfig, TrainingData, get_trainer
-from hdsumo.dataset import ExpertDataset
+from hdsumo.data.dataset import ExpertDataset
 from hdsumo.env import EnvConfig
-from hdsumo.evaluate import EvalConfig
+from hdsumo.eval.evaluate import EvalConfig
 
 CUDA = torch.cuda.is_available()
 needs_cuda = pytest.mark.skipif(not CUDA, reason="torch sees no CUDA device here")
@@ -259,8 +259,8 @@ def test_evaluation_workers_load_their_policies_on_the_task_device(nets: Path, t
     (the driver checks only its form, as for Ray's nodes), every policy episode fails saying so, in the
     worker, while the recorded drivers still run."""
     from hdsumo.agents.bc import BCConfig, BCPolicy
-    from hdsumo.evaluate import evaluate
-    from hdsumo.observation import OBS_DIM
+    from hdsumo.env.observation import OBS_DIM
+    from hdsumo.eval.evaluate import evaluate
 
     config = {"hidden": [8], "activation": BCConfig.activation, "obs_dim": OBS_DIM, "seed": 0}
     ones = np.ones(OBS_DIM, dtype=np.float32)

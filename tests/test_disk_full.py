@@ -17,9 +17,9 @@ import pytest
 
 from conftest import hdsumo_cli
 from hdsumo.agents.train import TrainConfig, run_training
-from hdsumo.converters.scenario import ScenarioError, load_scenario
-from hdsumo.evaluate import EvalConfig, evaluate
-from hdsumo.results import load_episodes
+from hdsumo.datatypes.scenario import ScenarioError, load_scenario
+from hdsumo.eval.evaluate import EvalConfig, evaluate
+from hdsumo.eval.results import load_episodes
 
 
 def _one_error(res: subprocess.CompletedProcess, names: str | Path) -> str:

@@ -1,4 +1,4 @@
-"""The ego's point mass (hdsumo.dynamics), against values worked out by hand."""
+"""The ego's point mass (hdsumo.datatypes.dynamics), against values worked out by hand."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from hdsumo.dynamics import heading, integrate
+from hdsumo.datatypes.dynamics import heading, integrate
 
 
 def test_one_frame_of_constant_acceleration() -> None:

@@ -8,10 +8,10 @@ import pytest
 from gymnasium.utils.env_checker import check_env as gym_check_env
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
-from hdsumo.converters.scenario import ScenarioError
+from hdsumo.datatypes.scenario import ScenarioError
 from hdsumo.env import HighDEnv
-from hdsumo.observation import NEIGHBOURS, OBS_DIM
-from hdsumo.simulation import SumoError
+from hdsumo.env.observation import NEIGHBOURS, OBS_DIM
+from hdsumo.sim.simulation import SumoError
 
 
 @pytest.fixture

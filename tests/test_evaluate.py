@@ -16,11 +16,11 @@ import pytest
 from conftest import EGOS, CrashingBrake, _config, _identity, _stable
 from hdsumo.agents.common import ActionSpec
 from hdsumo.converters.highd import load_recording
-from hdsumo.dataset import build_dataset
-from hdsumo.evaluate import EvaluationError, evaluate
-from hdsumo.metrics import HUMAN, summary_table
-from hdsumo.observation import OBS_DIM
-from hdsumo.results import load_episodes
+from hdsumo.data.dataset import build_dataset
+from hdsumo.env.observation import OBS_DIM
+from hdsumo.eval.evaluate import EvaluationError, evaluate
+from hdsumo.eval.metrics import HUMAN, summary_table
+from hdsumo.eval.results import load_episodes
 
 DRIFT_BOUND = 0.5  # [m] as tests/test_dataset.py: an ego replaying its recorded actions stays this close
 
@@ -170,9 +170,9 @@ def test_results_folder_layout(reference: pd.DataFrame, nets: Path, policies, tm
 
 
 def test_recorded_pairs_are_the_datasets(nets: Path) -> None:
-    from hdsumo.converters.scenario import load_scenario
-    from hdsumo.dataset import DatasetConfig, scenario_pairs
-    from hdsumo.human import recorded_pairs
+    from hdsumo.data.dataset import DatasetConfig, scenario_pairs
+    from hdsumo.datatypes.scenario import load_scenario
+    from hdsumo.eval.human import recorded_pairs
 
     sc = load_scenario("track_07", nets)
     full = scenario_pairs(sc, DatasetConfig())
@@ -226,7 +226,7 @@ def test_human_decides_at_the_policys_interval_and_overlap_is_warned(
 
     from hdsumo.agents.train import TrainConfig, run_training
     from hdsumo.cli import app
-    from hdsumo.dataset import DatasetConfig
+    from hdsumo.data.dataset import DatasetConfig
 
     k = 3  # not the environment's default 5
     run = tmp_path / "bc3"
@@ -286,7 +286,7 @@ def test_policies_at_different_intervals_are_refused(nets: Path, tmp_path: Path)
 )
 def test_eval_config_is_bounded(fields: dict, named: str) -> None:
     """The Python API, the CLI and protocols share these checks: they are EvalConfig's."""
-    from hdsumo.evaluate import EvalConfig
+    from hdsumo.eval.evaluate import EvalConfig
 
     with pytest.raises(ValueError, match=f"^{named}"):
         EvalConfig(**({"recordings": (7,)} | fields))

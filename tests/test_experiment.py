@@ -13,7 +13,7 @@ import pytest
 
 from conftest import first_recording_with
 from hdsumo.converters.highd import load_recording
-from hdsumo.experiment import ProtocolError, load_protocol, run_experiment
+from hdsumo.study.experiment import ProtocolError, load_protocol, run_experiment
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -221,7 +221,7 @@ def test_cli_runs_the_paper_protocol_quick(tmp_path: Path) -> None:
 
 def test_rollouts_reach_the_evaluation_with_the_floor(highd_dir: Path, tmp_path: Path) -> None:
     from hdsumo.agents.constant import LABEL as FLOOR
-    from hdsumo.results import load_episodes
+    from hdsumo.eval.results import load_episodes
 
     test = first_recording_with(2)
     assert load_protocol(_write(tmp_path, _tiny(test))).rollouts == 1  # the default

@@ -15,9 +15,9 @@ import imageio.v2 as imageio
 import numpy as np
 import pytest
 
-from hdsumo.converters.scenario import load_scenario
-from hdsumo.replay import Replay
-from hdsumo.sumo_setup import GUI_COLOURS
+from hdsumo.datatypes.scenario import load_scenario
+from hdsumo.sim.replay import Replay
+from hdsumo.sim.sumo_setup import GUI_COLOURS
 
 
 @pytest.fixture
@@ -141,7 +141,7 @@ def test_gui_without_a_display_says_so(nets) -> None:
 def test_evaluate_gui_watches_one_episode_and_returns(nets, xvfb_display, tmp_path: Path) -> None:
     from hdsumo.agents.bc import BCPolicy
     from hdsumo.agents.common import ActionSpec, Normaliser
-    from hdsumo.observation import OBS_DIM
+    from hdsumo.env.observation import OBS_DIM
 
     identity = Normaliser(np.zeros(OBS_DIM, np.float32), np.ones(OBS_DIM, np.float32))
     config = {"obs_dim": OBS_DIM, "hidden": [8], "activation": "relu", "frames_per_action": 5}

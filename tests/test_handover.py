@@ -1,11 +1,11 @@
-"""Reactive traffic's hand-over rule (hdsumo.handover) on hand-made traffic, without SUMO."""
+"""Reactive traffic's hand-over rule (hdsumo.env.handover) on hand-made traffic, without SUMO."""
 
 from __future__ import annotations
 
 import numpy as np
 from test_collision import LANE_1, ROAD, others
 
-from hdsumo.handover import followers_to_hand_over, lanes_touched
+from hdsumo.env.handover import followers_to_hand_over, lanes_touched
 
 
 def test_lanes_touched() -> None:

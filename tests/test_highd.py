@@ -47,11 +47,14 @@ def test_root_or_data_folder_and_env(highd_dir: Path, monkeypatch: pytest.Monkey
 
 
 def test_reader_falls_back_to_nothing(monkeypatch: pytest.MonkeyPatch) -> None:
-    """Without a folder the reader refuses; the built-in fallback is its callers' (hdsumo.builtin)."""
+    """Without a folder the reader refuses; the built-in fallback is its callers' (hdsumo.data.builtin)."""
     monkeypatch.delenv("HDSUMO_HIGHD_DIR", raising=False)
     with pytest.raises(HighDFormatError, match="HDSUMO_HIGHD_DIR"):
         load_recording(None, 7)
-    code = "import sys, hdsumo.converters.highd; print({'hdsumo.builtin', 'hdsumo.synth'} & {*sys.modules})"
+    code = (
+        "import sys, hdsumo.converters.highd; "
+        "print({'hdsumo.data.builtin', 'hdsumo.data.synth'} & {*sys.modules})"
+    )
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert proc.stdout.strip() == "set()"
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import ast
 import json
+import re
 import subprocess
 import sys
 from concurrent.futures import ThreadPoolExecutor
@@ -37,24 +38,27 @@ MODULES = _modules()
 # module -> what loading it must never pull in
 CONVERTERS = tuple(f"hdsumo.converters.{m}" for m in ("highd", "network", "scenario"))
 LIGHT = {
-    "hdsumo.control": ("torch", "libsumo", "pandas", "hdsumo.env"),
-    "hdsumo.geometry": ("torch", "libsumo"),
-    "hdsumo.observation": ("torch", "libsumo"),
-    **dict.fromkeys(CONVERTERS, ("torch", "hdsumo.synth", "hdsumo.builtin", "hdsumo.env", "hdsumo.evaluate")),
+    "hdsumo.env.control": ("torch", "libsumo", "pandas", "hdsumo.env.envs"),
+    "hdsumo.env": ("libsumo", "hdsumo.env.envs"),  # the package alone: its environments load when named
+    "hdsumo.datatypes.geometry": ("torch", "libsumo"),
+    "hdsumo.env.observation": ("torch", "libsumo"),
+    **dict.fromkeys(CONVERTERS, ("torch", "hdsumo.data", "hdsumo.env", "hdsumo.eval")),
     "hdsumo.agents": ("torch",),  # the package alone: its drivers load on demand
     "hdsumo.agents.registry": ("torch", "hdsumo.agents.common"),
     "hdsumo.agents.common": (
         "stable_baselines3",
         "libsumo",
-        "hdsumo.env",
-        "hdsumo.dataset",
+        "hdsumo.env.envs",
+        "hdsumo.data.dataset",
         *(f"hdsumo.agents.{m}" for m in ("bc", "mdn", "gan", "gail", "air_gail", "constant", "train")),
     ),
-    "hdsumo.dataset": ("torch", "libsumo", "hdsumo.env", "hdsumo.evaluate"),
+    "hdsumo.data.dataset": ("torch", "libsumo", "hdsumo.env.envs", "hdsumo.eval.evaluate"),
 }
 
 # module -> modules it must not import, even inside a function (the layers under it)
-BELOW = dict.fromkeys(CONVERTERS, ("hdsumo.synth", "hdsumo.builtin", "hdsumo.env", "hdsumo.evaluate"))
+BELOW = dict.fromkeys(
+    CONVERTERS, ("hdsumo.data.synth", "hdsumo.data.builtin", "hdsumo.env.envs", "hdsumo.eval.evaluate")
+)
 
 
 def _imports(path: Path, name: str) -> set[str]:
@@ -137,7 +141,56 @@ def test_module_is_on_no_import_cycle(name: str) -> None:
     assert not cycle, f"{name} imports, directly or through others, modules that import it: {cycle}"
 
 
+# The layers, lowest first: a module may import its own folder and the folders before it, never one after
+# (hdsumo.cli and hdsumo.__main__ stand above them all). Each folder's __init__ says so in "May import:".
+LAYERS = (
+    "hdsumo.common",
+    "hdsumo.datatypes",
+    "hdsumo.sim",
+    "hdsumo.converters",
+    "hdsumo.env",
+    "hdsumo.data",
+    "hdsumo.agents",
+    "hdsumo.eval",
+    "hdsumo.study",
+)
+
+
+def _layer(module: str) -> int:
+    return next(
+        (i for i, lay in enumerate(LAYERS) if module == lay or module.startswith(lay + ".")), len(LAYERS)
+    )
+
+
+def test_every_module_lives_in_a_layer() -> None:
+    outside = sorted(m for m in MODULES if _layer(m) == len(LAYERS))
+    assert outside == ["hdsumo", "hdsumo.__main__", "hdsumo.cli"]
+
+
+@pytest.mark.parametrize("name", sorted(MODULES))
+def test_module_imports_only_its_layer_and_those_below(name: str) -> None:
+    above = sorted(d for d in _graph()[name] if _layer(d) > _layer(name))
+    assert not above, (
+        f"{name} ({LAYERS[_layer(name)] if _layer(name) < len(LAYERS) else 'top'}) imports {above}"
+    )
+
+
+@pytest.mark.parametrize("layer", LAYERS)
+def test_each_layer_says_what_it_may_import(layer: str) -> None:
+    doc = ast.get_docstring(ast.parse(MODULES[layer].read_text())) or ""
+    assert "May import:" in doc, f"{layer}'s docstring does not say what it may import"
+    said = set(re.findall(r":mod:`(hdsumo\.\w+)`", doc.split("May import:")[1].split("\n\n")[0]))
+    assert said == set(LAYERS[: LAYERS.index(layer)]), f"{layer}'s docstring names {sorted(said)}"
+
+
+def test_the_layer_rule_would_catch_an_import_upwards(tmp_path: Path) -> None:
+    up = tmp_path / "up.py"
+    up.write_text("def f():\n    from hdsumo.study.report import write_report\n")
+    assert _layer("hdsumo.study.report") > _layer("hdsumo.sim.replay")
+    assert "hdsumo.study.report" in _imports(up, "hdsumo.sim.replay")
+
+
 def test_the_graph_sees_imports_inside_functions() -> None:
-    assert "hdsumo.dataset" in _graph()["hdsumo.agents.train"]  # module level
-    assert "hdsumo.converters.scenario" in _graph()["hdsumo.agents.train"]  # inside env_config_for
-    assert "hdsumo.dataset" not in _graph()["hdsumo.agents.common"]  # under TYPE_CHECKING only
+    assert "hdsumo.data.dataset" in _graph()["hdsumo.agents.train"]  # module level
+    assert "hdsumo.datatypes.scenario" in _graph()["hdsumo.agents.train"]  # inside env_config_for
+    assert "hdsumo.data.dataset" not in _graph()["hdsumo.agents.common"]  # under TYPE_CHECKING only

@@ -15,7 +15,7 @@ from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 import hdsumo
 from hdsumo.env import HighDEnv, HighDMultiEnv
-from hdsumo.observation import ObservationConfig, observation_bounds
+from hdsumo.env.observation import ObservationConfig, observation_bounds
 
 
 def test_import_hdsumo_registers_without_side_effects(nets) -> None:
@@ -99,7 +99,7 @@ def test_sb3_default_vec_env_runs_two_environments_in_one_process(nets) -> None:
     this process's libsumo, the second in a worker process of its own, said once."""
     from stable_baselines3.common.env_util import make_vec_env
 
-    from hdsumo.env_worker import SECOND_SIMULATION
+    from hdsumo.env.worker import SECOND_SIMULATION
 
     kwargs = {"scenarios": ("track_07",), "scenario_root": str(nets)}
     with warnings.catch_warnings(record=True) as caught:
@@ -142,9 +142,9 @@ def test_pettingzoo_parallel_seed_test_passes(nets) -> None:
 
 
 def test_an_explicit_libsumo_still_refuses_a_second_simulation(nets) -> None:
-    from hdsumo.converters.scenario import load_scenario
-    from hdsumo.replay import Replay
-    from hdsumo.simulation import SumoError
+    from hdsumo.datatypes.scenario import load_scenario
+    from hdsumo.sim.replay import Replay
+    from hdsumo.sim.simulation import SumoError
 
     scenario = load_scenario("track_07", nets)
     first, second = Replay(scenario), Replay(scenario, backend="libsumo")

@@ -6,9 +6,9 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-from hdsumo.converters.scenario import load_scenario
+from hdsumo.datatypes.scenario import load_scenario
 from hdsumo.env import HighDMultiEnv
-from hdsumo.observation import NEIGHBOURS, OBS_DIM
+from hdsumo.env.observation import NEIGHBOURS, OBS_DIM
 
 
 @pytest.fixture
@@ -104,7 +104,7 @@ def test_impossible_ego_lists_are_refused(multi) -> None:
 
 
 def test_num_egos_is_bounded(nets) -> None:
-    from hdsumo.ego import MAX_EGOS_AT_ONCE
+    from hdsumo.env.ego import MAX_EGOS_AT_ONCE
 
     for n in (0, MAX_EGOS_AT_ONCE + 1, 10**9):
         with pytest.raises(ValueError, match=f"num_egos must be a whole number from 1 to {MAX_EGOS_AT_ONCE}"):

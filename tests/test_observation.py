@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from hdsumo.geometry import Road, obb_overlap
-from hdsumo.observation import NEIGHBOURS, OBS_DIM, ObservationConfig, Snapshot, feature_names, observe
+from hdsumo.datatypes.geometry import Road, obb_overlap
+from hdsumo.env.observation import NEIGHBOURS, OBS_DIM, ObservationConfig, Snapshot, feature_names, observe
 
 ROAD = Road.from_markings(2, np.array([21.0, 24.5, 28.0, 31.5]), 0.0, 400.0)  # 3 lanes of 3.5 m, towards +x
 

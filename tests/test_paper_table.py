@@ -7,9 +7,10 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from hdsumo.metrics import HUMAN
-from hdsumo.paper_table import drivers_of, markdown, paper_table
-from hdsumo.stats import bootstrap, mean_over_recordings, paired_difference, ratio, total
+from hdsumo.common.stats import bootstrap, mean_over_recordings, paired_difference, ratio, total
+from hdsumo.eval.metrics import HUMAN
+from hdsumo.eval.results import drivers_of
+from hdsumo.study.paper_table import markdown, paper_table
 
 
 def _episode(policy: str, recording: str, collision: int, speeds, accs, lane_changes: int, km: float) -> dict:

@@ -18,9 +18,9 @@ import pytest
 from typer.testing import CliRunner
 
 from hdsumo.cli import app
-from hdsumo.evaluate import MAX_EGOS_PER_RECORDING, MAX_ROLLOUTS, MAX_WORKERS
-from hdsumo.experiment import ProtocolError, load_protocol, run_experiment
-from hdsumo.results import LOCK_FILE
+from hdsumo.eval.evaluate import MAX_EGOS_PER_RECORDING, MAX_ROLLOUTS, MAX_WORKERS
+from hdsumo.eval.results import LOCK_FILE
+from hdsumo.study.experiment import ProtocolError, load_protocol, run_experiment
 
 GOOD = """name = "tiny"
 train_recordings = "1"

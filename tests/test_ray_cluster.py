@@ -33,15 +33,16 @@ from conftest import EGOS, HardBrake, _config, _identity, _stable, first_recordi
 from hdsumo.agents.bc import BCConfig, BCTrainer
 from hdsumo.agents.common import ActionSpec, register_policy
 from hdsumo.agents.train import register_trainer
-from hdsumo.backends import INPUTS_CACHE, files_key
-from hdsumo.builtin import cache_root
 from hdsumo.cli import app
-from hdsumo.converters.highd import load_recording, recording_name
+from hdsumo.converters.highd import load_recording
 from hdsumo.converters.scenario import convert_recording
-from hdsumo.dataset import build_dataset
-from hdsumo.evaluate import EvaluationError, evaluate
-from hdsumo.metrics import HUMAN
-from hdsumo.results import KEY, load_episodes
+from hdsumo.data.backends import INPUTS_CACHE, files_key
+from hdsumo.data.builtin import cache_root
+from hdsumo.data.dataset import build_dataset
+from hdsumo.datatypes.scenario import recording_name
+from hdsumo.eval.evaluate import EvaluationError, evaluate
+from hdsumo.eval.metrics import HUMAN
+from hdsumo.eval.results import KEY, load_episodes
 
 
 @register_policy
@@ -331,7 +332,7 @@ def test_a_training_job_lost_on_the_cluster_resumes_from_its_checkpoint(
     import torch
 
     from hdsumo.agents.train import TrainConfig, expert_data, run_training
-    from hdsumo.ray_training import TrainJob, train_on_ray
+    from hdsumo.study.ray_training import TrainJob, train_on_ray
 
     root = tmp_path / "nets"
     shutil.copytree(two_recordings[0], root)
@@ -376,7 +377,7 @@ def test_a_training_job_lost_on_the_cluster_resumes_from_its_checkpoint(
 def test_a_study_trains_and_evaluates_on_the_cluster(cluster: Any, highd_dir: Path, tmp_path: Path) -> None:
     from test_experiment import _tiny, _write
 
-    from hdsumo.experiment import load_protocol, run_experiment
+    from hdsumo.study.experiment import load_protocol, run_experiment
 
     test = first_recording_with(2)
     protocol = load_protocol(_write(tmp_path, _tiny(test)))

@@ -18,7 +18,7 @@ from hdsumo.converters.highd import (
 )
 from hdsumo.converters.scenario import convert_recording
 from hdsumo.env import HighDEnv
-from hdsumo.observation import NEIGHBOURS
+from hdsumo.env.observation import NEIGHBOURS
 
 UPPER = np.array([8.0, 11.75, 15.5, 19.25])
 LOWER = np.array([21.0, 24.75, 28.5, 32.25])

@@ -16,11 +16,10 @@ from typer.testing import CliRunner
 from conftest import LogReplay, _config
 from hdsumo.agents.common import register_policy
 from hdsumo.agents.constant import LABEL as FLOOR
-from hdsumo.agents.constant import save_reference
 from hdsumo.cli import app
-from hdsumo.evaluate import episode_seed, evaluate, stable_seed
-from hdsumo.metrics import HUMAN
-from hdsumo.realism import (
+from hdsumo.eval.evaluate import episode_seed, evaluate, save_reference, stable_seed
+from hdsumo.eval.metrics import HUMAN
+from hdsumo.eval.realism import (
     BY_NAME,
     COLUMN,
     FEATURES,
@@ -35,8 +34,8 @@ from hdsumo.realism import (
     meta_metric,
     score_table,
 )
-from hdsumo.report import write_report
-from hdsumo.results import load_episodes
+from hdsumo.eval.results import load_episodes
+from hdsumo.study.report import write_report
 
 EGOS = 3
 ROLLOUTS = 3
@@ -218,7 +217,7 @@ def test_cli_rollouts_and_the_constant_velocity_reference(nets: Path, policies, 
     assert not (tmp_path / "bad").exists()
     from hdsumo.agents.bc import BCPolicy
     from hdsumo.agents.common import ActionSpec, Normaliser
-    from hdsumo.observation import OBS_DIM
+    from hdsumo.env.observation import OBS_DIM
 
     # a continuous BC is a regression: nothing to sample, so it runs once whatever --stochastic says
     identity = Normaliser(np.zeros(OBS_DIM, np.float32), np.ones(OBS_DIM, np.float32))

@@ -15,7 +15,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env as gym_check_env
 
 from hdsumo.env import HighDEnv, HighDMultiEnv
-from hdsumo.render import BEHIND, EGO, GHOST, SCALE, TEXT_STRIP, Canvas, draw_boxes
+from hdsumo.sim.render import BEHIND, EGO, GHOST, SCALE, TEXT_STRIP, Canvas, draw_boxes
 
 
 def _count(img: np.ndarray, colour) -> int:

@@ -13,9 +13,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hdsumo.converters.scenario import ScenarioError, load_scenario
-from hdsumo.replay import Replay
-from hdsumo.simulation import SumoError, SumoSimulation
+from hdsumo.datatypes.scenario import ScenarioError, load_scenario
+from hdsumo.sim.replay import Replay
+from hdsumo.sim.simulation import SumoError, SumoSimulation
 
 
 def test_replay_matches_the_recording_every_frame(nets: Path, tmp_path: Path) -> None:

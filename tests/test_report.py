@@ -14,10 +14,10 @@ from typer.testing import CliRunner
 
 from conftest import EGOS, _config
 from hdsumo.cli import app
-from hdsumo.evaluate import evaluate
-from hdsumo.metrics import HUMAN, TABLE_ROWS, summary_table
-from hdsumo.report import BROKEN_RATE, ReportError, write_report
-from hdsumo.synth import SYNTH_FORMAT_VERSION
+from hdsumo.data.synth import SYNTH_FORMAT_VERSION
+from hdsumo.eval.evaluate import evaluate
+from hdsumo.eval.metrics import HUMAN, TABLE_ROWS, summary_table
+from hdsumo.study.report import BROKEN_RATE, ReportError, write_report
 
 
 @pytest.fixture(scope="module")
@@ -33,7 +33,7 @@ def test_table_and_figures(run: Path, tmp_path: Path) -> None:
     assert {"report.md", "comparison.csv", "comparison.json", "per_recording.csv"} <= names
     md = (tmp_path / "rep" / "report.md").read_text()
     assert "| metric | unit | Human | replay | brake |" in md
-    assert f"Data: synthetic recordings of hdsumo.synth version {SYNTH_FORMAT_VERSION}." in md
+    assert f"Data: synthetic recordings of hdsumo.data.synth version {SYNTH_FORMAT_VERSION}." in md
     table = pd.read_csv(tmp_path / "rep" / "comparison.csv", index_col="metric")
     assert list(table.index) == list(TABLE_ROWS) and list(table.columns) == ["unit", HUMAN, "replay", "brake"]
     episodes = pd.concat([pd.read_parquet(p) for p in sorted((run / "episodes").glob("*.parquet"))])
@@ -163,7 +163,7 @@ def test_cli_with_a_policy_and_bad_input(nets: Path, policies, tmp_path: Path) -
 
 
 def test_labels_name_the_settings_that_fix_what_episodes_mean() -> None:
-    from hdsumo.report import SETTINGS
-    from hdsumo.results import FIXED_SETTINGS
+    from hdsumo.eval.results import FIXED_SETTINGS
+    from hdsumo.study.report import SETTINGS
 
     assert sorted(SETTINGS) == sorted(FIXED_SETTINGS)

@@ -1,4 +1,4 @@
-"""One closed-loop episode (:func:`hdsumo.rollout.rollout`), as evaluation and training's validation drive
+"""One closed-loop episode (:func:`hdsumo.env.rollout.rollout`), as evaluation and training's validation drive
 it, and the decision interval the environment exposes for it."""
 
 from __future__ import annotations
@@ -12,8 +12,8 @@ from conftest import HardBrake, _identity
 from hdsumo.agents.common import ActionSpec
 from hdsumo.agents.train import closed_loop
 from hdsumo.env import EnvConfig, HighDEnv
-from hdsumo.metrics import AGGREGATES, HEADLINE, TABLE_ROWS
-from hdsumo.rollout import rollout
+from hdsumo.env.rollout import rollout
+from hdsumo.eval.metrics import AGGREGATES, HEADLINE, TABLE_ROWS
 
 
 def test_rollout_of_a_braking_ego(nets: Path) -> None:

@@ -1,4 +1,4 @@
-"""Built-in synthetic recordings (hdsumo.synth): highD format, internal consistency, highD-like traffic.
+"""Built-in synthetic recordings (hdsumo.data.synth): highD format, internal consistency, highD-like traffic.
 
 Real SUMO runs, no mocks. Four short recordings (free and dense, 2+2 and 3+3 lanes) are synthesized once
 per module; the full-length range checks are marked slow.
@@ -19,7 +19,6 @@ import pytest
 from PIL import Image
 
 import hdsumo
-from hdsumo import synth
 from hdsumo.converters.highd import (
     RECORDING_META_COLUMNS,
     TRACKS_COLUMNS,
@@ -29,7 +28,8 @@ from hdsumo.converters.highd import (
     load_recording,
     recording_files,
 )
-from hdsumo.synth.columns import human_lane_changes
+from hdsumo.data import synth
+from hdsumo.data.synth.columns import human_lane_changes
 
 SHORT = 120.0  # [s] per recording: ~100-350 vehicles, a few seconds of SUMO each
 # Recording id -> what it must be: 7 free 3+3 (location 1), 9 dense 3+3, 1 free 2+2, 3 dense 2+2.
@@ -109,7 +109,7 @@ def test_writes_all_files_that_pass_validation(data_dir: Path, recordings: dict[
         assert len(rec.tracks_meta) > 50
         plan = synth.recording_plan(rid, rec.meta.duration)
         assert rec.generator == {  # what made it, read back from NN_generator.json
-            "generator": "hdsumo.synth", "version": synth.SYNTH_FORMAT_VERSION,
+            "generator": "hdsumo.data.synth", "version": synth.SYNTH_FORMAT_VERSION,
             "hdsumo_version": hdsumo.__version__, "recording_id": rid, "seed": plan.seed,
             "duration": rec.meta.duration,
             "location_id": plan.location.id, "dense": plan.dense,

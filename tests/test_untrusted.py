@@ -19,9 +19,10 @@ import pytest
 
 from conftest import HardBrake, _config, _identity, edit_policy_json, save_tiny_policy
 from hdsumo.agents.common import ActionSpec, Normaliser
-from hdsumo.converters.scenario import SCENARIO_FILE, TRAJECTORY_FILE, ScenarioError, load_scenario
-from hdsumo.evaluate import EvalConfig, EvaluationError, evaluate
-from hdsumo.results import LOCK_FILE, ResultsError, load_episodes
+from hdsumo.common.errors import ResultsError
+from hdsumo.datatypes.scenario import SCENARIO_FILE, TRAJECTORY_FILE, ScenarioError, load_scenario
+from hdsumo.eval.evaluate import EvalConfig, EvaluationError, evaluate
+from hdsumo.eval.results import LOCK_FILE, load_episodes
 
 
 @pytest.fixture
@@ -59,7 +60,7 @@ def test_scenario_files_stay_in_their_folder(scenario_copy: Path, tmp_path: Path
 def test_policy_weights_stay_in_their_folder(tmp_path: Path) -> None:
     from hdsumo.agents.common import WEIGHTS_FILE, load_policy
     from hdsumo.agents.gail import GAILPolicy
-    from hdsumo.observation import OBS_DIM
+    from hdsumo.env.observation import OBS_DIM
 
     config = {"obs_dim": OBS_DIM, "hidden": [8], "activation": "tanh", "log_std_init": -1.0}
     norm = Normaliser(np.zeros(OBS_DIM, np.float32), np.ones(OBS_DIM, np.float32))
@@ -110,7 +111,7 @@ def test_a_rerun_refuses_changed_policy_or_scenario_files(scenario_copy: Path, t
 
 def test_failed_episodes_fail_the_command(nets: Path, tmp_path: Path) -> None:
     from hdsumo.agents.gail import GAILPolicy
-    from hdsumo.observation import OBS_DIM
+    from hdsumo.env.observation import OBS_DIM
 
     config = {"obs_dim": OBS_DIM, "hidden": [8], "activation": "tanh", "log_std_init": -1.0}
     # a std of 1e-45 (finite, as JSON must be) makes every observation infinite, every action NaN
@@ -238,7 +239,7 @@ def _listening(pids: set[int]) -> list[ipaddress.IPv4Address | ipaddress.IPv6Add
 
 def test_a_local_ray_listens_on_loopback_only() -> None:
     pytest.importorskip("ray")
-    from hdsumo.backends import ray_cluster
+    from hdsumo.data.backends import ray_cluster
 
     with ray_cluster(1, None):
         addresses = _listening(_descendants(os.getpid()))
@@ -284,7 +285,7 @@ def test_a_rerun_appends_after_a_cut_line_cleanly(nets: Path, tmp_path: Path) ->
 
 
 def test_run_files_sent_back_from_a_cluster_stay_in_their_folder(tmp_path: Path) -> None:
-    from hdsumo.ray_training import TrainingJobError, folder_files, write_files
+    from hdsumo.study.ray_training import TrainingJobError, folder_files, write_files
 
     run = tmp_path / "run"
     write_files(run, {"policy.json": b"{}", "tb/events": b"x"})

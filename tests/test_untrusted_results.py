@@ -16,13 +16,14 @@ import pytest
 
 from conftest import HardBrake, _config, _identity
 from hdsumo.agents.common import ActionSpec
+from hdsumo.common.errors import ResultsError
+from hdsumo.common.paths import finite_json
 from hdsumo.converters.highd import HighDFormatError, generator_file, load_recording
-from hdsumo.converters.scenario import SCENARIO_FILE, ScenarioError, load_scenario
-from hdsumo.evaluate import evaluate
-from hdsumo.metrics import HUMAN
-from hdsumo.paths import finite_json
-from hdsumo.report import ReportError, write_report
-from hdsumo.results import MANIFEST, ResultsError
+from hdsumo.datatypes.scenario import SCENARIO_FILE, ScenarioError, load_scenario
+from hdsumo.eval.evaluate import evaluate
+from hdsumo.eval.metrics import HUMAN
+from hdsumo.eval.results import MANIFEST
+from hdsumo.study.report import ReportError, write_report
 
 
 def _brake(folder: Path, **config) -> Path:
@@ -31,7 +32,7 @@ def _brake(folder: Path, **config) -> Path:
 
 def test_a_manifest_naming_a_module_is_refused_and_nothing_is_imported(nets: Path, tmp_path: Path) -> None:
     from hdsumo.agents.constant import ConstantVelocityPolicy
-    from hdsumo.videos import write_videos
+    from hdsumo.study.videos import write_videos
 
     first, second = (ConstantVelocityPolicy.create(5).save(tmp_path / n) for n in ("cv", "cv2"))
     out = tmp_path / "downloaded"
@@ -113,7 +114,7 @@ def test_json_with_non_finite_numbers_is_refused(recording_copy, scenario_copy_r
     with pytest.raises(ScenarioError, match="scenario.json: missing or corrupt.*not a finite number"):
         load_scenario(scenario)
     from hdsumo.agents.common import Normaliser, load_policy
-    from hdsumo.observation import OBS_DIM
+    from hdsumo.env.observation import OBS_DIM
 
     nan = Normaliser(np.zeros(OBS_DIM, np.float32), np.full(OBS_DIM, np.nan, np.float32))
     policy = HardBrake({}, nan, ActionSpec()).save(scenario_copy_root / "nan-policy")
@@ -161,7 +162,7 @@ def test_manifest_labels_are_folder_names_of_their_own(nets: Path, tmp_path: Pat
 
 def test_a_policy_that_cannot_drive_is_refused_at_load(tmp_path: Path) -> None:
     from hdsumo.agents.common import Normaliser, load_policy
-    from hdsumo.observation import OBS_DIM
+    from hdsumo.env.observation import OBS_DIM
 
     mean = np.zeros(OBS_DIM, np.float32)
     for std in (0.0, -1.0):  # every observation NaN, or mirrored

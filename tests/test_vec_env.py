@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from hdsumo.env import HighDEnv
-from hdsumo.vec_env import CHANNEL_BYTES, SPIN_SECONDS, SumoVecEnv, _Link
+from hdsumo.env.vec_env import CHANNEL_BYTES, SPIN_SECONDS, SumoVecEnv, _Link
 
 
 def _echo(link: _Link, spin_s: float) -> None:

@@ -9,11 +9,11 @@ import imageio.v2 as imageio
 import numpy as np
 
 from hdsumo.agents.common import ActionSpec, Normaliser, Policy, register_policy
-from hdsumo.evaluate import EvalConfig, evaluate
-from hdsumo.metrics import HUMAN
-from hdsumo.observation import OBS_DIM
-from hdsumo.report import write_report
-from hdsumo.videos import COLLISION_CAP, write_videos
+from hdsumo.env.observation import OBS_DIM
+from hdsumo.eval.evaluate import EvalConfig, evaluate
+from hdsumo.eval.metrics import HUMAN
+from hdsumo.study.report import write_report
+from hdsumo.study.videos import COLLISION_CAP, write_videos
 
 
 @register_policy

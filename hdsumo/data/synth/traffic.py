@@ -1,0 +1,212 @@
+"""The SUMO run of a built-in recording: its demand, each vehicle with its own driver (IDM, LC2013 and a
+reaction time), sampled at 25 Hz."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import traci.constants as tc  # the variable ids, the same for libsumo and TraCI
+
+from hdsumo.converters.network import Carriageway, write_network
+from hdsumo.data.synth.demand import Demand
+from hdsumo.data.synth.plan import FRAME_RATE, STEP_LENGTH, WARM_UP, CongestionEvent, RecordingPlan
+from hdsumo.datatypes.scenario import edge_id
+from hdsumo.sim.simulation import SumoSimulation
+from hdsumo.sim.sumo_setup import SUMO_OPTIONS, option_args, vtype_xml
+
+# [m] of road before the window. Vehicles are inserted on lanes by their desired speed, which is not how
+# drivers share the lanes once they have overtaken and kept right for a while: over a short run-up the
+# window saw three lane changes to the left for each one to the right. After 1.6 km the lanes' shares
+# have settled and lane changes go either way about equally often, as on a road without ramps.
+RUN_UP = 1600.0
+# [m] after the window: room for the slow zone that makes congestion waves, and for any lane change begun
+# in the window to end on the road (more than SAMPLE_MARGIN)
+RUN_OUT = 700.0
+LANE_SPEED = 70.0  # [m/s] network speed; never binding, desired speeds are per vehicle
+# Sampled before frame 1, after the last frame and beyond the window's edges: more than any lane change
+# lasts and travels, so each one seen in the window is seen whole.
+SAMPLE_LEAD = 15.0  # [s]
+SAMPLE_MARGIN = 600.0  # [m]
+NOMINAL_LANE_WIDTH = 3.75  # [m] a lane change's lateral distance a driver's lane_change_time refers to
+_SLOW_ZONE_DECEL = 2.0  # [m/s^2] with which vehicles entering a slow zone brake to its speed
+# Any positive value switches SUMO to its gradual ("continuous") lane changes; each vType's maxSpeedLat then
+# sets its driver's lateral speed instead of this duration.
+_LANE_CHANGE_DURATION = 5.0
+
+# What all drivers of a class share: IDM and LC2013; everything else is the driver's own (see
+# hdsumo.data.synth.demand, which also says why neither the Extended IDM nor the driverstate device is used).
+_CLASS_DRIVING = {
+    "Car": dict(carFollowModel="IDM", emergencyDecel=8.0, minGap=2.0, delta=4, speedDev=0,
+                laneChangeModel="LC2013"),
+    "Truck": dict(carFollowModel="IDM", emergencyDecel=7.0, minGap=2.5, delta=4, speedDev=0,
+                  laneChangeModel="LC2013"),
+}  # fmt: skip
+# The generator's options on top of the shared ones: its own seed and lane-change duration, and quiet.
+_EXTRA_OPTIONS = {"no-warnings": "true", "duration-log.disable": "true"}
+
+
+def vehicle_type_id(index: int) -> str:
+    """The vType of the demand's vehicle ``index``: every vehicle has its own driver."""
+    return f"t{index}"
+
+
+def _driver_vtype(demand: Demand, i: int) -> str:
+    """One vehicle's vType: its size and its driver's parameters."""
+    cls = "Truck" if demand.truck[i] else "Car"
+    return vtype_xml(
+        vehicle_type_id(i), cls, **_CLASS_DRIVING[cls],
+        length=f"{demand.length[i]:.2f}", width=f"{demand.width[i]:.2f}", maxSpeed=f"{demand.speed[i]:.4f}",
+        tau=f"{demand.tau[i]:.3f}", accel=f"{demand.accel[i]:.3f}", decel=f"{demand.decel[i]:.3f}",
+        actionStepLength=f"{demand.reaction[i]:.2f}", lcSpeedGain=f"{demand.speed_gain[i]:.3f}",
+        lcKeepRight=f"{demand.keep_right[i]:.3f}", lcCooperative=f"{demand.cooperative[i]:.3f}",
+        lcAssertive=f"{demand.assertive[i]:.3f}",
+        maxSpeedLat=f"{NOMINAL_LANE_WIDTH / demand.lane_change_time[i]:.4f}",
+    )  # fmt: skip
+
+
+def _additional_xml(demand: Demand, routes: dict[int, str]) -> str:
+    """Every vehicle's vType and one route per direction."""
+    lines = ["<additional>"]
+    lines += [f"    {_driver_vtype(demand, i)}" for i in range(len(demand))]
+    lines += [f'    <route id="{r}" edges="{r}"/>' for r in routes.values()]
+    return "\n".join([*lines, "</additional>"]) + "\n"
+
+
+@dataclass(frozen=True)
+class Samples:
+    """Front-bumper samples of the vehicles near the window; arrays of shape (num_samples,).
+
+    Attributes:
+        frame: highD frame (1 = first recorded frame; frames before it and after the last one are sampled
+            so that every lane change seen in the window is seen whole).
+        vehicle: index into the :class:`Demand`.
+        x, y: SUMO position of the front bumper's centre [m].
+    """
+
+    frame: np.ndarray
+    vehicle: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+
+
+def _carriageways(plan: RecordingPlan) -> list[Carriageway]:
+    """Both directions over the window plus run-up before and run-out after it, in travel direction."""
+    length = plan.window_length
+    return [
+        # Direction 1 enters at large x: its run-up lies beyond the window's right edge.
+        Carriageway(1, plan.markings(1), -RUN_OUT, length + RUN_UP),
+        Carriageway(2, plan.markings(2), -RUN_UP, length + RUN_OUT),
+    ]
+
+
+class _SlowZones:
+    """Applies a plan's congestion events: while one is active, vehicles leaving the window are braked
+    smoothly to its speed and held there; when it ends they are released. The queue behind them grows
+    backwards into the window and dissolves afterwards, as highD's congestion waves do.
+
+    A sudden lower maxSpeed would make SUMO's IDM brake at several m/s^2 and their followers harder still;
+    ``slowDown`` ramps the speed at :data:`_SLOW_ZONE_DECEL`, then ``setSpeed`` holds it.
+    """
+
+    def __init__(self, plan: RecordingPlan, vehicle_api: Any, direction: np.ndarray) -> None:
+        self.api = vehicle_api
+        self.direction = direction
+        self.pending = list(plan.events)  # not started yet, by start
+        self.active: list[tuple[CongestionEvent, set[str]]] = []  # with the vehicles each one slowed
+        # Front-bumper x beyond which a vehicle is in the slow zone: its centre has left the window.
+        self.exit_x = {1: -20.0, 2: plan.window_length + 20.0}
+        self.done: set[str] = set()
+        self.hold: dict[str, tuple[float, float]] = {}  # vehicle -> (time its ramp ends [s], speed [m/s])
+
+    def update(self, t: float, results: dict[str, dict[int, Any]], pos_var: int, speed_var: int) -> None:
+        """Act on the subscription results (vehicle -> {variable: value}) of the step ending at t [s]."""
+        while self.pending and self.pending[0].start <= t:
+            self.active.append((self.pending.pop(0), set()))
+        for event, slowed in [a for a in self.active if t >= a[0].start + a[0].duration]:
+            for vid in slowed & results.keys():
+                self.api.setSpeed(vid, -1.0)  # back to car following (also ends a running slowDown)
+                self.hold.pop(vid, None)
+            self.active.remove((event, slowed))
+        for vid, (t_hold, speed) in list(self.hold.items()):
+            if t >= t_hold:
+                if vid in results:
+                    self.api.setSpeed(vid, speed)
+                del self.hold[vid]
+        for event, slowed in self.active:
+            exit_x = self.exit_x[event.direction]
+            for vid, r in results.items():
+                if vid in self.done or self.direction[int(vid)] != event.direction:
+                    continue
+                x = r[pos_var][0]
+                if (x > exit_x) if event.direction == 2 else (x < exit_x):
+                    ramp = max(r[speed_var] - event.speed, 0.0) / _SLOW_ZONE_DECEL
+                    self.api.slowDown(vid, event.speed, ramp)
+                    self.hold[vid] = (t + ramp, event.speed)
+                    self.done.add(vid)
+                    slowed.add(vid)
+
+
+def simulate(plan: RecordingPlan, demand: Demand, work_dir: Path) -> Samples:
+    """Run SUMO over the plan's demand and sample every vehicle near the window at 25 Hz.
+
+    Args:
+        plan: the recording.
+        demand: its vehicles.
+        work_dir: folder for the network and additional files.
+    """
+    net = write_network(work_dir, f"synth_{plan.recording_id:02d}", _carriageways(plan), LANE_SPEED)
+    routes = {d: edge_id(d) for d in (1, 2)}
+    add = work_dir / "vtypes.add.xml"
+    add.write_text(_additional_xml(demand, routes))
+    warm_steps = int(round(WARM_UP / STEP_LENGTH))
+    lead_steps = int(np.ceil(SAMPLE_LEAD * FRAME_RATE))
+    num_steps = warm_steps + plan.num_frames + lead_steps  # on past the last frame: lane changes end
+    args = [
+        "-n", str(net), "-a", str(add),
+        "--step-length", f"{STEP_LENGTH}", "--begin", "0", "--end", f"{num_steps * STEP_LENGTH + 1:.2f}",
+        "--seed", str(plan.seed % 2**31), "--lanechange.duration", f"{_LANE_CHANGE_DURATION}",
+        # No collision occurs (tests: dhw > 0), so the shared options' warn changes nothing.
+        *option_args(SUMO_OPTIONS), *option_args(_EXTRA_OPTIONS),
+    ]  # fmt: skip
+    # A lane change seen in the window gets its S-shape from the whole manoeuvre (hdsumo.data.synth.columns),
+    # which may begin out of sight.
+    first_frame = -lead_steps
+    lo, hi = -SAMPLE_MARGIN, plan.window_length + SAMPLE_MARGIN
+    frames: list[int] = []
+    vehicles: list[int] = []
+    xs: list[float] = []
+    ys: list[float] = []
+    with SumoSimulation(args) as sim:
+        api = sim.api
+        veh = api.vehicle
+        pos_var, speed_var = tc.VAR_POSITION, tc.VAR_SPEED
+        # departSpeed "desired": SUMO retries each step until that speed is safe. "max" (the fastest safe
+        # speed) inserts slow vehicles into short gaps, which then jam the entry and cap the flow.
+        for i in range(len(demand)):
+            veh.add(str(i), routes[int(demand.direction[i])], typeID=vehicle_type_id(i),
+                    depart=f"{demand.depart[i]:.2f}", departLane=str(int(demand.lane[i])),
+                    departSpeed="desired")  # fmt: skip
+        zones = _SlowZones(plan, veh, demand.direction)
+        for step in range(1, num_steps + 1):
+            api.simulationStep()
+            for vid in api.simulation.getDepartedIDList():
+                veh.subscribe(vid, (pos_var, speed_var))
+            frame = step - warm_steps
+            results = veh.getAllSubscriptionResults()
+            zones.update(step * STEP_LENGTH, results, pos_var, speed_var)
+            if frame < first_frame:
+                continue
+            for vid, r in results.items():
+                x, y = r[pos_var]
+                if lo <= x <= hi:
+                    frames.append(frame)
+                    vehicles.append(int(vid))
+                    xs.append(x)
+                    ys.append(y)
+    return Samples(
+        frame=np.asarray(frames, dtype=np.int64), vehicle=np.asarray(vehicles, dtype=np.int64),
+        x=np.asarray(xs), y=np.asarray(ys),
+    )  # fmt: skip

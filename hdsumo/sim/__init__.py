@@ -1,0 +1,5 @@
+"""SUMO: the one owner of libsumo and the SUMO tools (``simulation``), the vTypes and options every run
+shares (``sumo_setup``), the log replay (``replay``) and the pictures (``render``).
+
+May import: :mod:`hdsumo.common`, :mod:`hdsumo.datatypes`.
+"""
