@@ -47,6 +47,7 @@ nav:
       - Results: results.md
   - API:
       - hdsumo.env: api/env.md
+      - hdsumo.datatypes.scenario: api/datatypes.scenario.md
       - hdsumo.sim.simulation: api/simulation.md
       - hdsumo.datatypes.dynamics: api/dynamics.md
       - hdsumo.eval.metrics: api/metrics.md
