@@ -7,7 +7,7 @@ A scenario folder holds::
     track_NN.net.xml                     one one-way edge per direction (dir1, dir2)
     track_NN.rou.xml                     vTypes Car/Truck, one vType and one vehicle per recorded vehicle
     track_NN.sumocfg                     step length 1/frameRate, collisions warned, no teleports
-    trajectories.parquet                 per frame and vehicle: SUMO-frame pose, speed, accelerations, lane
+    trajectories.parquet                 per frame and vehicle: SUMO-frame pose, speed, lane, class, size
     scenario.json                        source, counts, lanes, frame rate, hdsumo version
 
 Geometry: SUMO x = highD x, SUMO y = -highD y. A vehicle's SUMO position is its front-bumper centre, the
@@ -85,9 +85,10 @@ def trajectories(recording: Recording, roads: list[Carriageway]) -> pd.DataFrame
     """Per frame and vehicle, the SUMO-frame state that the replay engine forces, sorted by (frame, id).
 
     Columns (units): frame, id, time [s] (frame 1 at 0), x, y (front-bumper centre, SUMO frame) [m],
-    angle [navigational deg], speed [m/s], lat_speed [m/s, positive to the left of travel],
-    acc_lon, acc_lat [m/s^2 along travel / to the left], edge, lane (SUMO index, -1 off the lanes),
-    lane_pos (front bumper along the edge) [m], lane_id (highD), direction, class, length, width [m].
+    angle [navigational deg], speed [m/s], edge, lane (SUMO index, -1 off the lanes), lane_pos (front
+    bumper along the edge) [m], lane_id (highD), direction, class, length, width [m]. Readers take the road
+    frame from ``Scenario.road_log`` (:mod:`hdsumo.datatypes.road_log`), which turns these back once.
+    (0.2 also wrote lat_speed, acc_lon and acc_lat, which nothing read; its scenario folders still load.)
     """
     t = recording.tracks
     tm = recording.tracks_meta.set_index("id")
@@ -124,9 +125,6 @@ def trajectories(recording: Recording, roads: list[Carriageway]) -> pd.DataFrame
             "y": front_y,
             "angle": angle,
             "speed": np.hypot(vx, vy),
-            "lat_speed": v_lat,
-            "acc_lon": t["xAcceleration"].to_numpy() * forward,
-            "acc_lat": -t["yAcceleration"].to_numpy() * forward,
             "edge": pd.Categorical.from_codes(direction - 1, [edge_id(1), edge_id(2)]),
             "lane": lane,
             "lane_pos": lane_pos,

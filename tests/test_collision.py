@@ -11,8 +11,9 @@ import math
 import numpy as np
 import pytest
 
-from hdsumo.datatypes.geometry import Road
-from hdsumo.env.collision import Others, at_fault, first_overlap, follower_gap, half_extents, is_cut_in
+from hdsumo.datatypes.geometry import Road, half_extents
+from hdsumo.datatypes.road_log import Others
+from hdsumo.env.collision import at_fault, first_overlap, follower_gap, is_cut_in
 
 ROAD = Road(2, np.array([0.0, 3.5, 7.0, 10.5]), 0.0, 0.0, 500.0)
 LANE_1 = 5.25  # [m] centre of the middle lane

@@ -21,6 +21,9 @@ MOVED = [  # (old module, name, new module)
     ("hdsumo.sim.replay", "VEHICLE_TYPES", "hdsumo.sim.sumo_setup"),
     ("hdsumo.sim.replay", "GUI_COLOURS", "hdsumo.sim.sumo_setup"),
     ("hdsumo.sim.replay", "GUI_WINDOW", "hdsumo.sim.sumo_setup"),
+    ("hdsumo.env.collision", "Others", "hdsumo.datatypes.road_log"),
+    ("hdsumo.env.collision", "OTHERS_COLUMNS", "hdsumo.datatypes.road_log"),
+    ("hdsumo.env.collision", "half_extents", "hdsumo.datatypes.geometry"),
 ]
 
 

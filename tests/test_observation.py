@@ -5,17 +5,25 @@ from __future__ import annotations
 import numpy as np
 
 from hdsumo.datatypes.geometry import Road, obb_overlap
-from hdsumo.env.observation import NEIGHBOURS, OBS_DIM, ObservationConfig, Snapshot, feature_names, observe
+from hdsumo.datatypes.road_log import Others
+from hdsumo.env.observation import NEIGHBOURS, OBS_DIM, ObservationConfig, feature_names, observe
 
 ROAD = Road.from_markings(2, np.array([21.0, 24.5, 28.0, 31.5]), 0.0, 400.0)  # 3 lanes of 3.5 m, towards +x
 
 
-def snapshot(rows: list[tuple[int, float, float, float]]) -> Snapshot:
-    """(id, s, d, v_lon) per vehicle; all 4.5 m x 1.8 m, no lateral speed."""
+def snapshot(rows: list[tuple[int, float, float, float]]) -> Others:
+    """(id, s, d, v_lon) per vehicle; all 4.5 m x 1.8 m, heading along the road, no lateral speed."""
     a = np.array(rows, dtype=float)
     n = len(a)
-    return Snapshot(
-        a[:, 0].astype(int), a[:, 1], a[:, 2], a[:, 3], np.zeros(n), np.full(n, 4.5), np.full(n, 1.8)
+    return Others.of(
+        a[:, 0].astype(int),
+        a[:, 1],
+        a[:, 2],
+        np.zeros(n),
+        a[:, 3],
+        np.zeros(n),
+        np.full(n, 4.5),
+        np.full(n, 1.8),
     )
 
 

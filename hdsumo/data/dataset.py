@@ -4,7 +4,8 @@ For every recorded vehicle and every decision step (:func:`hdsumo.env.control.de
 ``frames_per_action`` frames from its first frame, while a whole interval remains), the observation is
 :func:`hdsumo.env.observation.observe` of the recorded snapshot of its carriageway, and the action is the mean
 acceleration over the interval, ``(v(f + k) - v(f)) / (k dt)`` along and across the road [m/s^2] — the
-accelerations that take the environment's point-mass ego from one recorded velocity to the next.
+accelerations that take the environment's point-mass ego from one recorded velocity to the next
+(:func:`hdsumo.datatypes.dynamics.inverse`). Both read the recording's road-frame log (``Scenario.road_log``).
 """
 
 from __future__ import annotations
@@ -20,9 +21,10 @@ import numpy as np
 import hdsumo
 from hdsumo.common.atomic import replacing, write_text
 from hdsumo.common.paths import SCENARIO_ROOT
+from hdsumo.datatypes import dynamics
 from hdsumo.datatypes.scenario import Scenario, load_scenario
 from hdsumo.env.control import ControlConfig, check_frames_per_action, decision_frames
-from hdsumo.env.observation import ObservationConfig, Snapshot, feature_names, observe
+from hdsumo.env.observation import ObservationConfig, feature_names, observe
 
 VEHICLE_CLASSES = ("Car", "Truck")
 
@@ -160,17 +162,7 @@ def scenario_pairs(
         road = scenario.road(direction)
         ids = sub["id"].to_numpy()
         frame = sub["frame"].to_numpy()
-        length, width = sub["length"].to_numpy(), sub["width"].to_numpy()
-        snap_all = Snapshot.from_sumo(
-            road,
-            ids,
-            sub["x"].to_numpy(),
-            sub["y"].to_numpy(),
-            sub["angle"].to_numpy(),
-            sub["speed"].to_numpy(),
-            length,
-            width,
-        )
+        snap_all = scenario.road_log.take(on_dir)
         # per-vehicle order (id, frame): the row k frames later is k places further on
         by_vehicle = np.lexsort((frame, ids))
         place = np.empty_like(by_vehicle)
@@ -187,13 +179,8 @@ def scenario_pairs(
         rows = np.flatnonzero(decide)
         later = by_vehicle[place[rows] + k]
         dt = k * scenario.step_length
-        actions = np.stack(
-            [
-                (snap_all.v_lon[later] - snap_all.v_lon[rows]) / dt,
-                (snap_all.v_lat[later] - snap_all.v_lat[rows]) / dt,
-            ],
-            axis=1,
-        )
+        v_lon, v_lat = snap_all.v_lon, snap_all.v_lat
+        actions = np.stack(dynamics.inverse(v_lon[rows], v_lat[rows], v_lon[later], v_lat[later], dt), axis=1)
         # observations frame by frame (sub is sorted by frame): one vectorised call per frame
         bounds = np.flatnonzero(np.diff(frame)) + 1
         starts = np.concatenate([[0], bounds])
@@ -205,10 +192,7 @@ def scenario_pairs(
             egos = np.flatnonzero(decide[a:b])
             if len(egos) == 0:
                 continue
-            snap = Snapshot(
-                *(getattr(snap_all, f)[a:b] for f in ("ids", "s", "d", "v_lon", "v_lat", "length", "width"))
-            )
-            obs[pos_of_row[a + egos]] = observe(snap, egos, road, config.observation)
+            obs[pos_of_row[a + egos]] = observe(snap_all.take(slice(a, b)), egos, road, config.observation)
         out["obs"].append(obs)
         out["actions"].append(actions)
         out["episode_starts"].append(frame[rows] == first[rows])

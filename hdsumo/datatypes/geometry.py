@@ -82,9 +82,7 @@ class Road:
 
     def to_road(self, x: np.ndarray, y: np.ndarray, angle: np.ndarray, length: np.ndarray):
         """SUMO front bumper (x, y) and angle [deg] -> centre (s, d) and psi [rad]."""
-        heading = np.radians(90.0 - np.asarray(angle, dtype=float))
-        cx = np.asarray(x, dtype=float) - np.cos(heading) * np.asarray(length) / 2
-        cy = np.asarray(y, dtype=float) - np.sin(heading) * np.asarray(length) / 2
+        cx, cy, heading = bumper_to_centre(x, y, angle, length)
         road_heading = 0.0 if self.direction == 2 else np.pi
         psi = np.mod(heading - road_heading + np.pi, 2 * np.pi) - np.pi
         return self._sign * cx, self._sign * (cy - self.y_right), psi
@@ -107,10 +105,25 @@ class Road:
         return x, y, (90.0 - math.degrees(heading)) % 360.0
 
 
+def bumper_to_centre(x: np.ndarray, y: np.ndarray, angle: np.ndarray, length: np.ndarray):
+    """SUMO front bumper (x, y) [m] and navigational angle [deg] -> box centre (x, y) [m] in SUMO's frame and
+    mathematical heading [rad]; arrays of one shape (or floats)."""
+    heading = np.radians(90.0 - np.asarray(angle, dtype=float))
+    cx = np.asarray(x, dtype=float) - np.cos(heading) * np.asarray(length) / 2
+    cy = np.asarray(y, dtype=float) - np.sin(heading) * np.asarray(length) / 2
+    return cx, cy, heading
+
+
 def speed_components(speed, psi):
     """Velocity (v_lon, v_lat) [m/s] along and across the road of a speed [m/s] at heading psi [rad] relative
     to the road; floats or arrays of one shape."""
     return speed * np.cos(psi), speed * np.sin(psi)
+
+
+def half_extents(psi: np.ndarray, length: np.ndarray, width: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Half extents along s and d [m] of boxes turned by psi [rad] (half sides of their road-frame hulls)."""
+    c, n = np.abs(np.cos(psi)), np.abs(np.sin(psi))
+    return (length * c + width * n) / 2, (length * n + width * c) / 2
 
 
 def box_corners(s, d, psi, length, width) -> np.ndarray:

@@ -1,5 +1,6 @@
 """A converted scenario as every reader sees it: recording ids and names, the scenario folder's files, and
-:class:`Scenario` (its ``scenario.json`` and trajectories, checked on load), with the road frame it gives.
+:class:`Scenario` (its ``scenario.json`` and trajectories, checked on load), with the road frame it gives
+and its road-frame log.
 
 The converter (:mod:`hdsumo.converters.scenario`) writes these folders; the replay, the environments, the
 expert data and the evaluation read them through :func:`load_scenario`.
@@ -10,6 +11,7 @@ from __future__ import annotations
 import re
 from collections.abc import Iterable
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 from typing import Any
 from xml.etree import ElementTree
@@ -22,6 +24,7 @@ import pyarrow.parquet as pq
 from hdsumo.common.checks import is_whole
 from hdsumo.common.paths import SCENARIO_ROOT, file_inside, fingerprint, finite_json
 from hdsumo.datatypes.geometry import Road
+from hdsumo.datatypes.road_log import Others, road_log
 
 # --------------------------------------------------------------------------- recording ids and names
 
@@ -141,6 +144,12 @@ class Scenario:
     def road(self, direction: int, s_range: tuple[float, float] = (0.0, 0.0)) -> Road:
         """The road frame of a carriageway (1 or 2), over ``s_range`` [m] along it."""
         return Road.from_markings(direction, self.lane_markings(direction), *s_range)
+
+    @cached_property
+    def road_log(self) -> Others:
+        """Every trajectory row in its carriageway's road frame (:func:`hdsumo.datatypes.road_log.road_log`),
+        computed at its first use and kept: the one turn from SUMO's frame back to the road's."""
+        return road_log(self)
 
     def frame_slice(self, frame: int) -> slice:
         """Rows of ``trajectories`` at a frame (1-based); empty outside the recording."""

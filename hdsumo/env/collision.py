@@ -1,60 +1,25 @@
 """Collisions of an ego with the vehicles around it, and who is at fault: pure functions of road-frame boxes.
 
 Boxes are in the road frame of :mod:`hdsumo.datatypes.geometry` (centre s, d [m], heading psi [rad], length
-and width [m]). An ego collides with the first box that overlaps its own (separating-axis test, touching is no
-overlap). It is at fault when it ran into a vehicle ahead; when it hit one beside it while moving towards
-it faster than that one moved towards it; or when it entered the lane shortly before, leaving too small a
-gap to the follower there (a cut-in). Otherwise the other vehicle drove into the ego.
+and width [m]); the vehicles around the ego are :class:`hdsumo.datatypes.road_log.Others`. An ego collides
+with the first box that overlaps its own (separating-axis test, touching is no overlap). It is at fault when
+it ran into a vehicle ahead; when it hit one beside it while moving towards it faster than that one moved
+towards it; or when it entered the lane shortly before, leaving too small a gap to the follower there (a
+cut-in). Otherwise the other vehicle drove into the ego.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
+from hdsumo.common.deprecation import moved_attributes
 from hdsumo.datatypes.geometry import Road, obb_overlap
 
-
-def half_extents(psi: np.ndarray, length: np.ndarray, width: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Half extents along s and d [m] of boxes turned by psi [rad] (half sides of their road-frame hulls)."""
-    c, n = np.abs(np.cos(psi)), np.abs(np.sin(psi))
-    return (length * c + width * n) / 2, (length * n + width * c) / 2
-
-
-# Columns of Others.table, in order.
-OTHERS_COLUMNS = ("s", "d", "psi", "v_lon", "v_lat", "length", "width", "reach_s", "reach_d")
-
-
-@dataclass(frozen=True)
-class Others:
-    """Vehicles around an ego in its road frame: ``ids`` (N,) and ``table`` (N, 9) with the columns of
-    :data:`OTHERS_COLUMNS` (s, d, length, width, reach_s, reach_d [m], psi [rad], v_lon, v_lat [m/s]);
-    reach_s/reach_d are the half sides of each box's road-frame hull."""
-
-    ids: np.ndarray
-    table: np.ndarray
-
-    @classmethod
-    def of(cls, ids, s, d, psi, v_lon, v_lat, length, width) -> Others:
-        reach_s, reach_d = half_extents(psi, length, width)
-        return cls(
-            np.asarray(ids), np.stack([s, d, psi, v_lon, v_lat, length, width, reach_s, reach_d], axis=1)
-        )
-
-    def concat(self, other: Others) -> Others:
-        return Others(np.concatenate([self.ids, other.ids]), np.concatenate([self.table, other.table]))
-
-    s = property(lambda self: self.table[:, 0])
-    d = property(lambda self: self.table[:, 1])
-    psi = property(lambda self: self.table[:, 2])
-    v_lon = property(lambda self: self.table[:, 3])
-    v_lat = property(lambda self: self.table[:, 4])
-    length = property(lambda self: self.table[:, 5])
-    width = property(lambda self: self.table[:, 6])
-    reach_s = property(lambda self: self.table[:, 7])
-    reach_d = property(lambda self: self.table[:, 8])
+if TYPE_CHECKING:
+    from hdsumo.datatypes.road_log import Others
 
 
 def first_overlap(s: float, d: float, psi: float, length: float, width: float, others: Others) -> int | None:
@@ -102,3 +67,14 @@ def follower_gap(road: Road, s: float, length: float, others: Others, lane: int)
     behind = (road.lane_of(others.d) == lane) & (others.s < s)
     gaps = (s - length / 2) - (others.s[behind] + others.length[behind] / 2)
     return float(gaps.min()) if len(gaps) else float("inf")
+
+
+# the vehicle-state type and its hull moved to the data model in 0.3: the road-frame log is made of them
+__getattr__ = moved_attributes(
+    __name__,
+    {
+        "Others": "hdsumo.datatypes.road_log",
+        "OTHERS_COLUMNS": "hdsumo.datatypes.road_log",
+        "half_extents": "hdsumo.datatypes.geometry",
+    },
+)

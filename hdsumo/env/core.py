@@ -15,13 +15,13 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from hdsumo.datatypes.dynamics import integrate
-from hdsumo.datatypes.geometry import speed_components
-from hdsumo.env.collision import Others, at_fault, first_overlap, follower_gap, is_cut_in
+from hdsumo.datatypes.road_log import Others
+from hdsumo.env.collision import at_fault, first_overlap, follower_gap, is_cut_in
 from hdsumo.env.control import FRAME_S, interval_remains
 from hdsumo.env.ego import EGO_ID, Ego
 from hdsumo.env.ego_scenario import EgoScenario, load_ego_scenario
 from hdsumo.env.handover import followers_to_hand_over
-from hdsumo.env.observation import Snapshot, observe
+from hdsumo.env.observation import observe
 from hdsumo.sim.render import CAR, HANDED_OVER, OTHER_EGO, TRUCK, Boxes, ego_view
 from hdsumo.sim.replay import Replay
 from hdsumo.sim.simulation import SumoError
@@ -99,8 +99,7 @@ class EnvCore:
             rows = loaded.rows_of[vid]
             first = loaded.first_frame[vid]
             row = int(rows[frame - first])
-            s, d, psi = loaded.road_state[row]
-            v_lon, v_lat = speed_components(float(columns["speed"][row]), psi)
+            s, d, _, v_lon, v_lat = loaded.log.table[row, :5]
             e = Ego(
                 id=vid,
                 road=road,
@@ -154,7 +153,7 @@ class EnvCore:
             return
         loaded = self._loaded[self.current]
         reach = self.config.observation.sensing_range + loaded.max_length + 1.0
-        self.replay.restrict(loaded.road_state[:, 0], min(s) - reach, max(s) + reach)
+        self.replay.restrict(loaded.log.s, min(s) - reach, max(s) + reach)
 
     def ego_pose(self, e: Ego) -> tuple[float, float, float]:
         """An ego's SUMO front bumper (x, y) [m] and angle [deg]; its heading follows its velocity."""
@@ -170,18 +169,17 @@ class EnvCore:
         row = e.recorded_row(self.replay.frame + 1)
         if row is None:
             return
-        s, d, psi = self._loaded[self.current].road_state[row]
-        v_lon, v_lat = speed_components(self.replay.columns["speed"][row], psi)
+        s, d, _, v_lon, v_lat = self._loaded[self.current].log.table[row, :5]
         e.s, e.d, e.v_lon, e.v_lat = float(s), float(d), float(v_lon), float(v_lat)
 
     def observe(self, e: Ego) -> np.ndarray:
         """An ego's observation: the recorded vehicles as SUMO holds them now, plus every active ego."""
         states = self.replay.read_states()
         sizes = self.replay.sizes(states.ids)
-        snap = Snapshot.from_sumo(e.road, states.ids, states.x, states.y, states.angle, states.speed, *sizes)
+        snap = Others.from_sumo(e.road, states.ids, states.x, states.y, states.angle, states.speed, *sizes)
         egos = [o for o in self.active() if o is not e] + [e]
         for o in egos:
-            snap = snap.concat(o.snapshot())
+            snap = snap.concat(o.as_others())
         return observe(snap, np.array([len(snap) - 1]), e.road, self.config.observation)[0].astype(np.float32)
 
     def _others(self, e: Ego) -> Others:
@@ -192,13 +190,12 @@ class EnvCore:
         other egos are where the agent drove them.
         """
         rows = self.replay.last_rows
-        others = Others(self.replay.columns["id"][rows], self._loaded[self.current].others_table[rows])
+        others = self._loaded[self.current].log.take(rows)
         if self.replay.released:
             st = self.replay.read_states(released_only=True)
-            length, width = self.replay.sizes(st.ids)
-            s, d, psi = e.road.to_road(st.x, st.y, st.angle, length)
-            v_lon, v_lat = speed_components(st.speed, psi)
-            others = others.concat(Others.of(st.ids, s, d, psi, v_lon, v_lat, length, width))
+            others = others.concat(
+                Others.from_sumo(e.road, st.ids, st.x, st.y, st.angle, st.speed, *self.replay.sizes(st.ids))
+            )
         for o in self.active():
             if o is not e:
                 others = others.concat(o.as_others())
@@ -376,7 +373,7 @@ class EnvCore:
         ghost = None
         if row is not None:
             cols = self.replay.columns
-            ghost = (*loaded.road_state[row], cols["length"][row], cols["width"][row])
+            ghost = (*loaded.log.table[row, :3], cols["length"][row], cols["width"][row])
         acc = self._last_accs.get(e.sumo_id)
         t = (self.replay.frame - 1) * self.frame_dt
         text = (

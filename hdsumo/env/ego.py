@@ -8,8 +8,7 @@ import numpy as np
 
 from hdsumo.datatypes.dynamics import heading
 from hdsumo.datatypes.geometry import Road
-from hdsumo.env.collision import Others
-from hdsumo.env.observation import Snapshot
+from hdsumo.datatypes.road_log import Others
 
 EGO_ID = "ego"  # SUMO id of a lone ego; the egos of a multi-ego episode are ego0, ego1, ...
 MAX_EGOS_AT_ONCE = 256
@@ -20,7 +19,8 @@ evaluation's ``egos_at_once``): highD's 420 m stretch holds about 180 cars per c
 
 @dataclass
 class Ego:
-    """One ego in its carriageway's road frame: centre s, d [m], velocity v_lon, v_lat [m/s], size [m]."""
+    """One ego in its carriageway's road frame: centre s, d [m], velocity v_lon, v_lat [m/s], size [m]; the
+    one ego state (the vehicles around it are :class:`hdsumo.datatypes.road_log.Others`)."""
 
     id: int
     road: Road
@@ -51,15 +51,8 @@ class Ego:
         k = frame - self.first_frame
         return int(self.rows[k]) if 0 <= k < len(self.rows) else None
 
-    def snapshot(self) -> Snapshot:
-        return Snapshot(
-            *(
-                np.array([v])
-                for v in (self.id, self.s, self.d, self.v_lon, self.v_lat, self.length, self.width)
-            )
-        )
-
     def as_others(self) -> Others:
+        """The ego as one of the vehicles another ego (or its own observation) sees."""
         psi = self.psi
         return Others.of(
             *(

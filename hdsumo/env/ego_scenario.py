@@ -7,9 +7,9 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from hdsumo.datatypes.geometry import Road, speed_components
+from hdsumo.datatypes.geometry import Road
+from hdsumo.datatypes.road_log import Others
 from hdsumo.datatypes.scenario import Scenario, load_scenario
-from hdsumo.env.collision import Others
 from hdsumo.sim.replay import Replay
 
 
@@ -23,12 +23,15 @@ class EgoScenario:
     last_frame: dict[int, int]
     direction: dict[int, int]  # vehicle id -> its driving direction (1 or 2)
     eligible: np.ndarray  # ids an ego may be sampled from
-    road_state: np.ndarray  # (rows, 3): s, d, psi of every trajectory row in its carriageway's road frame
-    others_table: np.ndarray  # (rows, 9): every trajectory row as an Others.table row
     rows_of: dict[int, np.ndarray]  # vehicle id -> its trajectory rows, by frame
     max_speed: dict[int, float]  # vehicle id -> its fastest recorded speed [m/s]
     max_length: float  # [m] of the longest vehicle
     replay: Replay | None = None  # its replay engine, made at its first episode
+
+    @property
+    def log(self) -> Others:
+        """Every trajectory row in its carriageway's road frame: the scenario's road-frame log."""
+        return self.scenario.road_log
 
 
 def load_ego_scenario(
@@ -39,15 +42,12 @@ def load_ego_scenario(
     sc = load_scenario(name, root)
     traj = sc.trajectories
     direction = traj["direction"].to_numpy()
-    cols = {c: traj[c].to_numpy() for c in ("x", "y", "angle", "length")}
+    s = sc.road_log.s
     roads: dict[int, Road] = {}
-    road_state = np.zeros((len(traj), 3))  # each row in its own carriageway's road frame
     for d in (1, 2):
-        on = direction == d
+        on = s[direction == d]
         road = sc.road(d)
-        road_state[on] = np.stack(road.to_road(*(cols[c][on] for c in ("x", "y", "angle", "length"))), axis=1)
-        s = road_state[on, 0]
-        roads[d] = replace(road, s_begin=float(s.min()), s_end=float(s.max())) if len(s) else road
+        roads[d] = replace(road, s_begin=float(on.min()), s_end=float(on.max())) if len(on) else road
     by_id = traj.groupby("id", sort=True)
     first_row = by_id["frame"].idxmin().to_dict()
     last_frame = by_id["frame"].max().to_dict()
@@ -56,14 +56,9 @@ def load_ego_scenario(
     span = np.array([roads[1].s_end - roads[1].s_begin, roads[2].s_end - roads[2].s_begin])[
         direction[first] - 1
     ]
-    covered = road_state[last, 0] - road_state[first, 0] >= min_ego_coverage * span
+    covered = s[last] - s[first] >= min_ego_coverage * span
     of_class = traj["class"].astype(str).to_numpy()[first]
     eligible = traj["id"].to_numpy()[first][covered & np.isin(of_class, list(ego_classes))]
-    psi = road_state[:, 2]
-    others = Others.of(
-        traj["id"].to_numpy(), road_state[:, 0], road_state[:, 1], psi,
-        *speed_components(traj["speed"].to_numpy(), psi), cols["length"], traj["width"].to_numpy(),
-    )  # fmt: skip
     return EgoScenario(
         sc,
         roads,
@@ -71,9 +66,7 @@ def load_ego_scenario(
         {int(k): int(v) for k, v in last_frame.items()},
         {int(k): int(d) for k, d in zip(first_row, direction[first], strict=True)},
         np.sort(eligible.astype(np.int64)),
-        road_state,
-        others.table,
         {int(k): v for k, v in by_id.indices.items()},
         {int(k): float(v) for k, v in by_id["speed"].max().items()},
-        float(cols["length"].max()) if len(traj) else 0.0,
+        float(traj["length"].max()) if len(traj) else 0.0,
     )

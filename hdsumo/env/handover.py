@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from hdsumo.datatypes.geometry import Road
-from hdsumo.env.collision import Others
+from hdsumo.datatypes.road_log import Others
 
 
 def lanes_touched(road: Road, d: float, width: float) -> list[int]:

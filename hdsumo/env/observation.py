@@ -1,7 +1,8 @@
-"""The observation: one pure, vectorised function of a snapshot of vehicle states.
+"""The observation: one pure, vectorised function of the vehicles of a carriageway at one instant.
 
-The environment builds the snapshot from SUMO each step; the expert dataset builds it from the recording.
-Both call :func:`observe`, so a vehicle held on its log sees the same numbers in both.
+The environment reads them from SUMO each step (:meth:`hdsumo.datatypes.road_log.Others.from_sumo`); the
+expert dataset takes them from the recording's road-frame log (``Scenario.road_log``). Both call
+:func:`observe`, so a vehicle held on its log sees the same numbers in both.
 
 Observation layout (``OBS_DIM`` = 6 + 8 x 5 = 46 floats, raw units; policies normalise with saved statistics)
 and the bounds of :func:`observation_bounds` (W = :data:`MAX_ROAD_WIDTH`, R = ``sensing_range``):
@@ -41,7 +42,9 @@ from functools import lru_cache
 
 import numpy as np
 
-from hdsumo.datatypes.geometry import Road, speed_components
+from hdsumo.common.deprecation import moved, no_attribute
+from hdsumo.datatypes.geometry import Road
+from hdsumo.datatypes.road_log import Others
 
 NEIGHBOURS = (
     "preceding",
@@ -92,57 +95,12 @@ def _bounds(sensing_range: float) -> tuple[np.ndarray, np.ndarray]:
     return pairs[:, 0], pairs[:, 1]
 
 
-@dataclass(frozen=True)
-class Snapshot:
-    """States of the vehicles on one carriageway at one instant; arrays of shape (N,).
-
-    Attributes:
-        ids: vehicle ids.
-        s, d: centre in the road frame [m].
-        v_lon, v_lat: velocity along and across the road [m/s].
-        length, width: [m].
-    """
-
-    ids: np.ndarray
-    s: np.ndarray
-    d: np.ndarray
-    v_lon: np.ndarray
-    v_lat: np.ndarray
-    length: np.ndarray
-    width: np.ndarray
-
-    @classmethod
-    def from_sumo(cls, road: Road, ids, x, y, angle, speed, length, width) -> Snapshot:
-        """From SUMO-frame states: front bumper (x, y), angle [deg], speed [m/s], sizes [m]."""
-        s, d, psi = road.to_road(x, y, angle, length)
-        v_lon, v_lat = speed_components(np.asarray(speed, dtype=float), psi)
-        return cls(
-            np.asarray(ids),
-            s,
-            d,
-            v_lon,
-            v_lat,
-            np.asarray(length, dtype=float),
-            np.asarray(width, dtype=float),
-        )
-
-    def __len__(self) -> int:
-        return len(self.ids)
-
-    def concat(self, other: Snapshot) -> Snapshot:
-        """The vehicles of both snapshots, ``self``'s first."""
-        return Snapshot(*(np.concatenate([getattr(self, f), getattr(other, f)]) for f in _FIELDS))
-
-
-_FIELDS = ("ids", "s", "d", "v_lon", "v_lat", "length", "width")
-
-
-def observe(snap: Snapshot, ego: np.ndarray, road: Road, config: ObservationConfig) -> np.ndarray:
-    """Observations of the egos ``snap[ego]`` among all vehicles of the snapshot.
+def observe(snap: Others, ego: np.ndarray, road: Road, config: ObservationConfig) -> np.ndarray:
+    """Observations of the egos ``snap[ego]`` among all vehicles of ``snap``.
 
     Args:
         snap: the carriageway's vehicles, egos included.
-        ego: indices into the snapshot, shape (E,).
+        ego: indices into ``snap``, shape (E,).
         road: the carriageway.
         config: sensing range.
 
@@ -194,3 +152,20 @@ def observe(snap: Snapshot, ego: np.ndarray, road: Road, config: ObservationConf
     out[:, len(EGO_FEATURES) :] = features.transpose(1, 0, 2).reshape(len(ego), -1)
     low, high = _bounds(rng)
     return np.clip(out, low, high, out=out)
+
+
+def _snapshot(ids, s, d, v_lon, v_lat, length, width) -> Others:
+    """0.2's ``Snapshot(ids, s, d, v_lon, v_lat, length, width)``: the vehicles as :class:`Others`, headed
+    along their velocities."""
+    psi = np.arctan2(np.asarray(v_lat, dtype=float), np.maximum(np.asarray(v_lon, dtype=float), 1e-6))
+    return Others.of(ids, s, d, psi, v_lon, v_lat, length, width)
+
+
+_snapshot.from_sumo = Others.from_sumo  # type: ignore[attr-defined]
+
+
+def __getattr__(name: str) -> object:
+    # the observation's own vehicle-state type went in 0.3: one type (Others) for the vehicles around an ego
+    if name == "Snapshot":
+        return moved(f"{__name__}.Snapshot", "hdsumo.datatypes.road_log.Others", _snapshot)
+    raise no_attribute(__name__, name)

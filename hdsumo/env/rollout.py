@@ -7,6 +7,7 @@ from typing import Any
 
 import numpy as np
 
+from hdsumo.datatypes.dynamics import inverse
 from hdsumo.env.trace import V_LAT, V_LON, Trace
 
 
@@ -46,7 +47,7 @@ def rollout(
         # the realised acceleration, from the speeds, as the recorded drivers' is: the commanded one differs
         # where the ego's speed is held at 0 (over the frames it drove: an episode may end mid-step)
         held = max(int(info["frame"]) - frame, 1) * dt_frame
-        actions.append(((obs[V_LON] - before[V_LON]) / held, (obs[V_LAT] - before[V_LAT]) / held))
+        actions.append(inverse(before[V_LON], before[V_LAT], obs[V_LON], obs[V_LAT], held))
         rec = info["recorded_xy"]
         errors.append(float(np.hypot(*np.subtract(info["xy"], rec))) if rec is not None else np.nan)
         if terminated or truncated:

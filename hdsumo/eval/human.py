@@ -64,7 +64,6 @@ class RecordedDrivers:
                 "scenario": sc,
                 "pairs": {},
                 "frames": sc.trajectories.groupby("id", sort=False).indices,
-                "roads": {d: sc.road(d) for d in (1, 2)},
             }
         h = self._loaded[key]
         pairs = h["pairs"].setdefault(k, {})
@@ -77,18 +76,16 @@ class RecordedDrivers:
         """The recorded driver of ``ego`` as a :class:`Trace` (same decision steps as a policy's episode)
         and its events."""
         h = self.load(recording, scenario_root, [ego], k)
-        traj = h["scenario"].trajectories
-        rows = traj.iloc[np.sort(h["frames"][ego])]  # all of its frames, in order
+        sc = h["scenario"]
+        order = np.sort(h["frames"][ego])  # all of its frames, in order
+        rows = sc.trajectories.iloc[order]
         obs, actions = h["pairs"][k][ego]
-        first, last = rows.iloc[0], rows.iloc[-1]
-        road = h["roads"][int(first["direction"])]
-        s0 = road.to_road(first["x"], first["y"], first["angle"], first["length"])[0]
-        s1 = road.to_road(last["x"], last["y"], last["angle"], last["length"])[0]
+        s0, s1 = sc.road_log.s[order[[0, -1]]]
         lane_col = "lane_id" if "lane_id" in rows else "lane"
         trace = Trace(
             obs=obs,
             actions=actions,
-            dt=k * h["scenario"].step_length,
+            dt=k * sc.step_length,
             log_error=np.zeros(len(obs)),
             distance=float(s1 - s0),
             lane_changes=int(np.count_nonzero(np.diff(rows[lane_col].to_numpy()))),

@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 
 from hdsumo.common.atomic import ensure_folder, replacing
-from hdsumo.datatypes.geometry import Road
+from hdsumo.datatypes.geometry import Road, bumper_to_centre
 from hdsumo.sim.sumo_setup import CAR, TRUCK
 
 SCALE = 6.0  # [px/m] of the ego view
@@ -277,9 +277,7 @@ class StretchView:
               length: np.ndarray, width: np.ndarray) -> np.ndarray:  # fmt: skip
         """The picture of one frame from SUMO's vehicle states: front bumpers (x, y) [m], angles [deg]."""
         img = self._background.copy()
-        heading = np.radians(90.0 - np.asarray(angle, dtype=float))
-        u = np.asarray(x) - np.cos(heading) * np.asarray(length) / 2
-        v = np.asarray(y) - np.sin(heading) * np.asarray(length) / 2
+        u, v, heading = bumper_to_centre(x, y, angle, length)
         colours = np.where(np.isin(ids, self.trucks)[:, None], TRUCK, CAR).astype(np.uint8)
         draw_boxes(img, self.canvas, u, v, heading, length, width, colours)
         img[:TEXT_STRIP] = STRIP
