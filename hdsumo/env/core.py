@@ -22,6 +22,7 @@ from hdsumo.env.ego import EGO_ID, Ego
 from hdsumo.env.ego_scenario import EgoScenario, load_ego_scenario
 from hdsumo.env.handover import followers_to_hand_over
 from hdsumo.env.observation import Snapshot, observe
+from hdsumo.env.trace import distance, lane_changes
 from hdsumo.sim.render import CAR, HANDED_OVER, OTHER_EGO, TRUCK, Boxes, ego_view
 from hdsumo.sim.replay import Replay
 from hdsumo.sim.simulation import SumoError
@@ -283,7 +284,7 @@ class EnvCore:
                 r["sumo_collision"] |= e.sumo_id in sumo_hits
                 others = self._shown[e.sumo_id] = self._others(e)
                 lane = e.road.lane_index(e.d)
-                if lane >= 0 and lane != e.lane:
+                if lane_changes((e.lane, lane)):
                     e.lane_changes += 1
                     e.lane = lane
                     # a collision soon after may be this cut-in's fault
@@ -302,7 +303,7 @@ class EnvCore:
         obs, rewards, terms, truncs, infos = {}, {}, {}, {}, {}
         for e in egos:
             r, sid = out[e.sumo_id], e.sumo_id
-            e.distance += e.s - s_before[sid]
+            e.distance += distance((s_before[sid], e.s))
             terminated = bool(r["collision_with"] or r["off_road"])
             reward_terms = {
                 "progress": c.progress_weight * (e.s - s_before[sid]),

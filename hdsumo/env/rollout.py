@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from hdsumo.env.trace import V_LAT, V_LON, Trace
+from hdsumo.env.trace import V_LAT, V_LON, Trace, episode_events
 
 
 def rollout(
@@ -62,19 +62,27 @@ def rollout(
         off_road=bool(info["off_road"]),
     )
     hit = bool(info["collision"])
-    events = {
-        "end": "collision" if hit else "off_road" if info["off_road"] else "end",
-        "steps": len(actions),
-        "collision_with": int(info["collision_with"]),
-        "collision_time": (int(info["frame"]) - frame0) * dt_frame if hit else np.nan,
-        "collision_x": float(info["xy"][0]) if hit else np.nan,
-        "collision_y": float(info["xy"][1]) if hit else np.nan,
-        "collision_s": float(info["s"]) if hit else np.nan,
-        "sumo_collision": bool(info["sumo_collision"]),
-        "collision_at_fault": float(info["collision_at_fault"]) if hit else np.nan,
-        "handed_over": len(info["handed_over"]),
-    }
+    events = episode_events(
+        len(actions),
+        "collision" if hit else "off_road" if info["off_road"] else "end",
+        collision_with=int(info["collision_with"]),
+        sumo_collision=bool(info["sumo_collision"]),
+        handed_over=len(info["handed_over"]),
+        **(_collision(info, (int(info["frame"]) - frame0) * dt_frame) if hit else {}),
+    )
     return trace, events
+
+
+def _collision(info: dict[str, Any], time: float) -> dict[str, float]:
+    """A collision's events: its time [s] from the episode's start, where (SUMO x, y, road s [m]), fault."""
+    x, y = info["xy"]
+    return {
+        "collision_time": time,
+        "collision_x": float(x),
+        "collision_y": float(y),
+        "collision_s": float(info["s"]),
+        "collision_at_fault": float(info["collision_at_fault"]),
+    }
 
 
 def _step(env: Any, policy: Any, all_obs: Any, me: str | None, deterministic: bool):

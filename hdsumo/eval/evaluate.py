@@ -110,6 +110,12 @@ class EvalConfig:
     # on a worker that sees a GPU. cpu by default: the results of any machine, bit for bit.
     device: str = "cpu"
 
+    @property
+    def sampling(self) -> tuple[str, ...]:
+        """The policy folders that sample their actions: all of them unless ``deterministic``, else those in
+        ``stochastic``."""
+        return self.stochastic if self.deterministic else self.policies
+
     def __post_init__(self) -> None:
         object.__setattr__(self, "policies", tuple(str(p) for p in self.policies))
         object.__setattr__(self, "stochastic", tuple(str(p) for p in self.stochastic))
@@ -272,7 +278,7 @@ def evaluate(
     """
     t_start = time.perf_counter()
     out_dir = Path(out_dir)
-    specs = policy_specs(config.policies, config.stochastic if config.deterministic else config.policies)
+    specs = policy_specs(config.policies, config.sampling)
     with results_lock(out_dir):
         manifest = _manifest(out_dir, config, specs)
         for line in overlap_warnings(specs, config.recordings):

@@ -10,7 +10,7 @@ import numpy as np
 
 from hdsumo.common.errors import EvaluationError
 from hdsumo.env.control import ControlConfig
-from hdsumo.env.trace import Trace
+from hdsumo.env.trace import Trace, episode_events, recorded_counts
 from hdsumo.eval.results import PolicySpec
 
 
@@ -80,18 +80,17 @@ class RecordedDrivers:
         traj = h["scenario"].trajectories
         rows = traj.iloc[np.sort(h["frames"][ego])]  # all of its frames, in order
         obs, actions = h["pairs"][k][ego]
-        first, last = rows.iloc[0], rows.iloc[-1]
-        road = h["roads"][int(first["direction"])]
-        s0 = road.to_road(first["x"], first["y"], first["angle"], first["length"])[0]
-        s1 = road.to_road(last["x"], last["y"], last["angle"], last["length"])[0]
-        lane_col = "lane_id" if "lane_id" in rows else "lane"
+        road = h["roads"][int(rows["direction"].iloc[0])]
+        s, d, _ = road.to_road(*(rows[c].to_numpy() for c in ("x", "y", "angle", "length")))
+        # counted as a policy's episode on this ego is: the same frames, the same definitions
+        distance, lane_changes = recorded_counts(rows["frame"].to_numpy(), s, road.lane_of(d), k)
         trace = Trace(
             obs=obs,
             actions=actions,
             dt=k * h["scenario"].step_length,
             log_error=np.zeros(len(obs)),
-            distance=float(s1 - s0),
-            lane_changes=int(np.count_nonzero(np.diff(rows[lane_col].to_numpy()))),
+            distance=distance,
+            lane_changes=lane_changes,
         )
-        events = {"end": "end", "steps": len(trace.obs), "collision_with": 0, "sumo_collision": False}
+        events = episode_events(len(trace.obs))
         return trace, events

@@ -15,15 +15,13 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from hdsumo.data.backends import PROGRESS, Files, materialise, prepare_worker
 from hdsumo.datatypes.scenario import scenario_files
 from hdsumo.env.rollout import rollout
 from hdsumo.env.trace import Trace
+from hdsumo.eval.episodes import episode_row, failed_row
 from hdsumo.eval.human import RecordedDrivers
-from hdsumo.eval.metrics import HUMAN, episode_record
-from hdsumo.eval.realism import realism_record
+from hdsumo.eval.metrics import HUMAN
 from hdsumo.eval.results import PolicySpec, append_row, open_journal, part_path, write_part
 
 
@@ -138,31 +136,15 @@ def prepare_recording(item: Preparation) -> Prepared:
     return Prepared(item.recording, [int(e) for e in eligible], files)
 
 
-def _record(
-    spec_label: str, algo: str, recording: str, ego: int, seed: int, trace: Trace, events: dict, wall: float
-) -> dict[str, Any]:
-    """One episode's row: key, status, events, :func:`hdsumo.eval.metrics.episode_record`, the realism
-    score's step features (:func:`hdsumo.eval.realism.realism_record`) and wall time [s]."""
-    row: dict[str, Any] = {
-        "policy": spec_label,
-        "algo": algo,
-        "recording": recording,
-        "ego_id": int(ego),
-        "seed": int(seed),
-        "status": "ok",
-        "error": "",
-        "collision_time": np.nan,
-        "collision_x": np.nan,
-        "collision_y": np.nan,
-        "collision_s": np.nan,
-        "collision_at_fault": np.nan,
-        "handed_over": 0,
-    }
-    row.update(events)
-    row.update(episode_record(trace))
-    row.update(realism_record(trace))
-    row["wall_s"] = wall
-    return row
+def policy_episode(
+    env: Any, policy: Any, seed: int, recording: str, ego: int, deterministic: bool
+) -> tuple[Trace, dict[str, Any]]:
+    """One episode of a policy as the evaluation drives it (its videos too): a policy that can be seeded
+    (stochastic acting) is seeded with the episode's seed, so that each episode repeats, and the episode
+    rolled out with that seed (:func:`hdsumo.env.rollout.rollout`)."""
+    if callable(getattr(policy, "seed", None)):
+        policy.seed(seed)
+    return rollout(env, policy, seed, recording, ego, deterministic)
 
 
 def _localised(task: Task) -> Task:
@@ -211,18 +193,17 @@ def run_task(task: Task) -> TaskResult:
             else:
                 spec = specs[label]
                 policy = _policy(spec, task.device)
-                if callable(getattr(policy, "seed", None)):  # stochastic acting, repeatable per episode
-                    policy.seed(seed)
-                trace, events = rollout(env, policy, seed, task.recording, ego, spec.deterministic)
+                trace, events = policy_episode(env, policy, seed, task.recording, ego, spec.deterministic)
                 algo = spec.algo
                 km += trace.distance / 1000.0
-            row = _record(label, algo, task.recording, ego, seed, trace, events, time.perf_counter() - t0)
-            rows.append({**row, "rollout": k})
+            wall = time.perf_counter() - t0
+            rows.append(episode_row(label, algo, task.recording, ego, seed, k, trace, events, wall))
         except Exception as e:  # noqa: BLE001 - one failed episode must not lose the others
             failed += 1
-            failure = {"policy": label, "recording": task.recording, "ego_id": int(ego), "rollout": k}
-            failures.append(failure | {"error": f"{type(e).__name__}: {e}"})
-            rows.append(failure | {"seed": seed, "status": "error", "error": failures[-1]["error"]})
+            error = f"{type(e).__name__}: {e}"
+            key = {"policy": label, "recording": task.recording, "ego_id": int(ego), "rollout": k}
+            failures.append(key | {"error": error})
+            rows.append(failed_row(label, task.recording, ego, k, seed, error))
         if log is None:
             continue
         append_row(log, rows[-1])  # on disk before it is counted: a crash from here on loses only later ones

@@ -181,35 +181,58 @@ def paper_table(episodes: pd.DataFrame, order: Sequence[str], samples: int = BOO
 
 
 def all_vehicle_episodes(scenario, frames_per_action: int) -> pd.DataFrame:
-    """Every recorded vehicle of a scenario (cars and trucks) as an episode row of :data:`HUMAN_ALL`:
-    its speeds [km/h] and realised longitudinal accelerations [m/s^2] at its decision steps (the expert-pair
-    builder's), its lane changes and the distance it drove; no collisions."""
+    """Every recorded vehicle of a scenario (cars and trucks) as an episode row of :data:`HUMAN_ALL`
+    (columns :data:`hdsumo.eval.episodes.ALL_VEHICLE_COLUMNS`): its speeds [km/h] and realised longitudinal
+    accelerations [m/s^2] at its decision steps (the expert-pair builder's), its lane changes and the
+    distance it drove, counted as the Human baseline's (:func:`hdsumo.env.trace.recorded_counts`); no
+    collisions."""
     from hdsumo.data.dataset import VEHICLE_CLASSES, DatasetConfig, scenario_pairs
+    from hdsumo.env.trace import recorded_counts
+    from hdsumo.eval.episodes import ALL_VEHICLE_COLUMNS, check_columns
 
-    pairs = scenario_pairs(
-        scenario, DatasetConfig(frames_per_action=frames_per_action, classes=VEHICLE_CLASSES)
-    )
+    k = frames_per_action
+    pairs = scenario_pairs(scenario, DatasetConfig(frames_per_action=k, classes=VEHICLE_CLASSES))
     v_lon, v_lat = pairs["obs"][:, V_LON], pairs["obs"][:, V_LAT]
     speed = 3.6 * np.hypot(v_lon, v_lat)
-    traj = scenario.trajectories
-    by_id = traj.groupby("id", sort=True)
-    lane_changes = by_id["lane_id"].agg(lambda lane: int(np.count_nonzero(np.diff(lane.to_numpy()))))
-    distance = by_id["x"].agg(lambda x: float(abs(x.iloc[-1] - x.iloc[0])))
     order = np.lexsort((pairs["frame"], pairs["vehicle"]))
     vehicles, starts = np.unique(pairs["vehicle"][order], return_index=True)
     chunks = np.split(order, starts[1:])
-    return pd.DataFrame(
+    counts = np.array([recorded_counts(*log, k) for log in _road_logs(scenario, vehicles)])
+    rows = pd.DataFrame(
         {
             "policy": HUMAN_ALL,
             "recording": scenario.name,
             "ego_id": vehicles.astype(np.int64),
             "collision": 0.0,
-            "distance": distance.loc[vehicles].to_numpy(dtype=np.float64),
-            "lane_changes": lane_changes.loc[vehicles].to_numpy(dtype=np.float64),
+            "distance": counts[:, 0] if len(counts) else np.zeros(0),
+            "lane_changes": counts[:, 1] if len(counts) else np.zeros(0),
             "samples_speed": [speed[rows].astype(np.float32) for rows in chunks],
             "samples_acc_lon": [pairs["actions"][rows, 0].astype(np.float32) for rows in chunks],
         }
     )
+    check_columns(rows.columns, ALL_VEHICLE_COLUMNS, "every-vehicle episode rows")
+    return rows
+
+
+def _road_logs(scenario, vehicles: np.ndarray):
+    """Per vehicle (ascending ids), its log in the road frame: (frames, centre s [m], lane index), (n,) each,
+    in frame order."""
+    traj = scenario.trajectories
+    s, lane = np.zeros(len(traj)), np.zeros(len(traj), dtype=np.int64)
+    for direction in (1, 2):
+        on = (traj["direction"] == direction).to_numpy()
+        if on.any():
+            road = scenario.road(direction)
+            s[on], d, _ = road.to_road(*(traj.loc[on, c].to_numpy() for c in ("x", "y", "angle", "length")))
+            lane[on] = road.lane_of(d)
+    ids, frames = traj["id"].to_numpy(), traj["frame"].to_numpy()
+    order = np.lexsort((frames, ids))
+    found, starts, n = np.unique(ids[order], return_index=True, return_counts=True)
+    at = dict(zip(found.tolist(), zip(starts.tolist(), n.tolist(), strict=True), strict=True))
+    for vehicle in vehicles.tolist():
+        a, m = at[vehicle]
+        rows = order[a : a + m]
+        yield frames[rows], s[rows], lane[rows]
 
 
 # ---------------------------------------------------------------------------------------------- output

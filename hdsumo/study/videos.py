@@ -2,8 +2,8 @@
 
 The first ``n`` finished episodes of each policy and of the Human baseline (by recording and ego), and up
 to :data:`COLLISION_CAP` more of each policy's collisions, are driven again, in this process, exactly as
-the evaluation drove them (the same environment settings, seed and episode loop,
-:func:`hdsumo.env.rollout.rollout`), with ``render_mode="rgb_array_list"``, and written as MP4s at the
+the evaluation drove them (the same environment settings, seed and episode,
+:func:`hdsumo.eval.tasks.policy_episode`), with ``render_mode="rgb_array_list"``, and written as MP4s at the
 decision rate to ``<results>/videos/<policy>/<recording>-ego<id>.mp4``. The Human's ego is held on its log. A
 collision's last picture is saved beside its video (``...-collision.png``); ``hdsumo report`` links the
 videos and shows those stills.
@@ -37,9 +37,9 @@ def write_videos(results: Path | str, n: int) -> list[Path]:
     from hdsumo.agents.common import load_policy
     from hdsumo.common.atomic import replacing
     from hdsumo.env.envs import HighDEnv, HighDMultiEnv
-    from hdsumo.env.rollout import rollout
     from hdsumo.eval.metrics import HUMAN
     from hdsumo.eval.results import load_episodes, read_manifest
+    from hdsumo.eval.tasks import policy_episode
     from hdsumo.sim.render import video_writer
 
     check_video_count(n)
@@ -73,9 +73,7 @@ def write_videos(results: Path | str, n: int) -> list[Path]:
                 if policy is None:
                     _hold_on_log(env, recording, ego)
                 else:
-                    if callable(getattr(policy, "seed", None)):
-                        policy.seed(seed)
-                    rollout(env, policy, seed, recording, ego, bool(spec.get("deterministic", True)))
+                    policy_episode(env, policy, seed, recording, ego, bool(spec.get("deterministic", True)))
                 path = results / VIDEOS / label / f"{recording}-ego{ego}.mp4"
                 frames = env.render()
                 with video_writer(path, env.metadata["render_fps"]) as writer:
@@ -142,12 +140,11 @@ def watch_episode(config: Any) -> str:
     from hdsumo.data.builtin import ensure_scenarios
     from hdsumo.datatypes.scenario import recording_name
     from hdsumo.env.envs import HighDEnv
-    from hdsumo.env.rollout import rollout
     from hdsumo.eval.evaluate import episode_seed, policy_specs, select_egos
     from hdsumo.eval.metrics import HUMAN, speed_mean
+    from hdsumo.eval.tasks import policy_episode
 
-    stochastic = config.stochastic if config.deterministic else config.policies
-    specs = policy_specs(config.policies[:1], [p for p in stochastic if p in config.policies[:1]])
+    specs = policy_specs(config.policies[:1], config.sampling)
     spec = specs[0] if specs else None
     rid = config.recordings[0]
     ensure_scenarios([rid], config.highd_dir, config.scenario_root)
@@ -163,9 +160,7 @@ def watch_episode(config: Any) -> str:
                 _hold_on_log(env, recording, ego)
                 return f"watched {HUMAN} (the recorded driver) on {recording}, ego {ego}"
             policy = load_policy(spec.folder, device=config.device)  # as the evaluation would act
-            if callable(getattr(policy, "seed", None)):
-                policy.seed(seed)
-            trace, events = rollout(env, policy, seed, recording, ego, spec.deterministic)
+            trace, events = policy_episode(env, policy, seed, recording, ego, spec.deterministic)
         except Exception as err:
             if type(err).__name__ == "FatalTraCIError":  # the window was closed
                 return f"sumo-gui was closed during {label} on {recording}, ego {ego}"
