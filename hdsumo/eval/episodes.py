@@ -62,7 +62,7 @@ def episode_columns() -> Columns:
         *EVENT_COLUMNS,
         *((name, "float64") for name in EPISODE_METRICS),
         *((f"samples_{name}", "list") for name in SAMPLES),
-        *((f"{COLUMN}{f.name}", "list") for f in FEATURES),
+        *((f"{COLUMN}{f.name}", "list") for f in FEATURES if not f.bernoulli),  # the per-step ones
         ("wall_s", "float64"),
         ("rollout", "int64"),
     )
