@@ -42,7 +42,9 @@ def test_human_reproduces_the_csvs(reference: pd.DataFrame, highd_dir: Path) -> 
         acc = (t["xAcceleration"] * np.sign(t["xVelocity"])).to_numpy()
         assert ep["acc_lon_mean"] == pytest.approx(acc[: steps * k].mean(), abs=0.05)
         assert ep["lane_changes"] == meta.loc[ep["ego_id"], "numLaneChanges"]
-        assert ep["distance"] == pytest.approx(abs(t["x"].iloc[-1] - t["x"].iloc[0]), abs=0.5)
+        # over the frames a policy's episode on it drives: until a whole interval no longer remains (the
+        # environment truncates at the log's last frame but k - 1)
+        assert ep["distance"] == pytest.approx(abs(t["x"].iloc[len(t) - k] - t["x"].iloc[0]), abs=0.5)
         assert ep["collision"] == 0 and ep["log_div_mean"] == 0
     # the table's Human column is the pooled CSV speeds of those decision steps
     summary = summary_table(reference).set_index("policy")
