@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from hdsumo.env.trace import EVENT_COLUMNS, Trace
-from hdsumo.eval.metrics import EPISODE_METRICS, SAMPLES, episode_record
+from hdsumo.eval.metrics import EPISODE_METRICS, SAMPLES
 from hdsumo.eval.realism import COLUMN, FEATURES, realism_record
 
 Columns = tuple[tuple[str, str], ...]
@@ -80,7 +80,7 @@ def episode_row(
     wall: float,
 ) -> dict[str, Any]:
     """One finished episode's row (:func:`episode_columns`): its key, its events
-    (:func:`hdsumo.env.trace.episode_events`), :func:`hdsumo.eval.metrics.episode_record`, the realism
+    (:func:`hdsumo.env.trace.episode_events`), :func:`episode_record`, the realism
     score's step features (:func:`hdsumo.eval.realism.realism_record`) and wall time [s]."""
     row: dict[str, Any] = {
         "policy": label,
@@ -97,6 +97,15 @@ def episode_row(
         "rollout": int(rollout),
     }
     return check_row(row, episode_columns())
+
+
+def episode_record(trace: Trace) -> dict[str, object]:
+    """Every episode metric (floats) and every sample series (float32 lists, key ``samples_<name>``); an
+    episode row adds the realism score's step features (:func:`hdsumo.eval.realism.realism_record`)."""
+    row: dict[str, object] = {name: float(m.fn(trace)) for name, m in EPISODE_METRICS.items()}
+    for name, m in SAMPLES.items():
+        row[f"samples_{name}"] = np.asarray(m.fn(trace), dtype=np.float32).tolist()
+    return row
 
 
 def failed_row(label: str, recording: str, ego: int, rollout: int, seed: int, error: str) -> dict[str, Any]:

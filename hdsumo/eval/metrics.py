@@ -24,6 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
+from hdsumo.common.deprecation import moved_attributes
 from hdsumo.env.trace import _FEATURES, V_LAT, V_LON, Trace
 
 # nuPlan's ego_is_comfortable bounds (nuplan-devkit, planning/metrics config), on longitudinal acceleration,
@@ -75,8 +76,8 @@ def episode_metric(name: str, unit: str, description: str):
 
 def aggregate(name: str, unit: str, description: str):
     """Register ``fn(episodes, human) -> float`` under ``name`` in :data:`AGGREGATES`; ``episodes`` is a
-    DataFrame of episode records (see :func:`episode_record`), ``human`` the recorded drivers' records of the
-    same group (or None)."""
+    DataFrame of episode rows (:func:`hdsumo.eval.episodes.episode_row`), ``human`` the recorded drivers'
+    rows of the same group (or None)."""
     return _register(AGGREGATES, name, unit, description)
 
 
@@ -218,15 +219,6 @@ def comfortable(trace: Trace) -> float:
         and np.all(np.abs(jerk_lon(trace)) <= COMFORT_MAX_ABS_JERK_LON)
     )
     return float(ok)
-
-
-def episode_record(trace: Trace) -> dict[str, object]:
-    """Every episode metric (floats) and every sample series (float32 lists, key ``samples_<name>``); an
-    evaluation's row adds the realism score's step features (:func:`hdsumo.eval.realism.realism_record`)."""
-    row: dict[str, object] = {name: float(m.fn(trace)) for name, m in EPISODE_METRICS.items()}
-    for name, m in SAMPLES.items():
-        row[f"samples_{name}"] = np.asarray(m.fn(trace), dtype=np.float32).tolist()
-    return row
 
 
 # ---------------------------------------------------------------------------------------------- aggregates
@@ -456,3 +448,6 @@ def summary_table(episodes: pd.DataFrame, by_recording: bool = False) -> pd.Data
             human = human[human["recording"] == key[1]]
         rows.append({**dict(zip(keys, key, strict=True)), **summarise(group, human if len(human) else None)})
     return pd.DataFrame(rows, columns=[*keys, *AGGREGATES])
+
+
+__getattr__ = moved_attributes(__name__, {"episode_record": "hdsumo.eval.episodes"})
