@@ -10,7 +10,7 @@ import numpy as np
 
 from hdsumo.common.errors import EvaluationError
 from hdsumo.env.control import ControlConfig
-from hdsumo.env.trace import Trace
+from hdsumo.env.trace import Trace, episode_events, recorded_counts
 from hdsumo.eval.results import PolicySpec
 
 
@@ -80,15 +80,17 @@ class RecordedDrivers:
         order = np.sort(h["frames"][ego])  # all of its frames, in order
         rows = sc.trajectories.iloc[order]
         obs, actions = h["pairs"][k][ego]
-        s0, s1 = sc.road_log.s[order[[0, -1]]]
-        lane_col = "lane_id" if "lane_id" in rows else "lane"
+        log = sc.road_log.take(order)
+        road = sc.road(int(rows["direction"].iloc[0]))
+        # counted as a policy's episode on this ego is: the same frames, the same definitions
+        distance, lane_changes = recorded_counts(rows["frame"].to_numpy(), log.s, road.lane_of(log.d), k)
         trace = Trace(
             obs=obs,
             actions=actions,
             dt=k * sc.step_length,
             log_error=np.zeros(len(obs)),
-            distance=float(s1 - s0),
-            lane_changes=int(np.count_nonzero(np.diff(rows[lane_col].to_numpy()))),
+            distance=distance,
+            lane_changes=lane_changes,
         )
-        events = {"end": "end", "steps": len(trace.obs), "collision_with": 0, "sumo_collision": False}
+        events = episode_events(len(trace.obs))
         return trace, events
