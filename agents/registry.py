@@ -128,7 +128,7 @@ TRAINERS = Registry("trainer", {algo: (module, t) for algo, (module, _, t) in BU
 
 BUDGETS = ("epochs", "timesteps")
 """A trainer's possible ``budget_field``: what ``hdsumo train --epochs/--timesteps`` and a protocol's
-``[quick]`` table set (``hdsumo.study.experiment.QUICK_BUDGETS``)."""
+``[quick]`` table set (``hdsumo.study.protocol_checks.QUICK_BUDGETS``)."""
 
 _PLUGINS: dict[str, str] = {}
 """algo -> the plugin it was loaded from ("DIST VERSION: NAME = VALUE"), for messages and registered_here."""

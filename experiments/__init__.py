@@ -1,2 +1,2 @@
 """The study protocols shipped with hdsumo, installed as the package ``hdsumo.protocols`` (its ``*.toml``
-files): ``hdsumo experiment NAME`` reads them through importlib.resources (:mod:`hdsumo.study.experiment`)."""
+files): ``hdsumo experiment NAME`` reads them through importlib.resources (:mod:`hdsumo.study.protocol`)."""

@@ -608,7 +608,8 @@ def experiment(
     from hdsumo.datatypes.scenario import ScenarioError
     from hdsumo.eval.evaluate import EvaluationError
     from hdsumo.sim.simulation import SumoError
-    from hdsumo.study.experiment import ProtocolError, load_protocol, run_experiment, shipped_descriptions
+    from hdsumo.study.experiment import run_experiment
+    from hdsumo.study.protocol import ProtocolError, load_protocol, shipped_descriptions
 
     if list_shipped:
         for name, description in shipped_descriptions().items():

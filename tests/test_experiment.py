@@ -13,7 +13,8 @@ import pytest
 
 from conftest import first_recording_with
 from hdsumo.converters.highd import load_recording
-from hdsumo.study.experiment import ProtocolError, load_protocol, run_experiment
+from hdsumo.study.experiment import run_experiment
+from hdsumo.study.protocol import ProtocolError, load_protocol
 
 REPO = Path(__file__).resolve().parents[1]
 

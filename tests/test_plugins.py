@@ -33,7 +33,7 @@ def _outcomes(env: dict[str, str], *calls: str) -> list[str]:
     """Evaluate each Python expression in one fresh interpreter with ``env``: the repr of its value, or the
     message of the ValueError it raised (one line each)."""
     code = "import sys\nfrom hdsumo.agents.common import load_policy\nfrom hdsumo.agents.registry import *\n"
-    code += "from hdsumo.agents.train import get_trainer\nfrom hdsumo.study.experiment import load_protocol\n"
+    code += "from hdsumo.agents.train import get_trainer\nfrom hdsumo.study.protocol import load_protocol\n"
     code += "for call in sys.argv[1:]:\n"
     code += "    try: print(repr(eval(call)))\n    except ValueError as e: print(e)"
     done = subprocess.run([sys.executable, "-c", code, *calls], capture_output=True, text=True, env=env)

@@ -377,7 +377,8 @@ def test_a_training_job_lost_on_the_cluster_resumes_from_its_checkpoint(
 def test_a_study_trains_and_evaluates_on_the_cluster(cluster: Any, highd_dir: Path, tmp_path: Path) -> None:
     from test_experiment import _tiny, _write
 
-    from hdsumo.study.experiment import load_protocol, run_experiment
+    from hdsumo.study.experiment import run_experiment
+    from hdsumo.study.protocol import load_protocol
 
     test = first_recording_with(2)
     protocol = load_protocol(_write(tmp_path, _tiny(test)))

@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 
 from conftest import REPO
-from hdsumo.study.experiment import ProtocolError, find_protocol, load_protocol, shipped_protocols
+from hdsumo.study.protocol import ProtocolError, find_protocol, load_protocol, shipped_protocols
 
 SOURCE = sorted(p.stem for p in (REPO / "experiments").glob("*.toml"))
 
