@@ -1,14 +1,15 @@
-"""Reading, validating and writing highD recordings (``NN_recordingMeta.csv``, ``NN_tracksMeta.csv``,
-``NN_tracks.csv``), as described in ``docs/highd_format.md``.
+"""Reading and writing highD recordings (``NN_recordingMeta.csv``, ``NN_tracksMeta.csv``,
+``NN_tracks.csv``), as described in ``docs/highd_format.md``, and finding them on disk.
 
 :func:`load_recording` returns one :class:`Recording` or raises :class:`HighDFormatError` naming the file,
 column and line at fault. Line numbers are file lines: the header is line 1, the first data row line 2.
+The format itself (columns, records, bounds, lane numbering) is :mod:`hdsumo.converters.highd_format`; the
+checks of what was read, :mod:`hdsumo.converters.highd_checks`.
 """
 
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -20,175 +21,26 @@ import pyarrow.csv as pacsv
 from hdsumo.common.atomic import replacing
 from hdsumo.common.deprecation import moved_attributes
 from hdsumo.common.paths import finite_json
-from hdsumo.datatypes.scenario import parse_recording_id, recording_name
+from hdsumo.converters.highd_checks import validate_tables
+from hdsumo.converters.highd_format import (
+    NEIGHBOUR_COLUMNS,
+    RECORDING_META_COLUMNS,
+    TRACKS_COLUMNS,
+    TRACKS_META_COLUMNS,
+    HighDFormatError,
+    Recording,
+    RecordingMeta,
+)
+from hdsumo.datatypes.scenario import parse_recording_id
 
-RECORDING_META_COLUMNS = (
-    "id", "frameRate", "locationId", "speedLimit", "month", "weekDay", "startTime", "duration",
-    "totalDrivenDistance", "totalDrivenTime", "numVehicles", "numCars", "numTrucks",
-    "upperLaneMarkings", "lowerLaneMarkings",
-)  # fmt: skip
-TRACKS_META_COLUMNS = (
-    "id", "width", "height", "initialFrame", "finalFrame", "numFrames", "class", "drivingDirection",
-    "traveledDistance", "minXVelocity", "maxXVelocity", "meanXVelocity", "minDHW", "minTHW", "minTTC",
-    "numLaneChanges",
-)  # fmt: skip
-TRACKS_COLUMNS = (
-    "frame", "id", "x", "y", "width", "height", "xVelocity", "yVelocity", "xAcceleration", "yAcceleration",
-    "frontSightDistance", "backSightDistance", "dhw", "thw", "ttc", "precedingXVelocity", "precedingId",
-    "followingId", "leftPrecedingId", "leftAlongsideId", "leftFollowingId", "rightPrecedingId",
-    "rightAlongsideId", "rightFollowingId", "laneId",
-)  # fmt: skip
-
-NEIGHBOUR_COLUMNS = TRACKS_COLUMNS[16:24]
-"""The eight neighbour-id columns of tracks.csv, in file order (0 = no such neighbour)."""
-
+# the columns each file holds as whole numbers and as text (the rest: numbers with two decimals)
 _TRACKS_INT = ("frame", "id", *NEIGHBOUR_COLUMNS, "laneId")
 _TRACKS_META_INT = ("id", "initialFrame", "finalFrame", "numFrames", "drivingDirection", "numLaneChanges")
 _TRACKS_META_STR = ("class",)
 _META_INT = ("id", "frameRate", "locationId", "numVehicles", "numCars", "numTrucks")
 _META_STR = ("month", "weekDay", "startTime", "upperLaneMarkings", "lowerLaneMarkings")
 
-VEHICLE_CLASSES = ("Car", "Truck")
 ENV_HIGHD_DIR = "HDSUMO_HIGHD_DIR"
-
-STRETCH_X = (-50.0, 500.0)
-"""Range of box centres' x [m]: highD's pictures span about 420 m of road from x = 0, and boxes that
-enter or leave reach past its ends; anything further out is a unit or offset error, not a vehicle."""
-MARKINGS_MARGIN_Y = 5.0
-"""How far [m] a box centre's y may lie outside the outermost markings (hard shoulder, half a vehicle)."""
-REVERSE_SPEED_TOLERANCE = 1.0
-"""Speed [m/s] against the driving direction that is tracking noise near standstill, not reversing (below
-1 m/s the converter takes the road's heading anyway)."""
-SPEED_SUMMARY_COLUMNS = ("minXVelocity", "maxXVelocity", "meanXVelocity")
-"""tracksMeta's speed summaries: magnitudes in highD's documentation, signed in some files (see
-:func:`speed_magnitudes`)."""
-SPEED_SUMMARY_TOLERANCE = 0.5
-"""How far [m/s] tracksMeta's speed summaries may stray from the tracks' |xVelocity|: loose enough for any
-way of rounding or averaging them, tight enough to catch km/h, a sign convention mixed up, or another
-vehicle's numbers."""
-
-
-class HighDFormatError(ValueError):
-    """A highD file is missing or does not follow the format; the message names file, column and line."""
-
-    def __init__(self, file: Path | str, problem: str, column: str | None = None, line: int | None = None):
-        self.file, self.problem, self.column, self.line = Path(file), problem, column, line
-        where = str(file)
-        if line is not None:
-            where += f", line {line}"
-        if column is not None:
-            where += f", column {column!r}"
-        super().__init__(f"{where}: {problem}")
-
-
-@dataclass(frozen=True)
-class RecordingMeta:
-    """The one data row of ``NN_recordingMeta.csv``.
-
-    Attributes:
-        speed_limit: [m/s]; -1 means no limit (see :attr:`has_speed_limit`).
-        upper_lane_markings, lower_lane_markings: image y of the markings, ascending [m].
-    """
-
-    id: int
-    frame_rate: int  # [Hz]
-    location_id: int
-    speed_limit: float  # [m/s], -1 = none
-    month: str
-    week_day: str
-    start_time: str
-    duration: float  # [s]
-    total_driven_distance: float  # [m]
-    total_driven_time: float  # [s]
-    num_vehicles: int
-    num_cars: int
-    num_trucks: int
-    upper_lane_markings: np.ndarray = field(repr=False)
-    lower_lane_markings: np.ndarray = field(repr=False)
-
-    @property
-    def has_speed_limit(self) -> bool:
-        return self.speed_limit > 0
-
-    def markings(self, direction: int) -> np.ndarray:
-        """Lane markings of a driving direction (1: upper, 2: lower)."""
-        return self.upper_lane_markings if direction == 1 else self.lower_lane_markings
-
-    def num_lanes(self, direction: int) -> int:
-        return len(self.markings(direction)) - 1
-
-    def to_row(self) -> dict[str, object]:
-        """The row as highD writes it (column name -> value)."""
-        return {
-            "id": self.id, "frameRate": self.frame_rate, "locationId": self.location_id,
-            "speedLimit": self.speed_limit, "month": self.month, "weekDay": self.week_day,
-            "startTime": self.start_time, "duration": self.duration,
-            "totalDrivenDistance": self.total_driven_distance, "totalDrivenTime": self.total_driven_time,
-            "numVehicles": self.num_vehicles, "numCars": self.num_cars, "numTrucks": self.num_trucks,
-            "upperLaneMarkings": ";".join(f"{v:.2f}" for v in self.upper_lane_markings),
-            "lowerLaneMarkings": ";".join(f"{v:.2f}" for v in self.lower_lane_markings),
-        }  # fmt: skip
-
-
-@dataclass(frozen=True)
-class Recording:
-    """One validated highD recording.
-
-    Attributes:
-        meta: the recording's meta data.
-        tracks_meta: one row per vehicle, columns :data:`TRACKS_META_COLUMNS`, sorted by id; the speed
-            summaries (:data:`SPEED_SUMMARY_COLUMNS`) as magnitudes, whichever way the file writes them.
-        tracks: one row per vehicle and frame, columns :data:`TRACKS_COLUMNS`, sorted by (id, frame);
-            ints are int64 (int32 for the neighbour ids and laneId), the rest float64.
-        files: the three files it was read from, by kind ("recordingMeta", "tracksMeta", "tracks").
-        generator: what made a synthetic recording (its ``NN_generator.json``: generator, version, seed,
-            duration, ...), None for a recording without one (real highD files).
-    """
-
-    meta: RecordingMeta
-    tracks_meta: pd.DataFrame = field(repr=False)
-    tracks: pd.DataFrame = field(repr=False)
-    files: dict[str, Path] = field(default_factory=dict)
-    generator: dict[str, str | int | float | bool] | None = None
-
-    @property
-    def id(self) -> int:
-        return self.meta.id
-
-    @property
-    def name(self) -> str:
-        return recording_name(self.meta.id)
-
-    @property
-    def lanes_per_direction(self) -> dict[int, int]:
-        """Number of lanes of each driving direction, e.g. ``{1: 3, 2: 3}``."""
-        return {d: self.meta.num_lanes(d) for d in (1, 2)}
-
-
-# --------------------------------------------------------------------------- lane numbering
-
-
-def lane_ids_from_y(y_centre: np.ndarray, upper: np.ndarray, lower: np.ndarray) -> np.ndarray:
-    """highD laneId of image-y centres: 1 + the number of markings (both carriageways) above each."""
-    markings = np.sort(np.concatenate([upper, lower]))
-    return (1 + np.searchsorted(markings, np.asarray(y_centre, dtype=float))).astype(np.int32)
-
-
-def sumo_lane_index(lane_id: np.ndarray, direction: np.ndarray, n_upper: int, n_lower: int) -> np.ndarray:
-    """SUMO lane index (0 = rightmost in the direction of travel) of highD laneIds.
-
-    Direction 1's smallest laneId (2) is its rightmost lane; direction 2's largest (n_upper + n_lower)
-    is its rightmost. Bands that are no lane of the vehicle's carriageway give -1.
-
-    Args:
-        lane_id, direction: arrays of equal shape.
-        n_upper, n_lower: number of upper and lower lane markings.
-    """
-    lane_id = np.asarray(lane_id)
-    direction = np.asarray(direction)
-    index = np.where(direction == 1, lane_id - 2, n_upper + n_lower - lane_id)
-    num_lanes = np.where(direction == 1, n_upper - 1, n_lower - 1)
-    return np.where((index >= 0) & (index < num_lanes), index, -1)
 
 
 # --------------------------------------------------------------------------- locating files
@@ -288,12 +140,7 @@ def load_recording(source: str | Path | None, recording: str | int | Path) -> Re
     meta = _read_recording_meta(files["recordingMeta"], rid)
     tracks_meta = _read_table(files["tracksMeta"], TRACKS_META_COLUMNS, _TRACKS_META_INT, _TRACKS_META_STR)
     tracks = _read_table(files["tracks"], TRACKS_COLUMNS, _TRACKS_INT, ())
-    _validate_tracks_meta(files["tracksMeta"], tracks_meta)
-    _validate_track_values(files, tracks, tracks_meta, meta)
-    tracks = _validate_tracks(files, tracks, tracks_meta)
-    tracks_meta = speed_magnitudes(tracks_meta)
-    _validate_speed_summaries(files, tracks, tracks_meta)
-    tracks_meta = tracks_meta.sort_values("id", kind="stable").reset_index(drop=True)
+    tracks_meta, tracks = validate_tables(files, meta, tracks_meta, tracks)
     generator = read_generator(generator_file(data_dir, rid))
     return Recording(meta=meta, tracks_meta=tracks_meta, tracks=tracks, files=files, generator=generator)
 
@@ -452,230 +299,6 @@ def _read_recording_meta(path: Path, file_id: int) -> RecordingMeta:
     )  # fmt: skip
 
 
-# --------------------------------------------------------------------------- validation
-
-
-def _first_line(mask: np.ndarray, order: np.ndarray | None = None) -> int:
-    """File line of the first row flagged by ``mask`` (indices into ``order`` when given)."""
-    rows = np.flatnonzero(mask)
-    rows = order[rows] if order is not None else rows
-    return int(rows.min()) + 2
-
-
-def _validate_tracks_meta(path: Path, tm: pd.DataFrame) -> None:
-    ids = tm["id"].to_numpy()
-    dup = pd.Series(ids).duplicated().to_numpy()
-    if dup.any():
-        raise HighDFormatError(path, f"vehicle id {ids[dup][0]} appears twice", "id", _first_line(dup))
-    cls = tm["class"].to_numpy()
-    bad = ~np.isin(cls, VEHICLE_CLASSES)
-    if bad.any():
-        raise HighDFormatError(path, f"class {cls[bad][0]!r} is not Car or Truck", "class", _first_line(bad))
-    direction = tm["drivingDirection"].to_numpy()
-    bad = ~np.isin(direction, (1, 2))
-    if bad.any():
-        raise HighDFormatError(
-            path, f"drivingDirection {direction[bad][0]} is not 1 or 2", "drivingDirection", _first_line(bad)
-        )
-    init, final, num = (tm[c].to_numpy() for c in ("initialFrame", "finalFrame", "numFrames"))
-    bad = num != final - init + 1
-    if bad.any():
-        i = int(np.flatnonzero(bad)[0])
-        raise HighDFormatError(
-            path, f"numFrames {num[i]} != finalFrame - initialFrame + 1 = {final[i] - init[i] + 1}",
-            "numFrames", i + 2,
-        )  # fmt: skip
-    for column in ("width", "height"):
-        bad = tm[column].to_numpy() <= 0
-        if bad.any():
-            raise HighDFormatError(path, "vehicle size must be positive", column, _first_line(bad))
-
-
-def lanes_of_direction(meta: RecordingMeta, direction: int) -> range:
-    """highD laneIds of a direction's lanes: 2..n_upper+1 (upper), then after the median's id, the lower."""
-    first = 2 if direction == 1 else len(meta.upper_lane_markings) + 2
-    return range(first, first + meta.num_lanes(direction))
-
-
-def _validate_track_values(
-    files: dict[str, Path], tracks: pd.DataFrame, tm: pd.DataFrame, meta: RecordingMeta
-) -> None:
-    """Per-row plausibility of tracks.csv, in file order (rows of ids unknown to tracksMeta are left to
-    :func:`_validate_tracks`): positive sizes, box centres on the recorded road, laneIds of the vehicle's
-    own carriageway, velocities along its driving direction."""
-    path = files["tracks"]
-    for column in ("width", "height"):
-        values = tracks[column].to_numpy()
-        bad = values <= 0
-        if bad.any():
-            i = int(np.flatnonzero(bad)[0])
-            raise HighDFormatError(path, f"{values[i]} m: vehicle sizes must be positive", column, i + 2)
-    checks = (
-        ("x", "width", STRETCH_X, "the recorded stretch"),
-        ("y", "height", (meta.upper_lane_markings[0] - MARKINGS_MARGIN_Y,
-                         meta.lower_lane_markings[-1] + MARKINGS_MARGIN_Y), "the lane markings"),
-    )  # fmt: skip
-    for column, size, (lo, hi), what in checks:
-        centre = tracks[column].to_numpy() + tracks[size].to_numpy() / 2
-        bad = (centre < lo) | (centre > hi)
-        if bad.any():
-            i = int(np.flatnonzero(bad)[0])
-            raise HighDFormatError(
-                path, f"box centre {column} = {centre[i]:.2f} m lies outside {what}: expected "
-                f"{lo:.2f} to {hi:.2f} m", column, i + 2,
-            )  # fmt: skip
-    ids = tm["id"].to_numpy()
-    order = np.argsort(ids, kind="stable")
-    vid = tracks["id"].to_numpy()
-    pos = np.minimum(np.searchsorted(ids, vid, sorter=order), len(ids) - 1)
-    known = ids[order[pos]] == vid
-    direction = np.where(known, tm["drivingDirection"].to_numpy()[order[pos]], 0)
-    meta_line = order[pos] + 2
-    lane = tracks["laneId"].to_numpy()
-    vx = tracks["xVelocity"].to_numpy()
-    meta_name = files["tracksMeta"].name
-    for d, sign in ((1, -1.0), (2, 1.0)):
-        lanes = lanes_of_direction(meta, d)
-        mine = direction == d
-        bad = mine & ((lane < lanes.start) | (lane >= lanes.stop))
-        if bad.any():
-            i = int(np.flatnonzero(bad)[0])
-            raise HighDFormatError(
-                path, f"laneId {lane[i]} is not a lane of vehicle {vid[i]}'s drivingDirection {d} "
-                f"({meta_name} line {meta_line[i]}): expected {lanes.start} to {lanes.stop - 1}",
-                "laneId", i + 2,
-            )  # fmt: skip
-        bad = mine & (sign * vx < -REVERSE_SPEED_TOLERANCE)
-        if bad.any():
-            i = int(np.flatnonzero(bad)[0])
-            towards = "-x" if d == 1 else "+x"
-            raise HighDFormatError(
-                path, f"xVelocity {vx[i]} m/s drives against vehicle {vid[i]}'s drivingDirection {d} "
-                f"({meta_name} line {meta_line[i]}): expected motion towards {towards} "
-                f"(up to {REVERSE_SPEED_TOLERANCE:g} m/s the other way near standstill)",
-                "xVelocity", i + 2,
-            )  # fmt: skip
-
-
-def speed_magnitudes(tm: pd.DataFrame) -> pd.DataFrame:
-    """tracksMeta with its speed summaries as magnitudes in the driving direction (highD's documentation).
-
-    Files differ: some write them signed, like ``xVelocity``, so that a direction-1 vehicle's are
-    negative and its "min" is its fastest. A direction-1 row whose mean is negative is such a row: it is
-    negated, min and max swapped. Direction 2 drives towards +x, where the two conventions coincide.
-    """
-    signed = (tm["drivingDirection"].to_numpy() == 1) & (tm["meanXVelocity"].to_numpy() < 0)
-    if not signed.any():
-        return tm
-    out = tm.copy()
-    lo, hi, mean = (tm[c].to_numpy() for c in SPEED_SUMMARY_COLUMNS)
-    out["minXVelocity"] = np.where(signed, -hi, lo)
-    out["maxXVelocity"] = np.where(signed, -lo, hi)
-    out["meanXVelocity"] = np.where(signed, -mean, mean)
-    return out
-
-
-def speed_summaries(speed: np.ndarray, starts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Per vehicle, min, max and mean of ``speed`` (rows sorted by vehicle, each vehicle's first row in
-    ``starts``): tracksMeta's ``minXVelocity``, ``maxXVelocity`` and ``meanXVelocity`` of |xVelocity|."""
-    count = np.diff(np.append(starts, len(speed)))
-    return (
-        np.minimum.reduceat(speed, starts),
-        np.maximum.reduceat(speed, starts),
-        np.add.reduceat(speed, starts) / count,
-    )
-
-
-def _validate_speed_summaries(files: dict[str, Path], tracks: pd.DataFrame, tm: pd.DataFrame) -> None:
-    """tracksMeta's speed magnitudes (:func:`speed_magnitudes`) against the tracks sorted by (id, frame):
-    min <= mean <= max, the mean that of |xVelocity|, min and max inside its range (all up to
-    :data:`SPEED_SUMMARY_TOLERANCE`; a noisy frame may widen the tracks' range, so only inclusion)."""
-    vid = tracks["id"].to_numpy()
-    starts = np.flatnonzero(np.concatenate([[True], vid[1:] != vid[:-1]]))
-    speed = np.abs(tracks["xVelocity"].to_numpy())
-    observed = dict(zip(("min", "max", "mean"), speed_summaries(speed, starts), strict=True))
-    row = pd.Series(np.arange(len(tm)), index=tm["id"].to_numpy()).loc[vid[starts]].to_numpy()
-    lo, hi, mean = (tm[c].to_numpy()[row] for c in SPEED_SUMMARY_COLUMNS)
-    tol = SPEED_SUMMARY_TOLERANCE
-    checks = (
-        ("minXVelocity", lo > mean + tol, "min above the mean"),
-        ("maxXVelocity", hi < mean - tol, "max below the mean"),
-        ("minXVelocity", lo < observed["min"] - tol, "min below the tracks' slowest"),
-        ("maxXVelocity", hi > observed["max"] + tol, "max above the tracks' fastest"),
-        ("meanXVelocity", np.abs(mean - observed["mean"]) > tol, "mean off the tracks' mean"),
-    )
-    for column, bad, what in checks:
-        if bad.any():
-            k = int(np.flatnonzero(bad)[0])
-            raise HighDFormatError(
-                files["tracksMeta"], f"vehicle {vid[starts][k]}: speeds min {lo[k]:.2f}, max {hi[k]:.2f}, "
-                f"mean {mean[k]:.2f} m/s (as magnitudes): {what} by more than {tol:g} m/s; "
-                f"{files['tracks'].name}'s |xVelocity| has min {observed['min'][k]:.2f}, "
-                f"max {observed['max'][k]:.2f}, mean {observed['mean'][k]:.2f} m/s",
-                column, int(row[k]) + 2,
-            )  # fmt: skip
-
-
-def _validate_tracks(files: dict[str, Path], tracks: pd.DataFrame, tm: pd.DataFrame) -> pd.DataFrame:
-    """Check tracks.csv against itself and tracksMeta; return it sorted by (id, frame)."""
-    path = files["tracks"]
-    vid = tracks["id"].to_numpy()
-    frame = tracks["frame"].to_numpy()
-    order = None
-    if np.any(np.diff(vid) < 0) or np.any((np.diff(vid) == 0) & (np.diff(frame) < 0)):
-        order = np.lexsort((frame, vid))
-        vid, frame = vid[order], frame[order]
-    same = vid[1:] == vid[:-1]
-    step = np.diff(frame)
-    dup = np.concatenate([[False], same & (step == 0)])
-    if dup.any():
-        i = int(np.flatnonzero(dup)[0])
-        raise HighDFormatError(
-            path, f"vehicle {vid[i]} has frame {frame[i]} twice", "frame", _first_line(dup, order)
-        )
-    gap = np.concatenate([[False], same & (step > 1)])
-    if gap.any():
-        i = int(np.flatnonzero(gap)[0])
-        raise HighDFormatError(
-            path, f"vehicle {vid[i]} jumps from frame {frame[i - 1]} to {frame[i]} "
-            "(frames must be consecutive)",
-            "frame", _first_line(gap, order),
-        )  # fmt: skip
-    starts = np.concatenate([[0], np.flatnonzero(~same) + 1])
-    ends = np.concatenate([starts[1:], [len(vid)]]) - 1
-    track_ids = vid[starts]
-    meta_ids = tm["id"].to_numpy()
-    unknown = ~np.isin(track_ids, meta_ids)
-    if unknown.any():
-        i = int(np.flatnonzero(unknown)[0])
-        line = (order[starts[i]] if order is not None else starts[i]) + 2
-        raise HighDFormatError(
-            path, f"vehicle id {track_ids[i]} is not in {files['tracksMeta'].name}", "id", line
-        )
-    without = ~np.isin(meta_ids, track_ids)
-    if without.any():
-        raise HighDFormatError(
-            files["tracksMeta"], f"vehicle id {meta_ids[without][0]} has no rows in {path.name}", "id",
-            _first_line(without),
-        )  # fmt: skip
-    by_id = tm.set_index("id")
-    lines = np.arange(len(tm)) + 2
-    line_of = pd.Series(lines, index=tm["id"].to_numpy())
-    for column, actual in (("initialFrame", frame[starts]), ("finalFrame", frame[ends])):
-        expected = by_id.loc[track_ids, column].to_numpy()
-        bad = expected != actual
-        if bad.any():
-            i = int(np.flatnonzero(bad)[0])
-            raise HighDFormatError(
-                files["tracksMeta"],
-                f"vehicle {track_ids[i]}: {column} {expected[i]} but {path.name} has frame {actual[i]}",
-                column, int(line_of[track_ids[i]]),
-            )  # fmt: skip
-    if order is not None:
-        tracks = tracks.iloc[order].reset_index(drop=True)
-    return tracks
-
-
 # --------------------------------------------------------------------------- writing
 
 
@@ -731,5 +354,26 @@ def write_recording(
     return files
 
 
-# recording ids moved to the data model in 0.3 (every layer names recordings; only this one reads highD)
-__getattr__ = moved_attributes(__name__, {"check_recording_ids": "hdsumo.datatypes.scenario"})
+# recording ids moved to the data model in 0.3 (every layer names recordings; only this one reads highD); the
+# format and the checks of a read recording moved beside this module in 0.3
+__getattr__ = moved_attributes(
+    __name__,
+    {
+        "check_recording_ids": "hdsumo.datatypes.scenario",
+        **dict.fromkeys(
+            (
+                "VEHICLE_CLASSES",
+                "STRETCH_X",
+                "MARKINGS_MARGIN_Y",
+                "REVERSE_SPEED_TOLERANCE",
+                "SPEED_SUMMARY_COLUMNS",
+                "SPEED_SUMMARY_TOLERANCE",
+                "lane_ids_from_y",
+                "sumo_lane_index",
+                "lanes_of_direction",
+            ),
+            "hdsumo.converters.highd_format",
+        ),
+        **dict.fromkeys(("speed_magnitudes", "speed_summaries"), "hdsumo.converters.highd_checks"),
+    },
+)

@@ -38,7 +38,7 @@ import hdsumo
 from hdsumo.common.atomic import naming
 from hdsumo.common.deprecation import moved_attributes
 from hdsumo.common.paths import SCENARIO_ROOT
-from hdsumo.converters.highd import Recording, sumo_lane_index
+from hdsumo.converters.highd_format import Recording, sumo_lane_index
 from hdsumo.converters.network import Carriageway, write_network
 from hdsumo.datatypes.scenario import (
     SCENARIO_FILE,

@@ -16,11 +16,10 @@ from hdsumo.converters.highd import (
     TRACKS_COLUMNS,
     TRACKS_META_COLUMNS,
     HighDFormatError,
-    lane_ids_from_y,
     load_recording,
     parse_recording_spec,
-    sumo_lane_index,
 )
+from hdsumo.converters.highd_format import lane_ids_from_y, sumo_lane_index
 
 Rows = list[list[str]]
 

@@ -12,10 +12,10 @@ from hdsumo.converters.highd import (
     TRACKS_COLUMNS,
     TRACKS_META_COLUMNS,
     RecordingMeta,
-    lane_ids_from_y,
     load_recording,
     write_recording,
 )
+from hdsumo.converters.highd_format import lane_ids_from_y
 from hdsumo.converters.scenario import convert_recording
 from hdsumo.env import HighDEnv
 from hdsumo.env.observation import NEIGHBOURS

@@ -24,10 +24,10 @@ from hdsumo.converters.highd import (
     TRACKS_COLUMNS,
     TRACKS_META_COLUMNS,
     Recording,
-    lane_ids_from_y,
     load_recording,
     recording_files,
 )
+from hdsumo.converters.highd_format import lane_ids_from_y
 from hdsumo.data import synth
 from hdsumo.data.synth.columns import human_lane_changes
 

@@ -6,13 +6,13 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from hdsumo.converters.highd import (
+from hdsumo.converters.highd_checks import speed_summaries
+from hdsumo.converters.highd_format import (
     SPEED_SUMMARY_COLUMNS,
     TRACKS_COLUMNS,
     TRACKS_META_COLUMNS,
     RecordingMeta,
     lane_ids_from_y,
-    speed_summaries,
 )
 from hdsumo.data.synth.demand import Demand
 from hdsumo.data.synth.plan import FRAME_RATE, STEP_LENGTH, RecordingPlan
