@@ -14,7 +14,8 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from hdsumo.agents.common import TorchPolicy, mlp
+from hdsumo.agents.common import TorchPolicy
+from hdsumo.agents.nets import mlp
 from hdsumo.agents.offline import OfflineConfig, OfflineTrainer
 
 

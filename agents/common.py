@@ -6,16 +6,15 @@ the statistics saved beside its weights and returns actions the environment it w
 ``(2,)``/``(B, 2)`` float32 in [-1, 1] for the continuous variant, ``int``/``(B,)`` int64 grid indices for the
 discrete one, every ``frames_per_action`` frames: its :class:`~hdsumo.env.control.ControlConfig` (saved as
 ``action_spec``). :attr:`Policy.env_kwargs` are the :class:`hdsumo.env.EnvConfig` fields to build that env.
+
+The torch helpers the drivers build on (devices, networks, saving tensors) are :mod:`hdsumo.agents.nets`.
 """
 
 from __future__ import annotations
 
-import io
 import json
-import pickle
-import re
 from abc import ABC, abstractmethod
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterator
 from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, ClassVar
@@ -25,9 +24,11 @@ import torch
 from torch import nn
 
 import hdsumo
+from hdsumo.agents.nets import WEIGHTS_FILE, load_torch, resolve_device, save_torch
 from hdsumo.agents.registry import POLICIES
-from hdsumo.common.atomic import write_bytes, write_text
+from hdsumo.common.atomic import write_text
 from hdsumo.common.checks import check_count
+from hdsumo.common.deprecation import moved_attributes
 from hdsumo.common.paths import file_inside, finite_json
 from hdsumo.env.control import ControlConfig
 from hdsumo.env.observation import OBS_DIM
@@ -37,26 +38,11 @@ if TYPE_CHECKING:
 
 POLICY_FILE = "policy.json"
 
-# Bounds of the network and training sizes that a config (--config JSON, a protocol) or a downloaded
-# policy.json sets: checked before any network is built or any work starts, so that a typo or a crafted file
-# is refused by name instead of asking torch for gigabytes. Generous: the defaults are (128, 128) to
-# (256, 256) networks and batches of 256 to 512 pairs.
-MAX_HIDDEN_LAYERS = 8
-MAX_LAYER_WIDTH = 4096  # 8 such layers: 134 M weights (0.5 GB), far past any highway driver
+# Bounds of the training sizes that a config (--config JSON, a protocol) sets: checked before any work
+# starts, so that a typo is refused by name. Generous: the defaults are batches of 256 to 512 pairs. The
+# networks' bounds are hdsumo.agents.nets's.
 MAX_BATCH_SIZE = 65_536  # pairs per minibatch: 128x the largest default
 MAX_EPOCHS = 10_000  # passes over the expert pairs (or PPO's per iteration, BC warm start's): defaults 5-20
-
-
-def check_hidden(name: str, value: Any, min_layers: int = 0) -> tuple[int, ...]:
-    """Hidden layer widths as a tuple; raises ValueError naming ``name`` unless it is a list of at most
-    :data:`MAX_HIDDEN_LAYERS` whole numbers from 1 to :data:`MAX_LAYER_WIDTH`."""
-    if isinstance(value, (str, bytes)) or not isinstance(value, Sequence):
-        raise ValueError(f"{name} must be a list of layer widths, got {value!r}")
-    if not min_layers <= len(value) <= MAX_HIDDEN_LAYERS:
-        raise ValueError(
-            f"{name} must hold {min_layers} to {MAX_HIDDEN_LAYERS} layer widths, got {len(value)}"
-        )
-    return tuple(check_count(f"{name}[{i}]", w, 1, MAX_LAYER_WIDTH) for i, w in enumerate(value))
 
 
 @dataclass(frozen=True)
@@ -222,7 +208,7 @@ def register_policy(cls: type[Policy]) -> type[Policy]:
 
 def load_policy(directory: Path | str, device: str | torch.device = "cpu") -> Policy:
     """Load any saved policy (its ``policy.json`` names the algorithm), to act on ``device``
-    (:func:`resolve_device`; the weights load on the CPU, then move).
+    (:func:`hdsumo.agents.nets.resolve_device`; the weights load on the CPU, then move).
 
     Raises:
         FileNotFoundError: no ``policy.json`` in ``directory``.
@@ -250,125 +236,6 @@ def read_policy_json(path: Path) -> dict[str, Any]:
     if not isinstance(meta, dict):
         raise ValueError(f"{path}: expected a JSON object")
     return meta
-
-
-# ----------------------------------------------------------------------------- devices
-
-DEVICE_NAMES = "auto, cpu, cuda or cuda:N"
-_DEVICE = re.compile(r"auto|cpu|cuda(:\d+)?")
-
-
-def check_device(name: str) -> str:
-    """A device name as configs keep it (``auto``, ``cpu``, ``cuda``, ``cuda:N``), checked for its form only:
-    a config naming CUDA stays readable on a machine without one (``--resume`` there picks its own).
-
-    Raises:
-        ValueError: any other name.
-    """
-    text = str(name).strip().lower()
-    if not _DEVICE.fullmatch(text):
-        raise ValueError(f"device must be {DEVICE_NAMES}, got {name!r}")
-    return text
-
-
-def resolve_device(name: str | torch.device) -> torch.device:
-    """The torch device a run or a policy uses: ``auto`` is CUDA when torch sees a GPU, else the CPU;
-    ``cpu``; ``cuda`` or ``cuda:N``, which must exist here. A :class:`torch.device` is taken as it is.
-
-    Raises:
-        ValueError: an unknown name, or CUDA asked for where torch has none (a CPU-only build, or no GPU
-            visible); the message names the device option.
-    """
-    if isinstance(name, torch.device):
-        return name
-    text = check_device(name)
-    if text == "auto":
-        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
-    if text.startswith("cuda"):
-        if not torch.cuda.is_available():
-            raise ValueError(
-                f"device {text!r}: CUDA is not available to torch here (a CPU-only torch build, or no GPU "
-                f"visible); choose device 'cpu', or 'auto' (CUDA where there is one)"
-            )
-        index = int(text.partition(":")[2] or 0)
-        if index >= (count := torch.cuda.device_count()):
-            raise ValueError(f"device {text!r}: torch sees {count} CUDA device(s) here")
-    return torch.device(text)
-
-
-def on_cpu(obj: Any) -> Any:
-    """``obj`` (tensors in dicts, lists and tuples, as state dicts hold them) with every tensor on the CPU,
-    so that a file saved on a GPU loads anywhere. Containers whose tensors are all on the CPU come back as
-    they are: a CPU run saves the bytes it always saved."""
-    if isinstance(obj, torch.Tensor):
-        return obj.cpu()
-    if isinstance(obj, dict):
-        moved = {k: on_cpu(v) for k, v in obj.items()}
-        if all(moved[k] is v for k, v in obj.items()):
-            return obj
-        out = type(obj)(moved)  # an OrderedDict stays one
-        if hasattr(obj, "_metadata"):  # nn.Module.state_dict's layer versions, read by load_state_dict
-            out._metadata = obj._metadata  # type: ignore[attr-defined]
-        return out
-    if type(obj) in (list, tuple):
-        items = [on_cpu(v) for v in obj]
-        return obj if all(a is b for a, b in zip(items, obj, strict=True)) else type(obj)(items)
-    return obj
-
-
-# ----------------------------------------------------------------------------- torch building blocks
-
-WEIGHTS_FILE = "weights.pt"
-
-ACTIVATIONS: dict[str, type[nn.Module]] = {"relu": nn.ReLU, "tanh": nn.Tanh, "elu": nn.ELU}
-
-
-def mlp(in_dim: int, hidden: Sequence[int], out_dim: int, activation: str = "relu") -> nn.Sequential:
-    """Fully connected network ``in_dim -> hidden... -> out_dim``, no activation on the output."""
-    if activation not in ACTIVATIONS:
-        raise ValueError(f"activation must be one of {sorted(ACTIVATIONS)}, got {activation!r}")
-    layers: list[nn.Module] = []
-    for width in hidden:
-        layers += [nn.Linear(in_dim, int(width)), ACTIVATIONS[activation]()]
-        in_dim = int(width)
-    layers.append(nn.Linear(in_dim, out_dim))
-    return nn.Sequential(*layers)
-
-
-def save_torch(obj: Any, path: Path) -> None:
-    """``torch.save`` of CPU tensors (:func:`on_cpu`) into memory, then written whole
-    (:func:`hdsumo.common.atomic.write_bytes`), so that an interrupted save never leaves a torn file; torch's
-    own file writer would report a full disk as a RuntimeError that does not say so."""
-    buffer = io.BytesIO()
-    torch.save(on_cpu(obj), buffer)
-    write_bytes(path, buffer.getvalue())
-
-
-def first_line(err: BaseException) -> str:
-    """An exception's message, first line only (torch's run to pages), or its type's name."""
-    return (str(err).strip().splitlines() or [type(err).__name__])[0]
-
-
-def load_torch(path: Path) -> Any:
-    """What :func:`save_torch` wrote: tensors and plain containers only.
-
-    ``weights_only`` refuses pickled objects, which could run any code while loading (run folders travel
-    between people).
-
-    Raises:
-        FileNotFoundError: no such file.
-        ValueError: the file holds anything else, or is corrupt; the message names it.
-    """
-    try:
-        return torch.load(path, map_location="cpu", weights_only=True)
-    except FileNotFoundError:
-        raise
-    except (pickle.UnpicklingError, RuntimeError, EOFError, OSError, ValueError, TypeError) as err:
-        # torch's own text says little here and suggests weights_only=False, which must never be done
-        raise ValueError(
-            f"{path}: not loaded: truncated or corrupt, or holding other objects than the tensors hdsumo "
-            f"saves ({type(err).__name__})"
-        ) from None
 
 
 class TorchPolicy(Policy):
@@ -512,3 +379,23 @@ class RunLogger:
         if self._writer is not None:
             self._writer.close()
             self._writer = None
+
+
+# the torch helpers (devices, networks, saving tensors) moved to hdsumo.agents.nets in 0.3
+__getattr__ = moved_attributes(
+    __name__,
+    dict.fromkeys(
+        (
+            "MAX_HIDDEN_LAYERS",
+            "MAX_LAYER_WIDTH",
+            "check_hidden",
+            "DEVICE_NAMES",
+            "check_device",
+            "on_cpu",
+            "ACTIVATIONS",
+            "mlp",
+            "first_line",
+        ),
+        "hdsumo.agents.nets",
+    ),
+)

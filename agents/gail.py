@@ -40,15 +40,8 @@ from stable_baselines3.common.policies import ActorCriticPolicy
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 from torch import nn
 
-from hdsumo.agents.common import (
-    ACTIVATIONS,
-    MAX_BATCH_SIZE,
-    MAX_EPOCHS,
-    WEIGHTS_FILE,
-    TorchPolicy,
-    check_hidden,
-    mlp,
-)
+from hdsumo.agents.common import MAX_BATCH_SIZE, MAX_EPOCHS, WEIGHTS_FILE, TorchPolicy
+from hdsumo.agents.nets import ACTIVATIONS, check_hidden, mlp
 from hdsumo.agents.train import Trainer
 from hdsumo.common.checks import check_count, check_number
 from hdsumo.env.envs import EnvConfig, HighDEnv
@@ -56,7 +49,8 @@ from hdsumo.env.vec_env import SumoVecEnv
 
 LEGACY_PPO_FILE = "ppo.zip"  # what older versions saved PPO in; refused on --resume
 
-# Bounds of GAIL's budgets (besides agents.common's network and batch sizes), checked before any SUMO starts
+# Bounds of GAIL's budgets (besides the network sizes of agents.nets and the batch sizes of agents.common),
+# checked before any SUMO starts
 MAX_TIMESTEPS = 100_000_000  # decisions: 300x the default, about two days at the measured step rate
 MAX_ENVS = 256  # environments, one SUMO process each: far more than the cores of any one machine
 MAX_N_STEPS = 65_536  # decisions per env per iteration: PPO's buffer holds n_envs x n_steps observations

@@ -34,7 +34,8 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from hdsumo.agents.common import ACTIVATIONS, TorchPolicy, check_hidden, mlp
+from hdsumo.agents.common import TorchPolicy
+from hdsumo.agents.nets import ACTIVATIONS, check_hidden, mlp
 from hdsumo.agents.offline import OfflineConfig, OfflineTrainer
 from hdsumo.common.checks import check_count, check_number
 

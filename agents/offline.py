@@ -16,7 +16,8 @@ from typing import Any
 import numpy as np
 import torch
 
-from hdsumo.agents.common import ACTIVATIONS, MAX_BATCH_SIZE, MAX_EPOCHS, RunLogger, check_hidden, minibatches
+from hdsumo.agents.common import MAX_BATCH_SIZE, MAX_EPOCHS, RunLogger, minibatches
+from hdsumo.agents.nets import ACTIVATIONS, check_hidden
 from hdsumo.agents.train import Trainer, TrainingData
 from hdsumo.common.checks import check_count, check_number
 

@@ -35,12 +35,11 @@ from hdsumo.agents.common import (
     Normaliser,
     Policy,
     RunLogger,
-    check_device,
-    first_line,
     load_torch,
     resolve_device,
     save_torch,
 )
+from hdsumo.agents.nets import check_device, first_line
 from hdsumo.agents.registry import TRAINERS
 from hdsumo.common.atomic import write_text
 from hdsumo.common.checks import check_count

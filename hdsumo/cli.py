@@ -75,7 +75,7 @@ def _device_option(does: str) -> typer.models.OptionInfo:
 def _check_device(name: str, exists: bool = True) -> str:
     """``--device``'s value as given (``auto`` stays auto, resolved where the work runs), refused (exit 2)
     before any work: its form, and with ``exists`` that torch has it here."""
-    from hdsumo.agents.common import check_device, resolve_device
+    from hdsumo.agents.nets import check_device, resolve_device
 
     try:
         if exists:

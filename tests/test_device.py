@@ -15,16 +15,8 @@ import pytest
 import torch
 
 from conftest import first_recording_with
-from hdsumo.agents.common import (
-    ActionSpec,
-    Normaliser,
-    RunLogger,
-    check_device,
-    load_policy,
-    on_cpu,
-    resolve_device,
-    save_torch,
-)
+from hdsumo.agents.common import ActionSpec, Normaliser, RunLogger, load_policy
+from hdsumo.agents.nets import check_device, on_cpu, resolve_device, save_torch
 from hdsumo.agents.train import TrainConfig, TrainingData, get_trainer
 from hdsumo.data.dataset import ExpertDataset
 from hdsumo.env import EnvConfig

@@ -36,7 +36,9 @@ def _modules() -> dict[str, Path]:
 MODULES = _modules()
 
 # module -> what loading it must never pull in
-CONVERTERS = tuple(f"hdsumo.converters.{m}" for m in ("highd", "network", "scenario"))
+CONVERTERS = tuple(
+    f"hdsumo.converters.{m}" for m in ("highd", "highd_format", "highd_checks", "network", "scenario")
+)
 LIGHT = {
     "hdsumo.env.control": ("torch", "libsumo", "pandas", "hdsumo.env.envs"),
     "hdsumo.env": ("libsumo", "hdsumo.env.envs"),  # the package alone: its environments load when named
@@ -45,12 +47,15 @@ LIGHT = {
     **dict.fromkeys(CONVERTERS, ("torch", "hdsumo.data", "hdsumo.env", "hdsumo.eval")),
     "hdsumo.agents": ("torch",),  # the package alone: its drivers load on demand
     "hdsumo.agents.registry": ("torch", "hdsumo.agents.common"),
-    "hdsumo.agents.common": (
-        "stable_baselines3",
-        "libsumo",
-        "hdsumo.env.envs",
-        "hdsumo.data.dataset",
-        *(f"hdsumo.agents.{m}" for m in ("bc", "mdn", "gan", "gail", "air_gail", "constant", "train")),
+    **dict.fromkeys(
+        ("hdsumo.agents.common", "hdsumo.agents.nets"),
+        (
+            "stable_baselines3",
+            "libsumo",
+            "hdsumo.env.envs",
+            "hdsumo.data.dataset",
+            *(f"hdsumo.agents.{m}" for m in ("bc", "mdn", "gan", "gail", "air_gail", "constant", "train")),
+        ),
     ),
     "hdsumo.data.dataset": ("torch", "libsumo", "hdsumo.env.envs", "hdsumo.eval.evaluate"),
 }
