@@ -51,11 +51,18 @@ nav:
       - hdsumo.datatypes.dynamics: api/dynamics.md
       - hdsumo.eval.metrics: api/metrics.md
       - hdsumo.eval.evaluate: api/evaluate.md
+      - hdsumo.eval.plan: api/plan.md
       - hdsumo.eval.results: api/results.md
       - hdsumo.study.report: api/report.md
+      - hdsumo.study.report_figures: api/report_figures.md
       - hdsumo.study.experiment: api/experiment.md
+      - hdsumo.study.protocol: api/protocol.md
+      - hdsumo.study.protocol_checks: api/protocol_checks.md
       - hdsumo.converters.highd: api/converters.highd.md
+      - hdsumo.converters.highd_format: api/converters.highd_format.md
+      - hdsumo.converters.highd_checks: api/converters.highd_checks.md
       - hdsumo.converters.scenario: api/converters.scenario.md
       - hdsumo.agents.common: api/agents.common.md
+      - hdsumo.agents.nets: api/agents.nets.md
       - hdsumo.agents.train: api/agents.train.md
       - hdsumo.agents.registry: api/agents.registry.md

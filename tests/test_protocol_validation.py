@@ -18,7 +18,7 @@ import pytest
 from typer.testing import CliRunner
 
 from hdsumo.cli import app
-from hdsumo.eval.evaluate import MAX_EGOS_PER_RECORDING, MAX_ROLLOUTS, MAX_WORKERS
+from hdsumo.eval.plan import MAX_EGOS_PER_RECORDING, MAX_ROLLOUTS, MAX_WORKERS
 from hdsumo.eval.results import LOCK_FILE
 from hdsumo.study.experiment import run_experiment
 from hdsumo.study.protocol import ProtocolError, load_protocol

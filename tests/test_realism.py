@@ -17,8 +17,9 @@ from conftest import LogReplay, _config
 from hdsumo.agents.common import register_policy
 from hdsumo.agents.constant import LABEL as FLOOR
 from hdsumo.cli import app
-from hdsumo.eval.evaluate import episode_seed, evaluate, save_reference, stable_seed
+from hdsumo.eval.evaluate import episode_seed, evaluate, save_reference
 from hdsumo.eval.metrics import HUMAN
+from hdsumo.eval.plan import stable_seed
 from hdsumo.eval.realism import (
     BY_NAME,
     COLUMN,

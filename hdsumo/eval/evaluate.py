@@ -1,7 +1,7 @@
 """Headless closed-loop batch evaluation: every selected ego of every recording, driven by every policy in
 the replayed traffic, plus the recorded (human) drivers of the same egos.
 
-This module plans an evaluation (which egos, seeds and tasks) and runs it. Each task is one recording and
+This module runs an evaluation: which tasks, where, and what they write. Each task is one recording and
 a few egos of one group of policies that share an environment configuration (:mod:`hdsumo.eval.tasks`), run
 here, on a local process pool or on Ray (:mod:`hdsumo.data.backends`); each finished episode goes at once into
 the results folder (:mod:`hdsumo.eval.results`), so that a crashed worker loses only the episode it was
@@ -10,8 +10,9 @@ stochastic policy drives each ego R times (the realism score's distributions, :m
 deterministic one, and the recorded driver (:mod:`hdsumo.eval.human`), once (rollout 0).
 
 Every episode's result depends only on (policy, recording, ego, rollout, seed): ego selection and environment
-seeds are derived from them with a stable hash (:func:`episode_seed`), never from the order in which
-workers pick up tasks. A rerun refuses a policy or scenario whose files changed since, so that one label
+seeds are derived from them with a stable hash (:func:`~hdsumo.eval.plan.episode_seed`), never from the order
+in which workers pick up tasks. The configuration and the plan's seeds, egos and policy specs are
+:mod:`hdsumo.eval.plan`. A rerun refuses a policy or scenario whose files changed since, so that one label
 never mixes two policies.
 """
 
@@ -21,8 +22,7 @@ import json
 import sys
 import time
 import warnings
-import zlib
-from collections.abc import Callable, Collection, Iterable, Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -34,12 +34,9 @@ import pandas as pd
 import hdsumo
 from hdsumo.agents.registry import registered_here
 from hdsumo.common.atomic import replacing
-from hdsumo.common.checks import check_count
-from hdsumo.common.deprecation import moved, no_attribute
+from hdsumo.common.deprecation import moved_attributes
 from hdsumo.common.errors import EvaluationError, ResultsError
-from hdsumo.common.paths import SCENARIO_ROOT, fingerprint, finite_json
 from hdsumo.data.backends import (
-    BACKENDS,
     PROGRESS,
     Files,
     Mapper,
@@ -48,10 +45,10 @@ from hdsumo.data.backends import (
     backend_mapper,
     map_inline,
 )
-from hdsumo.datatypes.scenario import check_recording_ids, recording_name, scenario_files
-from hdsumo.env.ego import MAX_EGOS_AT_ONCE
+from hdsumo.datatypes.scenario import recording_name, scenario_files
 from hdsumo.eval.human import human_frames_per_action
 from hdsumo.eval.metrics import HUMAN, summary_table
+from hdsumo.eval.plan import EvalConfig, episode_seed, overlap_warnings, policy_specs, select_egos
 from hdsumo.eval.results import (
     ERRORS_FILE,
     KEY,
@@ -76,64 +73,8 @@ __all__ = [  # with the results format's names that callers have long imported f
     "ERRORS_FILE", "KEY", "LOCK_FILE", "MANIFEST", "EvalConfig", "EvalResult", "EvaluationError",
     "PolicySpec", "ResultsError", "episode_seed", "evaluate", "failure_summary", "human_frames_per_action",
     "load_episodes", "overlap_warnings", "policy_specs", "read_manifest", "scenario_files",
-    "select_egos", "stable_seed",
+    "select_egos",
 ]  # fmt: skip
-
-
-# Bounds of an evaluation's sizes, checked when the config is made (CLI, Python, protocols), before any work.
-# A 60-recording study with every ego passes: a 20-minute recording holds a few thousand vehicles.
-MAX_EGOS_PER_RECORDING = 50_000  # egos drawn per recording (more than exist: all of them)
-MAX_ROLLOUTS = 100  # episodes per (stochastic policy, ego): the realism score uses 8; the plan lists them all
-MAX_WORKERS = 1024  # worker processes (Ray: a cluster's CPUs)
-
-
-@dataclass(frozen=True)
-class EvalConfig:
-    """What to evaluate and how."""
-
-    policies: tuple[str, ...] = ()  # policy folders (written by Policy.save); labelled by folder name
-    recordings: tuple[int, ...] = ()  # recording ids
-    egos_per_recording: int | None = 50  # egos drawn per recording; None: every eligible ego
-    seed: int = 0  # ego selection and environment seeds derive from it
-    workers: int = 1  # parallel worker processes (Ray: the CPUs of a Ray it starts; a cluster: all of its)
-    backend: str = "local"  # "local" (process pool) | "ray"
-    ray_address: str | None = None  # ray.init(address=...); None starts a local Ray
-    scenario_root: str = SCENARIO_ROOT  # scenario folders; missing built-in recordings are converted here
-    highd_dir: str | None = None  # highD data for conversions (None: $HDSUMO_HIGHD_DIR, else built-in)
-    batch_size: int = 8  # [egos] per task: what a crashed worker can lose
-    deterministic: bool = True  # policies act on their mode / mean (default for every policy)
-    stochastic: tuple[str, ...] = ()  # policy folders that sample their actions whatever `deterministic` says
-    traffic: str = "replay"  # "replay" | "reactive" (followers in the ego's way handed over to SUMO's IDM)
-    egos_at_once: int = 1  # each evaluated ego drives with up to K - 1 other policy-driven cars of its window
-    rollouts: int = 1  # episodes per (stochastic policy, ego), each with its own seed; a deterministic one: 1
-    # where the policies act (hdsumo.agents.common.resolve_device), resolved by each worker: "auto" is CUDA
-    # on a worker that sees a GPU. cpu by default: the results of any machine, bit for bit.
-    device: str = "cpu"
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "policies", tuple(str(p) for p in self.policies))
-        object.__setattr__(self, "stochastic", tuple(str(p) for p in self.stochastic))
-        if unknown := {str(Path(p).resolve()) for p in self.stochastic} - {
-            str(Path(p).resolve()) for p in self.policies
-        }:
-            raise ValueError(f"stochastic names folders that are not among the policies: {sorted(unknown)}")
-        recordings = check_recording_ids("recordings", self.recordings)
-        object.__setattr__(self, "recordings", tuple(sorted(set(recordings))))
-        if not self.recordings:
-            raise ValueError("recordings must name at least one recording")
-        if self.egos_per_recording is not None:
-            check_count("egos_per_recording", self.egos_per_recording, 1, MAX_EGOS_PER_RECORDING)
-        check_count("workers", self.workers, 1, MAX_WORKERS)
-        if self.backend not in BACKENDS:
-            raise ValueError(f"backend must be one of {', '.join(BACKENDS)}, got {self.backend!r}")
-        check_count("batch_size", self.batch_size, 1, MAX_EGOS_PER_RECORDING)
-        if self.traffic not in ("replay", "reactive"):
-            raise ValueError(f"traffic must be 'replay' or 'reactive', got {self.traffic!r}")
-        check_count("egos_at_once", self.egos_at_once, 1, MAX_EGOS_AT_ONCE)
-        check_count("rollouts", self.rollouts, 1, MAX_ROLLOUTS)
-        from hdsumo.agents.common import check_device  # torch: only once a config is made
-
-        object.__setattr__(self, "device", check_device(self.device))
 
 
 @dataclass(frozen=True)
@@ -149,80 +90,6 @@ class EvalResult:
     km: float  # simulated by the policies now
     failures: tuple[dict[str, Any], ...] = ()  # the failed episodes: policy, recording, ego_id, error
     retried: int = 0  # Ray tasks run again after their worker or node was lost
-
-
-# ------------------------------------------------------------------------------------------ the plan
-
-
-def stable_seed(*parts: object) -> int:
-    """A 31-bit seed from the parts' text (Python's ``hash`` differs between processes)."""
-    return zlib.crc32(":".join(str(p) for p in parts).encode()) & 0x7FFFFFFF
-
-
-def episode_seed(seed: int, label: str, recording: str, ego: int, rollout: int) -> int:
-    """The seed of one rollout of one (policy, ego): rollout 0 keeps the seed of an episode before rollouts
-    existed, so that older results folders resume with the same episodes."""
-    if rollout == 0:
-        return stable_seed(seed, label, recording, ego)
-    return stable_seed(seed, label, recording, ego, rollout)
-
-
-def select_egos(eligible: np.ndarray, n: int | None, seed: int, recording: str) -> list[int]:
-    """``n`` of a recording's eligible egos drawn without replacement (all if None), ascending."""
-    eligible = np.asarray(sorted(int(e) for e in eligible), dtype=np.int64)
-    if n is None or n >= len(eligible):
-        return eligible.tolist()
-    rng = np.random.default_rng(stable_seed(seed, recording, "egos"))
-    return sorted(int(e) for e in rng.choice(eligible, size=n, replace=False))
-
-
-def _trained_on(folder: Path) -> tuple[int, ...]:
-    """The recordings a run folder's ``config.json`` trained and validated on; () without one."""
-    path = folder / "config.json"
-    try:
-        run = finite_json(path.read_text()).get("run", {})
-        return tuple(sorted({int(r) for k in ("train_recordings", "val_recordings") for r in run.get(k, ())}))
-    except (OSError, ValueError, TypeError, AttributeError):
-        return ()
-
-
-def overlap_warnings(specs: Iterable[PolicySpec], recordings: Iterable[int]) -> list[str]:
-    """One line per policy evaluated on recordings its run trained or validated on."""
-    test = {int(r) for r in recordings}
-    lines = []
-    for s in specs:
-        if both := sorted(test & set(s.trained_on)):
-            names = ", ".join(recording_name(r) for r in both)
-            lines.append(f"policy {s.label!r} is evaluated on {names}, which its run trained or validated on")
-    return lines
-
-
-def policy_specs(folders: Iterable[str], stochastic: Collection[str] = ()) -> list[PolicySpec]:
-    """Load every policy once (through :func:`hdsumo.agents.common.load_policy`), to check it and learn
-    its environment settings before any worker starts; those in ``stochastic`` (folders) sample, where they
-    can (:attr:`~hdsumo.agents.common.Policy.samples`)."""
-    from hdsumo.agents.common import load_policy
-
-    sampled = {str(Path(p).resolve()) for p in stochastic}
-    specs: list[PolicySpec] = []
-    for folder in folders:
-        path = Path(folder).resolve()
-        label = path.name
-        if label == HUMAN or label in {s.label for s in specs}:
-            raise EvaluationError(f"{folder}: policy label {label!r} is taken (labels are folder names)")
-        try:
-            policy = load_policy(path)
-        except (FileNotFoundError, ValueError) as e:
-            raise EvaluationError(str(e)) from None
-        kwargs = {k: list(v) if isinstance(v, tuple) else v for k, v in policy.env_kwargs.items()}
-        specs.append(
-            PolicySpec(
-                label, str(path), policy.algo, kwargs,
-                deterministic=str(path) not in sampled or not policy.samples, trained_on=_trained_on(path),
-                files=fingerprint(path, policy.saved_files(path)),
-            )
-        )  # fmt: skip
-    return specs
 
 
 def _manifest(out_dir: Path, config: EvalConfig, specs: list[PolicySpec]) -> dict[str, Any]:
@@ -458,7 +325,6 @@ def _run(
     return ran, failed, km, failures
 
 
-# Names that lived here until evaluate.py was split in 0.2, and their new modules; kept for one release
 def save_reference(directory: Path | str, policies: list[str]) -> Path:
     """Save the constant-velocity driver as ``directory/ConstantVelocity``, deciding at ``policies``' own
     interval (they share one: the Human baseline's), to be evaluated beside them."""
@@ -468,20 +334,17 @@ def save_reference(directory: Path | str, policies: list[str]) -> Path:
     return ConstantVelocityPolicy.create(k).save(Path(directory) / LABEL)
 
 
-_MOVED = {
-    "INPUTS_CACHE": "hdsumo.data.backends",
-    "RAY_CONNECT_TIMEOUT_S": "hdsumo.data.backends",
-    "RAY_RETRIES": "hdsumo.data.backends",
-    "recorded_pairs": "hdsumo.eval.human",
-    "REQUIRED": "hdsumo.eval.results",
-}
-
-
-def __getattr__(name: str) -> object:
-    from hdsumo.data import backends
-    from hdsumo.eval import human, results  # imported above already: no cost
-
-    if name in _MOVED:
-        home = {m.__name__: m for m in (backends, human, results)}[_MOVED[name]]
-        return moved(f"{__name__}.{name}", f"{home.__name__}.{name}", getattr(home, name))
-    raise no_attribute(__name__, name)
+# Names that lived here until evaluate.py was split (0.2, 0.3), and their new modules; kept for one release
+__getattr__ = moved_attributes(
+    __name__,
+    {
+        "INPUTS_CACHE": "hdsumo.data.backends",
+        "RAY_CONNECT_TIMEOUT_S": "hdsumo.data.backends",
+        "RAY_RETRIES": "hdsumo.data.backends",
+        "recorded_pairs": "hdsumo.eval.human",
+        "REQUIRED": "hdsumo.eval.results",
+        **dict.fromkeys(
+            ("MAX_EGOS_PER_RECORDING", "MAX_ROLLOUTS", "MAX_WORKERS", "stable_seed"), "hdsumo.eval.plan"
+        ),
+    },
+)

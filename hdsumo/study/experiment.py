@@ -29,7 +29,7 @@ from typing import Any
 from hdsumo.common.atomic import replacing, write_text
 from hdsumo.common.deprecation import moved_attributes
 from hdsumo.common.paths import SCENARIO_ROOT, finite_json
-from hdsumo.eval.evaluate import MAX_WORKERS
+from hdsumo.eval.plan import MAX_WORKERS
 from hdsumo.study.protocol import Driver, Protocol, ProtocolError
 from hdsumo.study.protocol_checks import _whole
 
@@ -153,7 +153,7 @@ def run_experiment(
         raise ValueError(f"backend must be one of {', '.join(BACKENDS)}, got {backend!r}")
     if workers is not None:
         _whole("--workers", workers, 1, MAX_WORKERS)
-    from hdsumo.agents.common import check_device
+    from hdsumo.agents.nets import check_device
 
     check_device(device)  # its form: where it runs, run_training and the workers resolve it
     if highd_dir is not None:

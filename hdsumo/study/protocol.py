@@ -46,7 +46,7 @@ from typing import TYPE_CHECKING, Any
 from hdsumo.common.paths import SCENARIO_ROOT
 from hdsumo.data.dataset import VEHICLE_CLASSES
 from hdsumo.env.control import ACTION_TYPES, MAX_FRAMES_PER_ACTION, ControlConfig
-from hdsumo.eval.evaluate import MAX_ROLLOUTS, MAX_WORKERS
+from hdsumo.eval.plan import MAX_ROLLOUTS, MAX_WORKERS
 from hdsumo.study.protocol_checks import (
     DISCRETE_GRIDS,
     MAX_DRIVERS,

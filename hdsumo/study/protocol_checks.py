@@ -17,7 +17,7 @@ from typing import Any
 from hdsumo.agents.registry import BUDGETS
 from hdsumo.common.checks import is_whole
 from hdsumo.converters.highd import parse_recording_spec
-from hdsumo.eval.evaluate import MAX_EGOS_PER_RECORDING
+from hdsumo.eval.plan import MAX_EGOS_PER_RECORDING
 
 TRAFFIC_MODES = ("replay", "reactive")
 DISCRETE_GRIDS = ("fitted", "fixed")  # hdsumo.agents.train.TrainConfig.discrete_grid
@@ -29,7 +29,7 @@ _NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")  # a folder name: no separat
 SEED_MAX = 2**32 - 1  # seeds and eval_seed: numpy's seeds are unsigned 32-bit
 MAX_SEEDS = 100  # training seeds: each is one training run per driver
 MAX_DRIVERS = 100
-# MAX_EGOS_PER_RECORDING, MAX_WORKERS, MAX_ROLLOUTS (hdsumo.eval.evaluate), MAX_FRAMES_PER_ACTION
+# MAX_EGOS_PER_RECORDING, MAX_WORKERS, MAX_ROLLOUTS (hdsumo.eval.plan), MAX_FRAMES_PER_ACTION
 # (hdsumo.env.control) and MAX_VAL_EPISODES (hdsumo.agents.train) are the evaluation's and the runs' own: a
 # protocol they would refuse is refused up front
 MAX_NAME = 64  # characters of a protocol name or a driver label (folder names)
