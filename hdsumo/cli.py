@@ -75,7 +75,7 @@ def _device_option(does: str) -> typer.models.OptionInfo:
 def _check_device(name: str, exists: bool = True) -> str:
     """``--device``'s value as given (``auto`` stays auto, resolved where the work runs), refused (exit 2)
     before any work: its form, and with ``exists`` that torch has it here."""
-    from hdsumo.agents.common import check_device, resolve_device
+    from hdsumo.agents.nets import check_device, resolve_device
 
     try:
         if exists:
@@ -608,7 +608,8 @@ def experiment(
     from hdsumo.datatypes.scenario import ScenarioError
     from hdsumo.eval.evaluate import EvaluationError
     from hdsumo.sim.simulation import SumoError
-    from hdsumo.study.experiment import ProtocolError, load_protocol, run_experiment, shipped_descriptions
+    from hdsumo.study.experiment import run_experiment
+    from hdsumo.study.protocol import ProtocolError, load_protocol, shipped_descriptions
 
     if list_shipped:
         for name, description in shipped_descriptions().items():
