@@ -8,14 +8,12 @@ to have them registered.
 
 from __future__ import annotations
 
-import json
 import os
 import resource
 import shutil
 import signal
 import subprocess
 import sys
-from collections.abc import Callable
 from dataclasses import asdict
 from pathlib import Path
 
@@ -162,17 +160,6 @@ def save_tiny_policy(folder: Path) -> Path:
     config = asdict(BCConfig(hidden=(8,))) | {"obs_dim": OBS_DIM, "frames_per_action": 5, "seed": 0}
     ones = np.ones(OBS_DIM, dtype=np.float32)
     return BCPolicy(config, Normaliser(0 * ones, ones), ActionSpec()).save(folder)
-
-
-def edit_policy_json(change: Callable[[dict], object]) -> Callable[[Path], None]:
-    """A corruption of a saved policy folder: ``change`` edits its policy.json's dict in place."""
-
-    def edit(folder: Path) -> None:
-        meta = json.loads((folder / "policy.json").read_text())
-        change(meta)
-        (folder / "policy.json").write_text(json.dumps(meta))
-
-    return edit
 
 
 @pytest.fixture(scope="session")

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 import torch
 
-from conftest import edit_policy_json, save_tiny_policy
+from conftest import save_tiny_policy
 from hdsumo.agents.common import (
     POLICIES,
     ActionSpec,
@@ -24,6 +24,7 @@ from hdsumo.agents.mdn import mixture_nll, mixture_params
 from hdsumo.agents.train import TRAINERS, TrainConfig, TrainingData, action_errors, get_trainer
 from hdsumo.data.dataset import DatasetConfig, ExpertDataset, build_dataset
 from hdsumo.env import EnvConfig
+from helpers import BAD_POLICIES
 
 ALGOS = {"bc", "mdn-bc", "gan", "gail", "air-gail"}
 
@@ -392,25 +393,6 @@ def test_ctrl_c_mid_epoch_then_resume_equals_an_uninterrupted_run(
     assert resumed["progress"] == straight["progress"] == 3 and resumed["rng"] == straight["rng"]
     rest = [k for k in straight if k not in ("progress", "rng")]  # optimisers, torch RNG, gan's critic
     torch.testing.assert_close({k: resumed[k] for k in rest}, {k: straight[k] for k in rest}, rtol=0, atol=0)
-
-
-def _truncate(folder: Path) -> None:
-    weights = folder / "weights.pt"
-    weights.write_bytes(weights.read_bytes()[:300])
-
-
-# (id, corruption of a saved policy folder, the file named, pattern of the message)
-BAD_POLICIES = [
-    ("truncated-weights", _truncate, "weights.pt", "truncated or corrupt"),
-    ("random-weights", lambda f: (f / "weights.pt").write_bytes(bytes(range(256)) * 4), "weights.pt",
-     "truncated or corrupt"),
-    ("other-hidden-size", edit_policy_json(lambda m: m["config"].update(hidden=[16])), "weights.pt",
-     "does not fit the network policy.json describes .*size mismatch"),
-    ("invalid-json", lambda f: (f / "policy.json").write_text('{"algo": "bc",'), "policy.json",
-     "not valid JSON"),
-    ("frames-per-action-0", edit_policy_json(lambda m: m["config"].update(frames_per_action=0)),
-     "policy.json", "frames_per_action must be a whole number >= 1, got 0"),
-]  # fmt: skip
 
 
 def test_policy_json_keeps_the_interval_in_config(tmp_path: Path) -> None:

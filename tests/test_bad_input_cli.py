@@ -13,13 +13,11 @@ from collections.abc import Callable
 from pathlib import Path
 
 import pytest
-from test_agents import BAD_POLICIES
-from test_highd import BAD_BYTES, BAD_CELLS, column, corrupt_bytes, edit_csv
-from test_replay import BAD_SCENARIOS
 from typer.testing import CliRunner
 
 from conftest import save_tiny_policy
 from hdsumo.cli import app
+from helpers import BAD_BYTES, BAD_CELLS, BAD_POLICIES, BAD_SCENARIOS, column, corrupt_bytes, edit_csv
 
 
 def _run(*args: str) -> str:

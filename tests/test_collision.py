@@ -11,17 +11,8 @@ import math
 import numpy as np
 import pytest
 
-from hdsumo.datatypes.geometry import Road
 from hdsumo.env.collision import Others, at_fault, first_overlap, follower_gap, half_extents, is_cut_in
-
-ROAD = Road(2, np.array([0.0, 3.5, 7.0, 10.5]), 0.0, 0.0, 500.0)
-LANE_1 = 5.25  # [m] centre of the middle lane
-
-
-def others(*rows: tuple) -> Others:
-    """Others from rows (id, s, d, psi, v_lon, v_lat[, length, width]), 4 m x 2 m by default."""
-    full = [(*r, 4.0, 2.0) if len(r) == 6 else r for r in rows]
-    return Others.of(*(np.array(col, dtype=float) for col in zip(*full, strict=True)))
+from helpers import LANE_1, ROAD, others
 
 
 def test_half_extents_of_turned_boxes() -> None:

@@ -14,42 +14,9 @@ import pytest
 from conftest import first_recording_with
 from hdsumo.converters.highd import load_recording
 from hdsumo.study.experiment import ProtocolError, load_protocol, run_experiment
+from helpers import tiny_protocol, write_protocol
 
 REPO = Path(__file__).resolve().parents[1]
-
-
-def _write(tmp_path: Path, text: str) -> Path:
-    path = tmp_path / "study.toml"
-    path.write_text(text)
-    return path
-
-
-def _tiny(test: int) -> str:
-    return f"""
-name = "tiny"
-train_recordings = "7"
-test_recordings = "{test}"
-seeds = [0, 1]
-egos_per_recording = 2
-traffic = ["replay"]
-val_episodes = 0
-workers = 1
-human_all_vehicles = true
-
-[[drivers]]
-label = "BC"
-algo = "bc"
-config = {{ epochs = 1, batch_size = 512 }}
-
-[[drivers]]
-label = "MDN"
-algo = "mdn-bc"
-stochastic = true
-config = {{ epochs = 1, batch_size = 512 }}
-
-[reference.values.BC]
-collisions_per_recording = 11.43
-"""
 
 
 @pytest.mark.parametrize("name", ["yildirim2023", "yildirim2023-1seed", "demo"])
@@ -113,13 +80,13 @@ def test_one_seed_protocol_is_the_papers_but_its_seeds() -> None:
 )  # fmt: skip
 def test_bad_protocols_are_named(tmp_path: Path, text: str, match: str) -> None:
     with pytest.raises(ProtocolError, match=match) as e:
-        load_protocol(_write(tmp_path, text))
+        load_protocol(write_protocol(tmp_path, text))
     assert "study.toml" in str(e.value)
 
 
 def test_study_runs_resumes_and_refuses_a_changed_protocol(highd_dir: Path, tmp_path: Path) -> None:
     test = first_recording_with(2)
-    protocol = load_protocol(_write(tmp_path, _tiny(test)))
+    protocol = load_protocol(write_protocol(tmp_path, tiny_protocol(test)))
     out, nets = tmp_path / "study", tmp_path / "nets"
     kw = {"scenario_root": str(nets), "highd_dir": str(highd_dir)}
 
@@ -197,7 +164,8 @@ def test_study_runs_resumes_and_refuses_a_changed_protocol(highd_dir: Path, tmp_
     run_experiment(protocol, out, status=status, **kw)
     assert any("0 episodes run" in line and "done before" in line for line in lines)
 
-    changed = load_protocol(_write(tmp_path, _tiny(test).replace("seeds = [0, 1]", "seeds = [0]")))
+    one_seed = tiny_protocol(test).replace("seeds = [0, 1]", "seeds = [0]")
+    changed = load_protocol(write_protocol(tmp_path, one_seed))
     with pytest.raises(ProtocolError, match=r"another protocol \(protocol\.seeds"):
         run_experiment(changed, out, status=lambda m: None, **kw)
 
@@ -224,10 +192,10 @@ def test_rollouts_reach_the_evaluation_with_the_floor(highd_dir: Path, tmp_path:
     from hdsumo.eval.results import load_episodes
 
     test = first_recording_with(2)
-    assert load_protocol(_write(tmp_path, _tiny(test))).rollouts == 1  # the default
-    text = _tiny(test).replace("seeds = [0, 1]", "seeds = [0]")
+    assert load_protocol(write_protocol(tmp_path, tiny_protocol(test))).rollouts == 1  # the default
+    text = tiny_protocol(test).replace("seeds = [0, 1]", "seeds = [0]")
     text = text.replace("human_all_vehicles = true", "human_all_vehicles = false\nrollouts = 2")
-    protocol = load_protocol(_write(tmp_path, text))
+    protocol = load_protocol(write_protocol(tmp_path, text))
     assert protocol.rollouts == 2
     out = tmp_path / "study"
     kw = dict(scenario_root=str(tmp_path / "nets"), highd_dir=str(highd_dir), status=lambda m: None)
@@ -245,7 +213,7 @@ def test_rollouts_reach_the_evaluation_with_the_floor(highd_dir: Path, tmp_path:
 
 
 def test_a_study_refuses_an_unknown_backend_before_any_stage(tmp_path: Path) -> None:
-    protocol = load_protocol(_write(tmp_path, _tiny(first_recording_with(2))))
+    protocol = load_protocol(write_protocol(tmp_path, tiny_protocol(first_recording_with(2))))
     with pytest.raises(ValueError, match="backend must be one of"):
         run_experiment(protocol, tmp_path / "study", backend="Ray", status=lambda m: None)
     assert not (tmp_path / "study").exists()

@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 import numpy as np
-from test_collision import LANE_1, ROAD, others
 
 from hdsumo.env.handover import followers_to_hand_over, lanes_touched
+from helpers import LANE_1, ROAD, others
 
 
 def test_lanes_touched() -> None:

@@ -5,7 +5,6 @@ from __future__ import annotations
 import re
 import subprocess
 import sys
-from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -21,18 +20,7 @@ from hdsumo.converters.highd import (
     parse_recording_spec,
     sumo_lane_index,
 )
-
-Rows = list[list[str]]
-
-
-def edit_csv(path: Path, change: Callable[[Rows], Rows | None]) -> None:
-    rows = [line.split(",") for line in path.read_text().splitlines()]
-    rows = change(rows) or rows
-    path.write_text("\n".join(",".join(r) for r in rows) + "\n")
-
-
-def column(rows: Rows, name: str) -> int:
-    return rows[0].index(name)
+from helpers import BAD_BYTES, BAD_CELLS, Rows, column, corrupt_bytes, edit_csv, negate
 
 
 @pytest.mark.parametrize("spelling", ["track_07", "07", "7", 7])
@@ -250,21 +238,6 @@ def test_unsorted_tracks_are_sorted(recording_copy) -> None:
     pd.testing.assert_frame_equal(load_recording(folder, 7).tracks, original)
 
 
-def _negate(value: str) -> str:
-    return f"{-float(value):.2f}"
-
-
-# (file, column, data row index, new value or a function of the old one, message pattern)
-BAD_CELLS = [
-    ("tracks", "width", 5, "-4.19", "sizes must be positive"),
-    ("tracks", "height", 5, "0", "sizes must be positive"),
-    ("tracks", "x", 5, "1000000000", r"outside the recorded stretch: expected -50.00 to 500.00"),
-    ("tracks", "y", 5, "-40", r"outside the lane markings: expected"),
-    ("tracks", "laneId", 5, "99", r"laneId 99 is not a lane of vehicle \d+'s drivingDirection"),
-    ("tracks", "xVelocity", 5, _negate, r"drives against vehicle \d+'s drivingDirection"),
-]
-
-
 @pytest.mark.parametrize(("kind", "name", "row", "value", "pattern"), BAD_CELLS, ids=lambda v: str(v)[:12])
 def test_implausible_track_values(recording_copy, kind: str, name: str, row: int, value, pattern: str):
     folder, files = recording_copy()
@@ -320,7 +293,7 @@ def test_speeds_signed_or_as_magnitudes(recording_copy) -> None:
         d, lo, hi, mean = _speed_columns(rows)
         for row in rows[1:]:
             if row[d] == "1":  # towards -x: negative, and "min" is the fastest
-                row[lo], row[hi], row[mean] = (_negate(row[i]) for i in (hi, lo, mean))
+                row[lo], row[hi], row[mean] = (negate(row[i]) for i in (hi, lo, mean))
 
     edit_csv(files["tracksMeta"], signed)
     written = pd.read_csv(files["tracksMeta"])
@@ -336,7 +309,7 @@ def test_speeds_that_disagree_with_the_tracks(recording_copy, error: str) -> Non
     def spoil(rows: Rows) -> None:
         d, _, _, mean = _speed_columns(rows)
         row = next(r for r in rows[1:] if r[d] == "1")
-        row[mean] = f"{float(row[mean]) * 3.6:.2f}" if error == "km/h" else _negate(row[mean])
+        row[mean] = f"{float(row[mean]) * 3.6:.2f}" if error == "km/h" else negate(row[mean])
 
     edit_csv(files["tracksMeta"], spoil)
     _expect(folder, "tracksMeta", r"as magnitudes.*by more than 0.5 m/s")
@@ -357,21 +330,6 @@ def test_spaces_around_separators_are_tolerated(recording_copy) -> None:
     pd.testing.assert_frame_equal(padded.tracks_meta, original.tracks_meta)
     assert padded.meta.week_day == original.meta.week_day
     assert np.array_equal(padded.meta.lower_lane_markings, original.meta.lower_lane_markings)
-
-
-# (file, data line, bytes replacing the line's last field's first character)
-BAD_BYTES = [
-    ("tracks", 7, b"\xff\xfe"),
-    ("tracksMeta", 1, b"\xe9"),  # Latin-1 e-acute in the header
-    ("recordingMeta", 2, b"\xe9"),
-]
-
-
-def corrupt_bytes(path: Path, line: int, raw: bytes) -> None:
-    lines = path.read_bytes().split(b"\n")
-    head, _, tail = lines[line - 1].rpartition(b",")
-    lines[line - 1] = head + b"," + raw + tail[1:]
-    path.write_bytes(b"\n".join(lines))
 
 
 @pytest.mark.parametrize(("kind", "line", "raw"), BAD_BYTES)

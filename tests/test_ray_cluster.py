@@ -26,7 +26,6 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
-from test_untrusted import _descendants, _listening
 from typer.testing import CliRunner
 
 from conftest import EGOS, HardBrake, _config, _identity, _stable, first_recording_with
@@ -43,6 +42,7 @@ from hdsumo.datatypes.scenario import recording_name
 from hdsumo.eval.evaluate import EvaluationError, evaluate
 from hdsumo.eval.metrics import HUMAN
 from hdsumo.eval.results import KEY, load_episodes
+from helpers import descendants, listening, tiny_protocol, write_protocol
 
 
 @register_policy
@@ -110,7 +110,7 @@ def cluster() -> Iterator[Any]:
         for _ in range(2):
             ray_cluster.add_node(**NODE)
         ray_cluster.wait_for_nodes()
-        addresses = _listening(_descendants(os.getpid()))
+        addresses = listening(descendants(os.getpid()))
         mapped = [getattr(a, "ipv4_mapped", None) or a for a in addresses]
         assert addresses and all(a.is_loopback for a in mapped), addresses
         assert ray_cluster.address.startswith("127.0.0.1:")
@@ -375,12 +375,10 @@ def test_a_training_job_lost_on_the_cluster_resumes_from_its_checkpoint(
 
 @pytest.mark.slow
 def test_a_study_trains_and_evaluates_on_the_cluster(cluster: Any, highd_dir: Path, tmp_path: Path) -> None:
-    from test_experiment import _tiny, _write
-
     from hdsumo.study.experiment import load_protocol, run_experiment
 
     test = first_recording_with(2)
-    protocol = load_protocol(_write(tmp_path, _tiny(test)))
+    protocol = load_protocol(write_protocol(tmp_path, tiny_protocol(test)))
     out, lines = tmp_path / "study", []
     run_experiment(protocol, out, scenario_root=str(tmp_path / "nets"), highd_dir=str(highd_dir),
                    status=lines.append, backend="ray", ray_address=cluster.address)  # fmt: skip

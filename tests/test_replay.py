@@ -2,12 +2,10 @@
 
 from __future__ import annotations
 
-import json
 import shutil
 import subprocess
 import sys
 import warnings
-from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -16,6 +14,7 @@ import pytest
 from hdsumo.datatypes.scenario import ScenarioError, load_scenario
 from hdsumo.sim.replay import Replay
 from hdsumo.sim.simulation import SumoError, SumoSimulation
+from helpers import BAD_SCENARIOS
 
 
 def test_replay_matches_the_recording_every_frame(nets: Path, tmp_path: Path) -> None:
@@ -114,39 +113,6 @@ def test_missing_or_corrupt_scenario(nets: Path, tmp_path: Path) -> None:
     (broken / "scenario.json").write_text("{not json")
     with pytest.raises(ScenarioError, match="corrupt"):
         load_scenario(broken)
-
-
-def _edit_info(**changes) -> Callable[[Path], None]:
-    def edit(folder: Path) -> None:
-        info = json.loads((folder / "scenario.json").read_text())
-        for key, value in changes.items():
-            if value is None:
-                del info[key]
-            else:
-                info[key] = value
-        (folder / "scenario.json").write_text(json.dumps(info))
-
-    return edit
-
-
-def _twice_the_rate(folder: Path) -> None:
-    """scenario.json and .sumocfg at 50 Hz, beside trajectories timed at 25 Hz."""
-    _edit_info(frame_rate=50, step_length=0.02)(folder)
-    cfg = folder / "track_07.sumocfg"
-    cfg.write_text(cfg.read_text().replace('step-length value="0.04"', 'step-length value="0.02"'))
-
-
-# (id, corruption of a copied track_07 folder, the file named, pattern of the message)
-BAD_SCENARIOS = [
-    ("rate-vs-step", _edit_info(frame_rate=50), "scenario.json", r"'frame_rate': 50 Hz disagrees"),
-    ("rate-vs-sumocfg", _edit_info(frame_rate=50, step_length=0.02), "track_07.sumocfg",
-     r"step-length 0.04 disagrees .* frame_rate 50"),
-    ("rate-vs-times", _twice_the_rate, "trajectories.parquet", r"'time' .* disagrees .* frame_rate 50"),
-    ("no-lanes", _edit_info(lanes=None), "scenario.json", r"'lanes': missing"),
-    ("no-markings", _edit_info(lanes={"dir1": {}, "dir2": {}}), "scenario.json",
-     r"'lanes.dir1.markings_image_y'"),
-    ("not-json", lambda f: (f / "scenario.json").write_text("{not json"), "scenario.json", "corrupt"),
-]  # fmt: skip
 
 
 @pytest.mark.parametrize(("corrupt", "file", "pattern"), [c[1:] for c in BAD_SCENARIOS],

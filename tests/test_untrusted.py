@@ -4,7 +4,6 @@ followed out of their folder, and a damaged or concurrent results folder is refu
 from __future__ import annotations
 
 import fcntl
-import ipaddress
 import json
 import os
 import shutil
@@ -17,12 +16,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import HardBrake, _config, _identity, edit_policy_json, save_tiny_policy
+from conftest import HardBrake, _config, _identity, save_tiny_policy
 from hdsumo.agents.common import ActionSpec, Normaliser
 from hdsumo.common.errors import ResultsError
 from hdsumo.datatypes.scenario import SCENARIO_FILE, TRAJECTORY_FILE, ScenarioError, load_scenario
 from hdsumo.eval.evaluate import EvalConfig, EvaluationError, evaluate
 from hdsumo.eval.results import LOCK_FILE, load_episodes
+from helpers import descendants, edit_policy_json, listening
 
 
 @pytest.fixture
@@ -199,50 +199,12 @@ def test_damaged_results_files_are_named(interrupted: Path) -> None:
 # ----------------------------------------------------------------------------------------- Ray
 
 
-def _descendants(pid: int) -> set[int]:
-    children: dict[int, list[int]] = {}
-    for stat in Path("/proc").glob("[0-9]*/stat"):
-        try:
-            fields = stat.read_text().rsplit(")", 1)[1].split()
-        except OSError:
-            continue  # ended meanwhile
-        children.setdefault(int(fields[1]), []).append(int(stat.parent.name))
-    out, todo = set(), [pid]
-    while todo:
-        p = todo.pop()
-        out.add(p)
-        todo += children.get(p, [])
-    return out
-
-
-def _listening(pids: set[int]) -> list[ipaddress.IPv4Address | ipaddress.IPv6Address]:
-    """The local addresses of the TCP sockets these processes listen on (from /proc, no tools needed)."""
-    inodes = set()
-    for pid in pids:
-        for fd in Path(f"/proc/{pid}/fd").glob("*"):
-            try:
-                target = os.readlink(fd)
-            except OSError:
-                continue
-            if target.startswith("socket:["):
-                inodes.add(target[8:-1])
-    out = []
-    for table in ("/proc/net/tcp", "/proc/net/tcp6"):
-        for line in Path(table).read_text().splitlines()[1:]:
-            cols = line.split()
-            if cols[3] == "0A" and cols[9] in inodes:  # LISTEN
-                raw = bytes.fromhex(cols[1].split(":")[0])
-                words = b"".join(raw[i : i + 4][::-1] for i in range(0, len(raw), 4))  # host-order words
-                out.append(ipaddress.ip_address(words))
-    return out
-
-
 def test_a_local_ray_listens_on_loopback_only() -> None:
     pytest.importorskip("ray")
     from hdsumo.data.backends import ray_cluster
 
     with ray_cluster(1, None):
-        addresses = _listening(_descendants(os.getpid()))
+        addresses = listening(descendants(os.getpid()))
     assert addresses, "found none of Ray's sockets"
     mapped = [getattr(a, "ipv4_mapped", None) or a for a in addresses]  # ::ffff:127.0.0.1 is loopback
     assert all(a.is_loopback for a in mapped), addresses
