@@ -6,16 +6,17 @@ import subprocess
 import sys
 from pathlib import Path
 
-from hdsumo.data.backends import _next
+from hdsumo.data.backends import next_recording
 
 
 def test_a_worker_keeps_to_its_recording() -> None:
     todo = {"track_01": [1, 2], "track_02": [3], "track_03": [4, 5, 6]}
-    assert _next(todo, "track_01", busy={"track_03"}) == "track_01"  # more of what it has loaded
-    assert _next(todo, "track_09", busy={"track_03"}) == "track_01"  # the largest one nobody is on
-    assert _next(todo, None, busy=set(todo)) == "track_03"  # everything taken: the most work left
-    assert _next(todo, "track_09", busy={"track_03"}, loaded={"track_02"}) == "track_02"  # loaded before
-    assert _next({}, "track_01", busy=set()) is None
+    assert next_recording(todo, "track_01", busy={"track_03"}) == "track_01"  # more of what it has loaded
+    assert next_recording(todo, "track_09", busy={"track_03"}) == "track_01"  # the largest one nobody is on
+    assert next_recording(todo, None, busy=set(todo)) == "track_03"  # everything taken: the most work left
+    loaded_before = next_recording(todo, "track_09", busy={"track_03"}, loaded={"track_02"})
+    assert loaded_before == "track_02"
+    assert next_recording({}, "track_01", busy=set()) is None
 
 
 def test_pool_workers_run_torch_on_one_thread(tmp_path: Path) -> None:

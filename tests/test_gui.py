@@ -44,7 +44,7 @@ def test_human_mode_opens_a_window(nets, xvfb_display) -> None:
         "env.reset(seed=0)\n"
         "for _ in range(3):\n"
         "    env.step(np.zeros(2, dtype=np.float32))\n"
-        "fig = env._window._fig\n"
+        "fig = env.window.figure\n"
         "assert plt.fignum_exists(fig.number)\n"
         "shown = np.asarray(fig.canvas.buffer_rgba())[..., :3]\n"
         "assert abs(shown.shape[0] - 160) < 16 and abs(shown.shape[1] - 720) < 72, shown.shape\n"

@@ -456,7 +456,7 @@ def test_every_driver_is_its_own() -> None:
         assert len(np.unique(values)) >= distinct, name  # no shared parameter set
     assert np.median(demand.speed_gain[truck]) < 0.5 * np.median(demand.speed_gain[~truck])
     assert np.median(demand.lane_change_time[truck]) > np.median(demand.lane_change_time[~truck])
-    xml = synth.traffic._driver_vtype(demand, 0)  # what SUMO is given: the driver's own values
+    xml = synth.traffic.driver_vtype(demand, 0)  # what SUMO is given: the driver's own values
     assert f'tau="{demand.tau[0]:.3f}"' in xml and f'actionStepLength="{demand.reaction[0]:.2f}"' in xml
     assert f'maxSpeedLat="{3.75 / demand.lane_change_time[0]:.4f}"' in xml
 

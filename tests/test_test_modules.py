@@ -1,6 +1,6 @@
 """The test suite's own layout: test modules share helpers through ``conftest.py`` (fixtures, the registered
 test policies) and ``helpers.py`` (plain functions and tables), never by importing one another, so that each
-runs, and fails, on its own."""
+runs, and fails, on its own; and they reach hdsumo through public names, never its private ones."""
 
 from __future__ import annotations
 
@@ -54,3 +54,25 @@ def test_the_scan_would_catch_an_import_of_a_test_module() -> None:
     assert not imported_test_modules(
         "from helpers import BAD_CELLS\nfrom conftest import EGOS\nimport hdsumo\n"
     )
+
+
+def private_names_imported(source: str) -> set[str]:
+    """The private names (``_x``) of hdsumo that ``source`` imports: tests use public seams instead."""
+    return {
+        f"{node.module}.{a.name}"
+        for node in ast.walk(ast.parse(source))
+        if isinstance(node, ast.ImportFrom) and (node.module or "").split(".")[0] == "hdsumo"
+        for a in node.names
+        if a.name.startswith("_") and not a.name.startswith("__")
+    }
+
+
+@pytest.mark.parametrize("module", sorted(TEST_MODULES | {"conftest", "helpers"}))
+def test_no_test_imports_a_private_name_of_hdsumo(module: str) -> None:
+    assert not private_names_imported((TESTS / f"{module}.py").read_text()), module
+
+
+def test_the_scan_would_catch_a_private_import() -> None:
+    found = private_names_imported("from hdsumo.data.backends import _next\n")
+    assert found == {"hdsumo.data.backends._next"}
+    assert not private_names_imported("from hdsumo import __version__\nfrom hdsumo.env import HighDEnv\n")

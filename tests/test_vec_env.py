@@ -12,10 +12,10 @@ import numpy as np
 import pytest
 
 from hdsumo.env import HighDEnv
-from hdsumo.env.vec_env import CHANNEL_BYTES, SPIN_SECONDS, SumoVecEnv, _Link
+from hdsumo.env.vec_env import CHANNEL_BYTES, SPIN_SECONDS, Link, SumoVecEnv
 
 
-def _echo(link: _Link, spin_s: float) -> None:
+def _echo(link: Link, spin_s: float) -> None:
     """A worker that sends every message back until it gets None."""
     link.here.close()
     while (msg := link.down.recv(link.there, spin_s)) is not None:
@@ -27,7 +27,7 @@ def test_channel_carries_small_and_large_messages(spin_s: float) -> None:
     """Messages in shared memory and, beyond its size, through the pipe, in order, whether the receiver
     spins or sleeps (a pause longer than the spin makes the worker fall asleep between messages)."""
     ctx = mp.get_context("forkserver")
-    link = _Link(ctx)
+    link = Link(ctx)
     proc = ctx.Process(target=_echo, args=(link, spin_s), daemon=True)
     proc.start()
     link.there.close()
@@ -60,8 +60,8 @@ def test_a_dead_worker_is_reported(nets) -> None:
     vec = SumoVecEnv([make, make])
     try:
         vec.reset()
-        os.kill(vec._procs[0].pid, signal.SIGKILL)
-        vec._procs[0].join(timeout=10)
+        os.kill(vec.worker_processes[0].pid, signal.SIGKILL)
+        vec.worker_processes[0].join(timeout=10)
         with pytest.raises(RuntimeError, match=r"environment 1 \(worker process\): its worker process died"):
             vec.step(np.zeros((2, 2), dtype=np.float32))
     finally:

@@ -2,10 +2,10 @@
 with ``forkserver``), or on a Ray cluster.
 
 A :data:`Mapper` is ``map(fn, items)`` yielding ``fn(item)`` as each finishes. The local pool sends each
-worker more of the recording it has loaded (an item's ``recording`` attribute, :func:`_next`), and yields
-:class:`Tick` progress reports between results. On Ray nothing but this process needs the data: files go
-to the cluster once, through Ray's object store (:func:`ship`), each node writes them into its own cache
-(:func:`materialise`), and a task lost with its worker or node is run again (:data:`RAY_RETRIES`).
+worker more of the recording it has loaded (an item's ``recording`` attribute, :func:`next_recording`), and
+yields :class:`Tick` progress reports between results. On Ray nothing but this process needs the data:
+files go to the cluster once, through Ray's object store (:func:`ship`), each node writes them into its own
+cache (:func:`materialise`), and a task lost with its worker or node is run again (:data:`RAY_RETRIES`).
 """
 
 from __future__ import annotations
@@ -114,7 +114,7 @@ def _affinity(item: Any) -> str:
     return str(getattr(item, "recording", ""))
 
 
-def _next(
+def next_recording(
     todo: dict[str, list], after: str | None, busy: set[str], loaded: Collection[str] = ()
 ) -> str | None:
     """Which recording's work a worker that just finished ``after`` takes next: more of the same (it has
@@ -143,14 +143,15 @@ def local_pool(workers: int) -> Iterator[Mapper]:
 
         def map_(fn: Callable, items: list) -> Iterator:
             # At most one task per worker in flight, so that the worker that finished a task is the one
-            # that takes the next: it gets another of the same recording while there is one (see _next).
+            # that takes the next: it gets another of the same recording while there is one (see
+            # next_recording).
             todo: dict[str, list] = {}
             for item in items:
                 todo.setdefault(_affinity(item), []).append(item)
             running: dict[Any, str] = {}
 
             def submit(after: str | None, worker: int | None = None) -> None:
-                key = _next(todo, after, set(running.values()), loaded.get(worker, ()))
+                key = next_recording(todo, after, set(running.values()), loaded.get(worker, ()))
                 if key is not None:
                     running[pool.submit(fn, todo[key].pop(0))] = key
                     if not todo[key]:

@@ -186,6 +186,11 @@ class _EgoEnv(gym.Env):
         """The current scenario's replay (its SUMO), None before the first reset; for inspection."""
         return self._core.replay
 
+    @property
+    def window(self) -> Window | None:
+        """The on-screen window of ``render_mode="human"``, None in the other modes; for inspection."""
+        return self._window
+
     # ------------------------------------------------------------------ actions
 
     def accelerations(self, action: Any) -> tuple[float, float]:

@@ -11,7 +11,7 @@ this process may use). Measured on this project's 2-vCPU machine (``benchmarks/R
 that sleeps between 1-ms steps comes back slow (its step took 1.45 ms instead of 1.0 ms), which kept SB3's
 ``SubprocVecEnv`` over two workers below one process; a receiver that polls its pipe instead spins through
 system calls, which slowed the other process's step by 15-40 %; spinning on memory costs the other process
-nothing. A step's action and observation skip pickling (shared arrays, :class:`_Link`).
+nothing. A step's action and observation skip pickling (shared arrays, :class:`Link`).
 
 Same semantics as SB3's vector environments: auto-reset on done, ``info["terminal_observation"]`` and
 ``info["TimeLimit.truncated"]``, seeds and options applied at the next :meth:`reset`. An exception in a
@@ -127,7 +127,7 @@ class _Channel:
         return pickle.loads(payload)
 
 
-class _Link:
+class Link:
     """Both directions between this process and one worker, over one pipe (see :class:`_Channel`), and two
     shared arrays for a step's action and observation.
 
@@ -209,7 +209,7 @@ def _reset(env: gym.Env, seed: int | None, options: dict | None) -> tuple[Any, d
     return env.reset(seed=seed, **({"options": options} if options else {}))
 
 
-def _worker(link: _Link, make: CloudpickleWrapper, spin_s: float) -> None:
+def _worker(link: Link, make: CloudpickleWrapper, spin_s: float) -> None:
     link.here.close()
     conn = link.there
     env = make.var()
@@ -267,10 +267,10 @@ class SumoVecEnv(VecEnv):
             spin_s = SPIN_SECONDS if len(env_fns) <= _usable_cores() else 0.0
         # Workers first: a worker must not inherit a SUMO that this process has started.
         ctx = mp.get_context(start_method)
-        self._links: list[_Link] = []
+        self._links: list[Link] = []
         self._procs: list[Any] = []
         for fn in env_fns[1:]:
-            link = _Link(ctx)
+            link = Link(ctx)
             proc = ctx.Process(target=_worker, args=(link, CloudpickleWrapper(fn), spin_s), daemon=True)
             proc.start()
             link.there.close()
@@ -283,6 +283,12 @@ class SumoVecEnv(VecEnv):
         super().__init__(len(env_fns), self.env.observation_space, self.env.action_space)
         self._actions: np.ndarray | None = None
         self._closed = False
+
+    @property
+    def worker_processes(self) -> tuple[Any, ...]:
+        """The worker processes (``multiprocessing`` processes) of environments 1..n-1, in order; for
+        watching them (their ``pid``, ``exitcode``), not for talking to them."""
+        return tuple(self._procs)
 
     def _send(self, i: int, cmd: str, data: Any) -> None:
         """A command to worker i (which runs environment i + 1)."""

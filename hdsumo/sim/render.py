@@ -407,6 +407,12 @@ class Window:
         self._last = 0.0
         self.closed = False
 
+    @property
+    def figure(self) -> Any:
+        """The matplotlib figure on screen, None before the first frame and after :meth:`close`; for
+        inspection (read-only)."""
+        return self._fig
+
     def show(self, frame: np.ndarray) -> None:
         import matplotlib.pyplot as plt
 

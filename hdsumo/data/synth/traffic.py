@@ -53,7 +53,7 @@ def vehicle_type_id(index: int) -> str:
     return f"t{index}"
 
 
-def _driver_vtype(demand: Demand, i: int) -> str:
+def driver_vtype(demand: Demand, i: int) -> str:
     """One vehicle's vType: its size and its driver's parameters."""
     cls = "Truck" if demand.truck[i] else "Car"
     return vtype_xml(
@@ -70,7 +70,7 @@ def _driver_vtype(demand: Demand, i: int) -> str:
 def _additional_xml(demand: Demand, routes: dict[int, str]) -> str:
     """Every vehicle's vType and one route per direction."""
     lines = ["<additional>"]
-    lines += [f"    {_driver_vtype(demand, i)}" for i in range(len(demand))]
+    lines += [f"    {driver_vtype(demand, i)}" for i in range(len(demand))]
     lines += [f'    <route id="{r}" edges="{r}"/>' for r in routes.values()]
     return "\n".join([*lines, "</additional>"]) + "\n"
 
