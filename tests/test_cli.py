@@ -1,4 +1,4 @@
-"""The command line as a user meets it: help texts, version, and `hdsumo synth`."""
+"""The command line as a user meets it (`python -m hdsumo`): help texts, version, and `hdsumo synth`."""
 
 from __future__ import annotations
 
@@ -8,6 +8,7 @@ from pathlib import Path
 
 import pytest
 
+from hdsumo import __version__
 from hdsumo.converters.highd import load_recording
 
 
@@ -20,13 +21,15 @@ def hdsumo(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
 @pytest.mark.parametrize("command", ["synth", "convert", "replay"])
 def test_help_texts(command: str) -> None:
     proc = hdsumo(command, "--help")
-    assert proc.returncode == 0 and "Usage" in proc.stdout and len(proc.stdout.splitlines()) > 8
+    assert proc.returncode == 0 and f"Usage: hdsumo {command}" in proc.stdout, proc.stderr
+    assert len(proc.stdout.splitlines()) > 8
 
 
 def test_top_level_help_and_version() -> None:
     proc = hdsumo("--help")
     assert proc.returncode == 0 and all(c in proc.stdout for c in ("synth", "convert", "replay"))
-    assert hdsumo("--version").stdout.startswith("hdsumo ")
+    proc = hdsumo("--version")
+    assert proc.returncode == 0 and proc.stdout.strip() == f"hdsumo {__version__}", proc.stderr
 
 
 def test_synth_writes_valid_recordings(tmp_path: Path) -> None:

@@ -5,11 +5,9 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 import pytest
-from gymnasium.utils.env_checker import check_env as gym_check_env
-from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 from hdsumo.datatypes.scenario import ScenarioError
-from hdsumo.env import HighDEnv
+from hdsumo.env import HighDEnv, HighDMultiEnv
 from hdsumo.env.observation import NEIGHBOURS, OBS_DIM
 from hdsumo.sim.simulation import SumoError
 
@@ -25,23 +23,6 @@ def make_env(nets):
 
     yield make
     for env in envs:
-        env.close()
-
-
-@pytest.mark.parametrize("action_type", ["continuous", "discrete"])
-def test_checkers_pass(make_env, action_type: str) -> None:
-    env = make_env(action_type=action_type)
-    gym_check_env(env, skip_render_check=True)
-    sb3_check_env(env, warn=False)
-
-
-def test_registered_with_gymnasium(nets) -> None:
-    env = gym.make("hdsumo/HighD-v0", scenarios=("track_07",), scenario_root=str(nets))
-    try:
-        obs, info = env.reset(seed=1)
-        assert obs.shape == (OBS_DIM,) and obs.dtype == np.float32
-        assert info["frame"] >= 1 and info["recording"] == "track_07"
-    finally:
         env.close()
 
 
@@ -66,12 +47,25 @@ def test_same_seed_same_episode(make_env) -> None:
     np.testing.assert_array_equal(a, _episode(make_env(), 3))
 
 
-def test_decision_dt_is_frames_per_action_frames(make_env) -> None:
+def test_decision_dt_is_frames_per_action_frames(make_env, nets) -> None:
+    """Both environments: a decision holds ``frames_per_action`` frames of 1/25 s."""
     env = make_env(frames_per_action=3)
     _, first = env.reset(seed=0)
-    assert env.frame_dt == pytest.approx(1 / 25) and env.decision_dt == pytest.approx(3 / 25)
+    assert env.frame_dt == pytest.approx(1 / 25) and env.decision_dt == pytest.approx(3 * 0.04, abs=1e-15)
     _, _, _, _, info = env.step(np.zeros(2, dtype=np.float32))
     assert info["frame"] - first["frame"] == 3  # a decision holds for decision_dt
+    env.close()  # one libsumo per process: the multi-ego environment's is its own
+    multi = HighDMultiEnv(scenarios=("track_07",), scenario_root=str(nets), num_egos=3)
+    try:
+        _, firsts = multi.reset(seed=0)
+        assert multi.frame_dt == pytest.approx(1 / 25)
+        assert multi.decision_dt == pytest.approx(multi.config.frames_per_action / 25)
+        _, _, _, _, infos = multi.step({a: np.zeros(2, dtype=np.float32) for a in multi.agents})
+        assert infos and all(
+            infos[a]["frame"] - firsts[a]["frame"] == multi.config.frames_per_action for a in infos
+        )
+    finally:
+        multi.close()
 
 
 def test_reset_jumps_without_restarting_sumo(make_env) -> None:

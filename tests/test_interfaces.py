@@ -1,5 +1,6 @@
-"""The standard interfaces users reach for: registration on `import hdsumo`, `--version`, `python -m
-hdsumo`, finite observation bounds that both env checkers accept, and PettingZoo's parallel API."""
+"""The standard interfaces users reach for: registration on `import hdsumo`, finite observation bounds that
+both env checkers accept, PettingZoo's seed test, several environments in one process (PettingZoo's parallel
+API test: test_multi.py; `--version` and `python -m hdsumo`: test_cli.py)."""
 
 from __future__ import annotations
 
@@ -10,37 +11,34 @@ import warnings
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env as gym_check_env
-from pettingzoo.test import parallel_api_test
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
-import hdsumo
 from hdsumo.env import HighDEnv, HighDMultiEnv
-from hdsumo.env.observation import ObservationConfig, observation_bounds
+from hdsumo.env.observation import OBS_DIM, ObservationConfig, observation_bounds
 
 
 def test_import_hdsumo_registers_without_side_effects(nets) -> None:
+    """Both ids are registered on `import hdsumo` alone, and gym.make builds working environments."""
     code = (
-        "import sys, gymnasium as gym, hdsumo\n"
+        "import sys, numpy as np, gymnasium as gym, hdsumo\n"
         "heavy = [m for m in ('libsumo', 'traci', 'torch', 'hdsumo.env') if m in sys.modules]\n"
         "assert not heavy, heavy\n"
         "assert {'hdsumo/HighD-v0', 'hdsumo/HighDMulti-v0'} <= set(gym.registry)\n"
         f"env = gym.make('hdsumo/HighD-v0', scenarios=('track_07',), scenario_root={str(nets)!r})\n"
         "obs, info = env.reset(seed=0)\n"
         "assert env.observation_space.contains(obs)\n"
+        "obs, info = env.reset(seed=1)\n"
+        f"assert obs.shape == ({OBS_DIM},) and obs.dtype == np.float32, obs.shape\n"
+        "assert info['frame'] >= 1 and info['recording'] == 'track_07', info\n"
+        "env.close()\n"
+        "env = gym.make('hdsumo/HighDMulti-v0', scenarios=('track_07',),"
+        f" scenario_root={str(nets)!r}, num_egos=2)\n"
+        "obs, _ = env.unwrapped.reset(seed=0)\n"
+        "assert 1 <= len(obs) <= 2, obs\n"
         "env.close()\n"
     )
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=False)
     assert proc.returncode == 0, proc.stderr
-
-
-def test_version_and_python_dash_m() -> None:
-    def run(*args: str) -> subprocess.CompletedProcess:
-        return subprocess.run([sys.executable, "-m", "hdsumo", *args], capture_output=True, text=True)
-
-    proc = run("--version")
-    assert proc.returncode == 0 and proc.stdout.strip() == f"hdsumo {hdsumo.__version__}", proc.stderr
-    proc = run("replay", "--help")
-    assert proc.returncode == 0 and "Usage: hdsumo replay" in proc.stdout
 
 
 def test_bounds_are_finite_and_follow_the_sensing_range() -> None:
@@ -51,11 +49,14 @@ def test_bounds_are_finite_and_follow_the_sensing_range() -> None:
 
 @pytest.mark.parametrize("action_type", ["continuous", "discrete"])
 def test_both_checkers_pass_without_warnings(nets, action_type: str) -> None:
-    env = HighDEnv(scenarios=("track_07",), scenario_root=str(nets), action_type=action_type)
+    """Gymnasium's checker, its render check included, and SB3's; neither warns about the bounds."""
+    env = HighDEnv(
+        scenarios=("track_07",), scenario_root=str(nets), action_type=action_type, render_mode="rgb_array"
+    )
     try:
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
-            gym_check_env(env, skip_render_check=True)
+            gym_check_env(env)  # with its render check
             sb3_check_env(env, warn=True)
         messages = [str(w.message) for w in caught]
         assert not [m for m in messages if "inf" in m.lower() or "bound" in m.lower()], messages
@@ -77,16 +78,6 @@ def test_observations_stay_inside_the_bounds_when_flooring_it(nets) -> None:
                 assert space.contains(obs), obs
                 if term or trunc:
                     break
-    finally:
-        env.close()
-
-
-def test_multi_env_passes_pettingzoo_parallel_api_test(nets) -> None:
-    env = HighDMultiEnv(scenarios=("track_07",), scenario_root=str(nets), num_egos=2)
-    try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("error")  # its warnings flag API slips (dead agents given rewards ...)
-            parallel_api_test(env, num_cycles=1000)
     finally:
         env.close()
 

@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
-import gymnasium as gym
+import warnings
+
 import numpy as np
 import pytest
+from pettingzoo.test import parallel_api_test
 
 from hdsumo.datatypes.scenario import load_scenario
 from hdsumo.env import HighDMultiEnv
@@ -19,6 +21,10 @@ def multi(nets):
 
 
 def test_parallel_api_until_every_ego_is_done(multi) -> None:
+    """PettingZoo's parallel API test, then one episode followed until every ego is done."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # its warnings flag API slips (dead agents given rewards ...)
+        parallel_api_test(multi, num_cycles=1000)
     obs, infos = multi.reset(seed=2)
     assert 2 <= len(obs) <= 3 and set(obs) == set(multi.agents) == set(infos)
     ids_by_agent = {a: infos[a]["ego_id"] for a in obs}
@@ -67,11 +73,6 @@ def test_egos_see_and_hit_each_other(multi, nets) -> None:
     assert infos[follower]["collision_at_fault"] is True
 
 
-def test_decision_dt(multi) -> None:
-    multi.reset(seed=0)
-    assert multi.decision_dt == pytest.approx(multi.config.frames_per_action / 25)
-
-
 def test_bad_multi_input(multi) -> None:
     obs, _ = multi.reset(seed=0)
     with pytest.raises(ValueError, match="no action"):
@@ -109,12 +110,3 @@ def test_num_egos_is_bounded(nets) -> None:
     for n in (0, MAX_EGOS_AT_ONCE + 1, 10**9):
         with pytest.raises(ValueError, match=f"num_egos must be a whole number from 1 to {MAX_EGOS_AT_ONCE}"):
             HighDMultiEnv(scenarios=("track_07",), scenario_root=str(nets), num_egos=n)
-
-
-def test_registered(nets) -> None:
-    env = gym.make("hdsumo/HighDMulti-v0", scenarios=("track_07",), scenario_root=str(nets), num_egos=2)
-    try:
-        obs, _ = env.unwrapped.reset(seed=0)
-        assert 1 <= len(obs) <= 2
-    finally:
-        env.close()

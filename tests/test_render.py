@@ -12,7 +12,6 @@ import gymnasium as gym
 import imageio.v2 as imageio
 import numpy as np
 import pytest
-from gymnasium.utils.env_checker import check_env as gym_check_env
 
 from hdsumo.env import HighDEnv, HighDMultiEnv
 from hdsumo.sim.render import BEHIND, EGO, GHOST, SCALE, TEXT_STRIP, Canvas, draw_boxes
@@ -69,15 +68,13 @@ def test_rgb_array_shows_the_ego_and_its_ghost(env) -> None:
     assert (frame[:TEXT_STRIP] > 200).all(axis=-1).sum() > 100  # the text line is written
 
 
-@pytest.mark.filterwarnings("ignore:.*not able to test alternative render modes:UserWarning")
-def test_gymnasium_render_check_and_no_rendering_without_a_mode(nets, env) -> None:
-    gym_check_env(env)  # with its render check
-    env.close()
+def test_no_rendering_without_a_mode(nets) -> None:
+    """Gymnasium's render check runs with the env checkers (tests/test_interfaces.py)."""
     plain = HighDEnv(scenarios=("track_07",), scenario_root=str(nets))
     try:
         plain.reset(seed=0)
         with pytest.warns(UserWarning, match="without a render_mode"):
-            assert plain._window is None and plain.render() is None
+            assert plain.window is None and plain.render() is None
         assert plain.metadata["render_fps"] == 5 and "rgb_array" in plain.metadata["render_modes"]
     finally:
         plain.close()

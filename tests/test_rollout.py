@@ -1,5 +1,5 @@
 """One closed-loop episode (:func:`hdsumo.env.rollout.rollout`), as evaluation and training's validation drive
-it, and the decision interval the environment exposes for it."""
+it, its trace timed by the environment's decision interval (that interval: test_env.py)."""
 
 from __future__ import annotations
 
@@ -22,7 +22,6 @@ def test_rollout_of_a_braking_ego(nets: Path) -> None:
     try:
         ego = int(env.eligible_egos("track_07")[0])
         trace, events = rollout(env, policy, 0, "track_07", ego)
-        assert env.decision_dt == pytest.approx(3 * 0.04, abs=1e-15)  # 25 Hz frames
         assert trace.dt == env.decision_dt and events["steps"] == len(trace.obs) == len(trace.actions)
         assert events["end"] in ("collision", "off_road", "end")
         assert (trace.actions[:, 0] <= 1e-6).all()  # realised accelerations of a braking ego
