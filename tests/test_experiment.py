@@ -11,12 +11,10 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from conftest import first_recording_with
+from conftest import REPO, first_recording_with
 from hdsumo.converters.highd import load_recording
 from hdsumo.study.experiment import ProtocolError, load_protocol, run_experiment
 from helpers import tiny_protocol, write_protocol
-
-REPO = Path(__file__).resolve().parents[1]
 
 
 @pytest.mark.parametrize("name", ["yildirim2023", "yildirim2023-1seed", "demo"])
