@@ -47,8 +47,8 @@ from hdsumo.common.checks import check_count
 from hdsumo.common.paths import SCENARIO_ROOT, finite_json
 from hdsumo.data.dataset import DatasetConfig, ExpertDataset, load_expert_data
 from hdsumo.datatypes.scenario import check_recording_ids
+from hdsumo.env.config import EnvConfig
 from hdsumo.env.control import ControlConfig
-from hdsumo.env.envs import EnvConfig
 from hdsumo.env.observation import OBS_DIM
 
 # Bounds of the run fields (the algorithms' own are beside their configs and in agents.common)
@@ -310,7 +310,7 @@ def env_config_for(
     return EnvConfig(
         scenarios=tuple(scenario_dir(Path(cfg.scenario_root), r).name for r in recordings),
         scenario_root=str(cfg.scenario_root),
-        **control.env_kwargs,
+        control=control,
     )
 
 

@@ -45,7 +45,7 @@ def _data(ds: ExpertDataset, nets: Path | None = None, action_type: str = "conti
         normaliser=Normaliser.from_dataset(ds),
         action_spec=ActionSpec(action_type),
         env_config=EnvConfig(
-            scenarios=("track_07",), scenario_root=str(nets or "."), action_type=action_type
+            scenarios=("track_07",), scenario_root=str(nets or "."), control=ActionSpec(action_type)
         ),
     )
 

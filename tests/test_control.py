@@ -55,16 +55,37 @@ def test_bad_controls_are_refused(fields: dict, pattern: str) -> None:
     with pytest.raises(ValueError, match=pattern):
         ControlConfig(**fields)
     with pytest.raises(ValueError, match=pattern):  # the environment validates through it
-        EnvConfig(**fields)
+        EnvConfig().override(**fields)
 
 
 def test_env_config_holds_its_control() -> None:
     control = ControlConfig.fitted(np.random.default_rng(0).normal(size=(200, 2)), frames_per_action=3)
-    env = EnvConfig(**control.env_kwargs)
-    assert env.control == control and env.frames_per_action == 3
-    assert replace(env, frames_per_action=np.int64(2)).control == replace(control, frames_per_action=2)
+    env = EnvConfig(control=control)
+    assert env.control == control and env.control.frames_per_action == 3
+    assert env.override(frames_per_action=np.int64(2)).control == replace(control, frames_per_action=2)
+    assert EnvConfig().override(**control.env_kwargs) == env  # an environment's keywords, by name
     assert EnvConfig().control == ControlConfig()  # the defaults are the control's
-    assert "control" not in asdict(env)  # derived, not a field
+    assert asdict(env)["control"] == asdict(control)  # one field, not copies of the control's
+    assert not set(control.env_kwargs) & set(asdict(env))
+    assert EnvConfig(**asdict(env)) == env  # a saved config (control as a dict) loads
+
+
+def test_flat_control_fields_of_0_2_still_work_and_warn() -> None:
+    control = ControlConfig("discrete", frames_per_action=3)
+    with pytest.warns(
+        DeprecationWarning, match=r"EnvConfig\(action_type, frames_per_action=\.\.\.\) is deprecated"
+    ):
+        env = EnvConfig(action_type="discrete", frames_per_action=3)
+    assert env == EnvConfig(control=control)
+    with pytest.warns(DeprecationWarning, match="use EnvConfig.control.frames_per_action; .* 0.4") as caught:
+        assert env.frames_per_action == 3
+    assert caught[0].filename == __file__  # the line that reads it
+    with pytest.warns(DeprecationWarning):  # 0.2's replace of a flat field changes the control
+        assert replace(env, max_acc_lon=2.0).control == replace(control, max_acc_lon=2.0)
+    with pytest.warns(DeprecationWarning), pytest.raises(ValueError, match="whole number >= 1, got 0"):
+        EnvConfig(frames_per_action=0)
+    with pytest.raises(AttributeError, match="no attribute 'frames'"):
+        env.frames  # noqa: B018
 
 
 def test_decisions_every_k_frames_while_an_interval_remains() -> None:

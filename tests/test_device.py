@@ -50,7 +50,7 @@ def _data(device: str = "cpu", action_type: str = "continuous", n: int = 400) ->
         obs, actions, zeros == 0, zeros.astype(np.int16), np.arange(n, dtype=np.int32),
         zeros.astype(np.int32), obs.mean(0), obs.std(0),
     )  # fmt: skip
-    env = EnvConfig(scenarios=("track_07",), scenario_root=".", action_type=action_type)
+    env = EnvConfig(scenarios=("track_07",), scenario_root=".", control=ActionSpec(action_type))
     return TrainingData(
         ds, ds, Normaliser.from_dataset(ds), ActionSpec(action_type), env, device=resolve_device(device)
     )

@@ -69,7 +69,7 @@ def test_egos_see_and_hit_each_other(multi, nets) -> None:
 
 def test_decision_dt(multi) -> None:
     multi.reset(seed=0)
-    assert multi.decision_dt == pytest.approx(multi.config.frames_per_action / 25)
+    assert multi.decision_dt == pytest.approx(multi.config.control.frames_per_action / 25)
 
 
 def test_bad_multi_input(multi) -> None:

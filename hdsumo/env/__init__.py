@@ -4,8 +4,8 @@ through them and records its trace.
 
 May import: :mod:`hdsumo.common`, :mod:`hdsumo.datatypes`, :mod:`hdsumo.sim`, :mod:`hdsumo.converters`.
 
-``import hdsumo.env`` loads nothing heavy: ``HighDEnv``, ``HighDMultiEnv`` and ``EnvConfig`` (and the rest
-of :mod:`hdsumo.env.envs`) are loaded when first named.
+``import hdsumo.env`` loads nothing heavy: ``HighDEnv`` and ``HighDMultiEnv`` (and the rest of
+:mod:`hdsumo.env.envs`) are loaded when first named; ``EnvConfig`` (:mod:`hdsumo.env.config`) is light.
 """
 
 import importlib
@@ -21,5 +21,7 @@ def __getattr__(name: str) -> Any:
         from hdsumo.common.deprecation import moved
 
         return moved(f"{__name__}.{name}", "hdsumo.register_envs", register_envs)
+    if name == "EnvConfig":  # light: configuring an environment starts none
+        return importlib.import_module("hdsumo.env.config").EnvConfig
     # import_module, not "from hdsumo.env import envs": that would ask this very __getattr__ for "envs"
     return getattr(importlib.import_module("hdsumo.env.envs"), name)

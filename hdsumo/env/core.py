@@ -10,13 +10,14 @@ The environments add the Gymnasium and PettingZoo APIs, the action mapping and r
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
 from hdsumo.datatypes.dynamics import integrate
 from hdsumo.datatypes.geometry import speed_components
 from hdsumo.env.collision import Others, at_fault, first_overlap, follower_gap, is_cut_in
+from hdsumo.env.config import EnvConfig
 from hdsumo.env.control import FRAME_S, interval_remains
 from hdsumo.env.ego import EGO_ID, Ego
 from hdsumo.env.ego_scenario import EgoScenario, load_ego_scenario
@@ -25,9 +26,6 @@ from hdsumo.env.observation import Snapshot, observe
 from hdsumo.sim.render import CAR, HANDED_OVER, OTHER_EGO, TRUCK, Boxes, ego_view
 from hdsumo.sim.replay import Replay
 from hdsumo.sim.simulation import SumoError
-
-if TYPE_CHECKING:
-    from hdsumo.env.envs import EnvConfig
 
 Step = tuple[dict[str, np.ndarray], dict[str, float], dict[str, bool], dict[str, bool], dict[str, dict]]
 
@@ -263,7 +261,7 @@ class EnvCore:
             for e in egos
         }
         running = list(egos)
-        for _ in range(c.frames_per_action):
+        for _ in range(c.control.frames_per_action):
             if not running:
                 break
             for e in running:
@@ -294,7 +292,7 @@ class EnvCore:
                 if r["collision_with"] or r["off_road"]:
                     ended.append(e)
                 elif e.s >= e.road.s_end or not interval_remains(
-                    self.replay.frame, e.last_frame, c.frames_per_action
+                    self.replay.frame, e.last_frame, c.control.frames_per_action
                 ):
                     r["truncated"] = True
                     ended.append(e)

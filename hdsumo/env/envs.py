@@ -7,7 +7,8 @@ Ego motion is our own point-mass integration in the road frame (:mod:`hdsumo.dat
 accelerations (a_lon, a_lat) held over each frame of 1/frameRate, no reversing, heading along the velocity),
 placed in SUMO with ``moveToXY(keepRoute=2)`` so that leaving the road is explicit and motion is exact and
 deterministic. The simulation itself is :class:`hdsumo.env.core.EnvCore`, which both environments here
-drive: this module holds their configuration, spaces, action mapping and rendering.
+drive: this module holds their spaces, action mapping and rendering; their configuration is
+:class:`hdsumo.env.config.EnvConfig` (importable from here too).
 
 Actions: ``Box(-1, 1, (2,))`` scaled to (a_lon, a_lat) by ``max_acc_lon``/``max_acc_lat``; or, with
 ``action_type="discrete"``, an index into the grid ``discrete_acc_lon x discrete_acc_lat`` (lon-major).
@@ -27,8 +28,6 @@ from __future__ import annotations
 
 import time
 import warnings
-from dataclasses import dataclass, field, replace
-from functools import cached_property
 from typing import Any
 
 import gymnasium as gym
@@ -37,76 +36,17 @@ from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
 from hdsumo.common.checks import check_count, is_whole
-from hdsumo.common.paths import SCENARIO_ROOT
+from hdsumo.env.config import EnvConfig
 from hdsumo.env.control import HIGHD_FRAME_RATE, ControlConfig
 from hdsumo.env.core import EnvCore
 from hdsumo.env.ego import EGO_ID, MAX_EGOS_AT_ONCE, Ego
-from hdsumo.env.observation import ObservationConfig, observation_bounds
+from hdsumo.env.observation import observation_bounds
 from hdsumo.env.worker import SECOND_SIMULATION, EnvWorker
 from hdsumo.sim.render import Window
 from hdsumo.sim.replay import Replay
 from hdsumo.sim.simulation import libsumo_taken
 
 _said_second = False  # SECOND_SIMULATION is said once per process
-
-
-@dataclass(frozen=True)
-class EnvConfig:
-    """Configuration of :class:`HighDEnv` (units in comments).
-
-    The six control fields are :class:`hdsumo.env.control.ControlConfig`'s, which owns their defaults, meaning
-    and validation; :attr:`control` holds them as one (``EnvConfig(**control.env_kwargs)`` sets them).
-    """
-
-    scenarios: tuple[str, ...] = ("track_07",)  # scenario names under scenario_root, or folders
-    scenario_root: str = SCENARIO_ROOT
-    action_type: str = ControlConfig.action_type
-    frames_per_action: int = ControlConfig.frames_per_action
-    max_acc_lon: float = ControlConfig.max_acc_lon
-    max_acc_lat: float = ControlConfig.max_acc_lat
-    discrete_acc_lon: tuple[float, ...] = ControlConfig.discrete_acc_lon
-    discrete_acc_lat: tuple[float, ...] = ControlConfig.discrete_acc_lat
-    ego_classes: tuple[str, ...] = ("Car",)  # classes an ego is sampled from
-    min_ego_coverage: float = 0.8  # an eligible ego is recorded over this fraction of the stretch
-    observation: ObservationConfig = field(default_factory=ObservationConfig)
-    traffic: str = "replay"  # "replay": everyone follows its log; "reactive": followers in the ego's way are
-    # handed over to SUMO's IDM (see hdsumo.sim.replay.IDM_TYPES)
-    handover_ttc: float = 3.0  # [s] hand over a follower closing in on the ego faster than this
-    handover_gap: float = 5.0  # [m] ... or nearer than this behind it
-    cut_in_window: float = 3.0  # [s] a collision this soon after the ego entered a lane may be its cut-in
-    cut_in_gap: float = 10.0  # [m] ... if it left less than this to the follower there
-    progress_weight: float = 0.01  # reward per metre along the road
-    collision_penalty: float = 1.0
-    off_road_penalty: float = 1.0
-
-    def __post_init__(self) -> None:
-        if isinstance(self.scenarios, str):
-            object.__setattr__(self, "scenarios", (self.scenarios,))
-        object.__setattr__(self, "scenarios", tuple(str(s) for s in self.scenarios))
-        if not self.scenarios:
-            raise ValueError("scenarios must name at least one scenario")
-        for name, value in self.control.env_kwargs.items():  # validated, and numbers as the env uses them
-            object.__setattr__(self, name, value)
-        if self.traffic not in ("replay", "reactive"):
-            raise ValueError(f"traffic must be 'replay' or 'reactive', got {self.traffic!r}")
-        if self.handover_ttc <= 0 or self.handover_gap < 0:
-            raise ValueError("handover_ttc must be positive and handover_gap non-negative")
-        if not 0 < self.min_ego_coverage <= 1:
-            raise ValueError(f"min_ego_coverage must be in (0, 1], got {self.min_ego_coverage}")
-        if isinstance(self.observation, dict):
-            object.__setattr__(self, "observation", ObservationConfig(**self.observation))
-
-    @cached_property
-    def control(self) -> ControlConfig:
-        """The action variant, ranges, grid and decision interval, as one."""
-        return ControlConfig(
-            self.action_type,
-            self.max_acc_lon,
-            self.max_acc_lat,
-            self.discrete_acc_lon,
-            self.discrete_acc_lat,
-            self.frames_per_action,
-        )
 
 
 class _EgoEnv(gym.Env):
@@ -130,7 +70,7 @@ class _EgoEnv(gym.Env):
         self._gui = gui
         self._paced_at: float | None = None  # wall clock of the last decision, when gui
         config = config or EnvConfig()
-        self.config = replace(config, **overrides) if overrides else config
+        self.config = config.override(**overrides)
         c = self.config
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(
@@ -138,7 +78,7 @@ class _EgoEnv(gym.Env):
             )
         self.render_mode = render_mode
         # one picture per decision
-        self.metadata = {**type(self).metadata, "render_fps": HIGHD_FRAME_RATE / c.frames_per_action}
+        self.metadata = {**type(self).metadata, "render_fps": HIGHD_FRAME_RATE / c.control.frames_per_action}
         self._window = Window(self.metadata["render_fps"]) if render_mode == "human" else None
         self._frames: list[np.ndarray] = []  # rgb_array_list's, since the last render()
         low, high = observation_bounds(c.observation)  # finite: observe() clips to them
@@ -179,7 +119,7 @@ class _EgoEnv(gym.Env):
     @property
     def decision_dt(self) -> float:
         """[s] simulated between two decisions: ``frames_per_action`` frames of the current recording."""
-        return self.config.frames_per_action * self._core.frame_dt
+        return self.config.control.frames_per_action * self._core.frame_dt
 
     @property
     def replay(self) -> Replay | None:
@@ -250,7 +190,8 @@ class HighDEnv(_EgoEnv):
     """One ego vehicle driven by the agent in replayed highD traffic. See the module docstring.
 
     Args:
-        config: an :class:`EnvConfig`; keyword arguments override its fields
+        config: an :class:`EnvConfig`; keyword arguments override its fields, and its control's by their
+            names (:meth:`EnvConfig.override`)
             (``gym.make("hdsumo/HighD-v0", scenarios=["track_07"], action_type="discrete")``).
         render_mode: None (nothing is drawn), ``"rgb_array"`` (:meth:`render` returns the top-down picture of
             :func:`hdsumo.sim.render.ego_view`), ``"rgb_array_list"`` (those of every reset and step since the
