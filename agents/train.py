@@ -44,6 +44,7 @@ from hdsumo.agents.common import (
 from hdsumo.agents.registry import TRAINERS
 from hdsumo.common.atomic import write_text
 from hdsumo.common.checks import check_count
+from hdsumo.common.defaults import TRAIN_RECORDINGS, VAL_RECORDINGS, recording_spec
 from hdsumo.common.paths import SCENARIO_ROOT, finite_json
 from hdsumo.data.dataset import DatasetConfig, ExpertDataset, load_expert_data
 from hdsumo.datatypes.scenario import check_recording_ids
@@ -68,8 +69,8 @@ class TrainConfig:
     """What a run trains on; the algorithm's own knobs are in its config (``BCConfig``, ...)."""
 
     algo: str
-    train_recordings: tuple[int, ...] = tuple(range(1, 16))  # highD recording ids
-    val_recordings: tuple[int, ...] = (31, 32)  # held out (disjoint from evaluate's default 16-30); () skips
+    train_recordings: tuple[int, ...] = TRAIN_RECORDINGS  # highD recording ids
+    val_recordings: tuple[int, ...] = VAL_RECORDINGS  # held out (disjoint from TEST_RECORDINGS); () skips
     highd_dir: str | None = None  # None: $HDSUMO_HIGHD_DIR, else the built-in recordings
     scenario_root: str = SCENARIO_ROOT
     action_type: str = ControlConfig.action_type  # "continuous" | "discrete" (the env's action variants)
@@ -418,7 +419,7 @@ def run_training(
 
     t0 = time.perf_counter()
     if expert is None:
-        status(f"building expert data from recordings {_spec(cfg.train_recordings)} ...")
+        status(f"building expert data from recordings {recording_spec(cfg.train_recordings)} ...")
         train, val = expert_data(cfg)
     else:
         train, val = expert
@@ -482,12 +483,3 @@ def run_training(
             )
     write_text(out / VALIDATION_FILE, json.dumps(summary, indent=2))
     return summary
-
-
-def _spec(ids: Sequence[int]) -> str:
-    ids = sorted(ids)
-    return (
-        f"{ids[0]}-{ids[-1]}"
-        if ids == list(range(ids[0], ids[-1] + 1)) and len(ids) > 1
-        else ",".join(map(str, ids))
-    )

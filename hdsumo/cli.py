@@ -17,7 +17,16 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 
 import hdsumo
 from hdsumo.agents.registry import trainable
+from hdsumo.common.defaults import (
+    EGOS_PER_RECORDING,
+    TEST_RECORDINGS,
+    TRAIN_RECORDINGS,
+    VAL_RECORDINGS,
+    recording_spec,
+)
 from hdsumo.common.paths import SCENARIO_ROOT
+from hdsumo.env.config import EnvConfig
+from hdsumo.env.control import ControlConfig
 
 app = typer.Typer(
     name="hdsumo",
@@ -359,10 +368,10 @@ def evaluate(
     ] = None,
     recordings: Annotated[
         str, typer.Option("--recordings", "-r", help="Recording ids, e.g. 16-30 or 7,12.")
-    ] = "16-30",
+    ] = recording_spec(TEST_RECORDINGS),
     egos_per_recording: Annotated[
         int, typer.Option("--egos-per-recording", "-n", help="Egos drawn per recording.", min=1)
-    ] = 50,
+    ] = EGOS_PER_RECORDING,
     all_egos: Annotated[
         bool, typer.Option("--all-egos", help="Every eligible ego (overrides --egos-per-recording).")
     ] = False,
@@ -384,7 +393,7 @@ def evaluate(
             help="replay (vehicles follow their logs) or reactive (followers in the ego's way "
             "are handed over to SUMO's IDM)."
         ),
-    ] = "replay",
+    ] = EnvConfig.traffic,
     egos_at_once: Annotated[
         int,
         typer.Option(
@@ -689,10 +698,10 @@ def train(
     algo: Annotated[str, typer.Option("--algo", "-a", help=f"{trainable()}.")],
     train_recordings: Annotated[
         str, typer.Option("--train-recordings", help="Recordings to imitate, e.g. 1-15 or 1,3,5-7.")
-    ] = "1-15",
+    ] = recording_spec(TRAIN_RECORDINGS),
     val_recordings: Annotated[
         str, typer.Option("--val-recordings", help="Held-out recordings for validation ('none': skip).")
-    ] = "31-32",
+    ] = recording_spec(VAL_RECORDINGS),
     out_dir: Annotated[
         Path | None, typer.Option("--out", "-o", help="Run folder. Default: runs/ALGO.", show_default=False)
     ] = None,
@@ -710,7 +719,7 @@ def train(
     ] = None,
     action_type: Annotated[
         str, typer.Option("--action-type", help="The env's action variant: continuous or discrete.")
-    ] = "continuous",
+    ] = ControlConfig.action_type,
     config_file: Annotated[
         Path | None,
         typer.Option(

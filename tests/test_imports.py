@@ -39,6 +39,7 @@ MODULES = _modules()
 CONVERTERS = tuple(f"hdsumo.converters.{m}" for m in ("highd", "network", "scenario"))
 LIGHT = {
     "hdsumo.env.control": ("torch", "libsumo", "pandas", "hdsumo.env.envs"),
+    "hdsumo.env.config": ("torch", "libsumo", "pandas", "hdsumo.env.envs", "hdsumo.env.core"),
     "hdsumo.env": ("libsumo", "hdsumo.env.envs"),  # the package alone: its environments load when named
     "hdsumo.datatypes.geometry": ("torch", "libsumo"),
     "hdsumo.env.observation": ("torch", "libsumo"),

@@ -1,10 +1,13 @@
-"""The simulation that :class:`hdsumo.env.HighDEnv` and :class:`hdsumo.env.HighDMultiEnv` share.
+"""The step loop of the simulation that :class:`hdsumo.env.HighDEnv` and :class:`hdsumo.env.HighDMultiEnv`
+share.
 
-:class:`EnvCore` keeps the scenarios loaded, starts an episode's replay with the egos in it, moves the egos
-(:mod:`hdsumo.datatypes.dynamics`) and the traffic one frame at a time, and ends each ego on a collision
-(:mod:`hdsumo.env.collision`) or on leaving the road; in reactive traffic it hands followers over
-(:mod:`hdsumo.env.handover`). Every SUMO call goes through the episode's :class:`hdsumo.sim.replay.Replay`.
-The environments add the Gymnasium and PettingZoo APIs, the action mapping and rendering on top.
+:class:`EnvCore` starts an episode in a scenario's replay (:mod:`hdsumo.env.lifecycle` keeps the scenarios
+and their SUMO) with the egos in it, moves the egos (:mod:`hdsumo.datatypes.dynamics`) and the traffic one
+frame at a time, and ends each ego on a collision (:mod:`hdsumo.env.collision`) or on leaving the road; in
+reactive traffic it hands followers over (:mod:`hdsumo.env.handover`). What a step earns and reports is
+:mod:`hdsumo.env.reward`'s, its pictures :mod:`hdsumo.env.pictures`'. Every SUMO call goes through the
+episode's :class:`hdsumo.sim.replay.Replay`. The environments add the Gymnasium and PettingZoo APIs, the
+action mapping and rendering on top.
 """
 
 from __future__ import annotations
@@ -20,10 +23,12 @@ from hdsumo.env.collision import Others, at_fault, first_overlap, follower_gap, 
 from hdsumo.env.config import EnvConfig
 from hdsumo.env.control import FRAME_S, interval_remains
 from hdsumo.env.ego import EGO_ID, Ego
-from hdsumo.env.ego_scenario import EgoScenario, load_ego_scenario
+from hdsumo.env.ego_scenario import EgoScenario
 from hdsumo.env.handover import followers_to_hand_over
+from hdsumo.env.lifecycle import ScenarioReplays
 from hdsumo.env.observation import Snapshot, observe
-from hdsumo.sim.render import CAR, HANDED_OVER, OTHER_EGO, TRUCK, Boxes, ego_view
+from hdsumo.env.pictures import Pictures
+from hdsumo.env.reward import ego_info, reward_terms
 from hdsumo.sim.replay import Replay
 from hdsumo.sim.simulation import SumoError
 
@@ -40,10 +45,7 @@ class EnvCore:
 
     def __init__(self, config: EnvConfig, gui: bool = False) -> None:
         self.config = config
-        self._gui = gui
-        self._loaded: dict[str, EgoScenario] = {}
-        self.replay: Replay | None = None  # of the current scenario, once an episode has started
-        self.current: str | None = None  # name of the current scenario
+        self.scenarios = ScenarioReplays(config, gui)
         self.egos: list[Ego] = []
         self.stopped = True  # no episode runs: none started yet, or SUMO failed during the last one
         self.frame_dt = FRAME_S  # [s] a frame of the current scenario (its own from the first reset)
@@ -51,30 +53,22 @@ class EnvCore:
         self._handed_over: set[int] = set()
         self._shown: dict[str, Others] = {}  # the other vehicles each ego saw at the last frame
         self._last_accs: dict[str, tuple[float, float]] = {}
-        self._trucks: dict[str, np.ndarray] = {}
+        self._pictures = Pictures()
 
-    # ------------------------------------------------------------------ scenarios
+    @property
+    def replay(self) -> Replay | None:
+        """The current scenario's replay, once an episode has started."""
+        return self.scenarios.replay
 
-    def scenario(self, name: str) -> EgoScenario:
-        """A scenario of the config's ``scenario_root``, loaded at its first use."""
-        if name not in self._loaded:
-            c = self.config
-            self._loaded[name] = load_ego_scenario(name, c.scenario_root, c.ego_classes, c.min_ego_coverage)
-        return self._loaded[name]
+    @property
+    def current(self) -> str | None:
+        """The current scenario's name."""
+        return self.scenarios.current
 
-    def pick_scenario(self, options: dict[str, Any], rng: np.random.Generator) -> tuple[str, EgoScenario]:
-        """``options["recording"]``, else one of the config's scenarios drawn with ``rng``."""
-        c = self.config
-        name = options.get("recording")
-        if name is None:
-            name = c.scenarios[int(rng.integers(len(c.scenarios)))]
-        return str(name), self.scenario(str(name))
-
-    def eligible(self, name: str, loaded: EgoScenario) -> np.ndarray:
-        """The ids an ego may be sampled from; raises ValueError without any."""
-        if len(loaded.eligible) == 0:
-            raise ValueError(f"{name}: no vehicle eligible as ego (classes {self.config.ego_classes})")
-        return loaded.eligible
+    @property
+    def loaded(self) -> EgoScenario:
+        """The current scenario, once an episode has started."""
+        return self.scenarios.loaded
 
     def active(self) -> list[Ego]:
         """The egos still driving."""
@@ -85,12 +79,12 @@ class EnvCore:
     def begin(self, name: str, frame: int, ego_ids: list[int], hold_on_log: bool = False) -> None:
         """Show ``frame`` with the given recorded vehicles handed to the agent, at their recorded states;
         ``hold_on_log``: keep them on their logs, ignoring their accelerations."""
-        loaded = self.scenario(name)
+        loaded = self.scenarios.scenario(name)
         direction = loaded.direction[ego_ids[0]]
         road = loaded.roads[direction]
         self._hold_on_log = hold_on_log
         self.frame_dt = loaded.scenario.step_length
-        self._start_replay(name, loaded, frame, direction, ego_ids)
+        self.scenarios.start(name, frame, direction, ego_ids)
         columns = self.replay.columns
         self.egos = []
         for k, vid in enumerate(ego_ids):
@@ -125,21 +119,6 @@ class EnvCore:
         self._shown = {e.sumo_id: self._others(e) for e in self.egos}
         self.stopped = False
 
-    def _start_replay(
-        self, name: str, loaded: EgoScenario, frame: int, direction: int, ego_ids: list[int]
-    ) -> None:
-        if self.replay is None or self.current != name or not self.replay.alive():
-            if self.replay is not None:
-                self.replay.close()
-            if loaded.replay is None:  # kept per scenario: switching back only restarts SUMO
-                # The episode records collisions itself; SUMO's warnings (emergency braking of handed-over
-                # vehicles, its own collision notes) would only flood the console of a batch evaluation.
-                loaded.replay = Replay(loaded.scenario, sumo_args=["--no-warnings", "true"], gui=self._gui)
-            self.replay = loaded.replay
-            self.replay.start(frame)
-            self.current = name
-        self.replay.jump(frame, directions=(direction,), exclude=ego_ids)
-
     def _follow_egos(self) -> None:
         """Keep in SUMO only the replayed vehicles an active ego can sense or touch in the next frame.
 
@@ -150,7 +129,7 @@ class EnvCore:
         s = [e.s for e in self.active()]
         if not s:
             return
-        loaded = self._loaded[self.current]
+        loaded = self.loaded
         reach = self.config.observation.sensing_range + loaded.max_length + 1.0
         self.replay.restrict(loaded.road_state[:, 0], min(s) - reach, max(s) + reach)
 
@@ -168,7 +147,7 @@ class EnvCore:
         row = e.recorded_row(self.replay.frame + 1)
         if row is None:
             return
-        s, d, psi = self._loaded[self.current].road_state[row]
+        s, d, psi = self.loaded.road_state[row]
         v_lon, v_lat = speed_components(self.replay.columns["speed"][row], psi)
         e.s, e.d, e.v_lon, e.v_lat = float(s), float(d), float(v_lon), float(v_lat)
 
@@ -190,7 +169,7 @@ class EnvCore:
         other egos are where the agent drove them.
         """
         rows = self.replay.last_rows
-        others = Others(self.replay.columns["id"][rows], self._loaded[self.current].others_table[rows])
+        others = Others(self.replay.columns["id"][rows], self.loaded.others_table[rows])
         if self.replay.released:
             st = self.replay.read_states(released_only=True)
             length, width = self.replay.sizes(st.ids)
@@ -210,7 +189,7 @@ class EnvCore:
             e.road, e.s, e.d, e.v_lon, e.length, e.width, others, replayed, c.handover_ttc, c.handover_gap
         )
         for vid in ids:
-            self.replay.release(int(vid), self._loaded[self.current].max_speed[int(vid)])
+            self.replay.release(int(vid), self.loaded.max_speed[int(vid)])
             self._handed_over.add(int(vid))
 
     def _collision(self, e: Ego, others: Others) -> tuple[int, bool | None]:
@@ -302,16 +281,12 @@ class EnvCore:
             r, sid = out[e.sumo_id], e.sumo_id
             e.distance += e.s - s_before[sid]
             terminated = bool(r["collision_with"] or r["off_road"])
-            reward_terms = {
-                "progress": c.progress_weight * (e.s - s_before[sid]),
-                "collision": -c.collision_penalty if r["collision_with"] else 0.0,
-                "off_road": -c.off_road_penalty if r["off_road"] else 0.0,
-            }
+            terms_of = reward_terms(c, e.s - s_before[sid], bool(r["collision_with"]), r["off_road"])
             obs[sid] = self.observe(e)
-            rewards[sid] = float(sum(reward_terms.values()))
+            rewards[sid] = float(sum(terms_of.values()))
             terms[sid], truncs[sid] = terminated, r["truncated"]
             infos[sid] = self.info(
-                e, r["collision_with"], r["off_road"], r["sumo_collision"], accs[sid], reward_terms
+                e, r["collision_with"], r["off_road"], r["sumo_collision"], accs[sid], terms_of
             )
             infos[sid]["collision_at_fault"] = r["at_fault"]
         for e in egos:
@@ -330,65 +305,23 @@ class EnvCore:
         a: tuple[float, float] = (0.0, 0.0),
         terms: dict[str, float] | None = None,
     ) -> dict[str, Any]:
-        """An ego's ``info`` dict (see the README); the defaults are a reset's."""
-        row = e.recorded_row(self.replay.frame)
-        cols = self.replay.columns
-        return {
-            "recording": self.current,
-            "ego_id": e.id,
-            "frame": self.replay.frame,
-            "collision": bool(collision_with),
-            "collision_with": collision_with,
-            "collision_at_fault": None,
-            "sumo_collision": sumo_collision,
-            "off_road": off_road,
-            "speed": float(np.hypot(e.v_lon, e.v_lat)),
-            "acc_lon": a[0],
-            "acc_lat": a[1],
-            "lane": e.lane,
-            "lane_changes": e.lane_changes,
-            "distance": e.distance,
-            "s": e.s,
-            "d": e.d,
-            "xy": self.ego_pose(e)[:2],
-            "recorded_xy": None if row is None else (float(cols["x"][row]), float(cols["y"][row])),
-            "reward_terms": {} if terms is None else terms,
-            "handed_over": sorted(self._handed_over),
-        }
+        """An ego's ``info`` dict now (:func:`hdsumo.env.reward.ego_info`); the defaults are a reset's."""
+        r = self.replay
+        xy = self.ego_pose(e)[:2]
+        return ego_info(
+            e, self.current, r.frame, r.columns, xy, self._handed_over,
+            collision_with, off_road, sumo_collision, a, terms,
+        )  # fmt: skip
 
     def picture(self, e: Ego) -> np.ndarray:
-        """The top-down picture of an ego's surroundings now (:func:`hdsumo.sim.render.ego_view`)."""
-        loaded = self._loaded[self.current]
-        if self.current not in self._trucks:
-            first = loaded.scenario.trajectories.drop_duplicates("id")
-            trucks = first["class"].astype(str).to_numpy() == "Truck"
-            self._trucks[self.current] = first["id"].to_numpy()[trucks]
-        others = self._shown[e.sumo_id]
-        colours = np.empty((len(others.ids), 3), dtype=np.uint8)
-        colours[:] = CAR
-        colours[np.isin(others.ids, self._trucks[self.current])] = TRUCK
-        colours[np.isin(others.ids, list(self._handed_over))] = HANDED_OVER
-        colours[np.isin(others.ids, [o.id for o in self.egos])] = OTHER_EGO
-        vehicles = Boxes(others.s, others.d, others.psi, others.length, others.width, colours)
-        row = e.recorded_row(self.replay.frame)
-        ghost = None
-        if row is not None:
-            cols = self.replay.columns
-            ghost = (*loaded.road_state[row], cols["length"][row], cols["width"][row])
-        acc = self._last_accs.get(e.sumo_id)
-        t = (self.replay.frame - 1) * self.frame_dt
-        text = (
-            f"t {t:6.1f} s  v {3.6 * math.hypot(e.v_lon, e.v_lat):5.1f} km/h  "
-            + ("a   -    -  " if acc is None else f"a {acc[0]:+.1f} {acc[1]:+.1f}")
-            + f" m/s2  ego {e.id}"
-        )
-        return ego_view(e.road, (e.s, e.d, e.psi, e.length, e.width), vehicles, ghost, text)
+        """The top-down picture of an ego's surroundings now (:mod:`hdsumo.env.pictures`)."""
+        return self._pictures.picture(
+            self.current, self.loaded, e, self._shown[e.sumo_id], self._handed_over,
+            [o.id for o in self.egos], self.replay.frame, self.frame_dt, self._last_accs.get(e.sumo_id),
+        )  # fmt: skip
 
     def close(self) -> None:
-        if self.replay is not None:
-            self.replay.close()
-            self.replay = None
-        self.current = None
+        self.scenarios.close()
 
 
 def _is_sumo_error(err: Exception) -> bool:

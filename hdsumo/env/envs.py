@@ -136,7 +136,7 @@ class _EgoEnv(gym.Env):
 
     def eligible_egos(self, recording: str) -> np.ndarray:
         """Ids of the vehicles of a scenario an episode may hand to the agent (sorted; no SUMO started)."""
-        return self._core.scenario(str(recording)).eligible.copy()
+        return self._core.scenarios.scenario(str(recording)).eligible.copy()
 
     def render(self) -> np.ndarray | list[np.ndarray] | None:
         """The top-down picture of the (first active) ego's surroundings now: an (H, W, 3) uint8 array with
@@ -216,13 +216,13 @@ class HighDEnv(_EgoEnv):
             return worker.call("reset", seed=seed, options=options)
         options = options or {}
         core = self._core
-        name, loaded = core.pick_scenario(options, self.np_random)
+        name, loaded = core.scenarios.pick_scenario(options, self.np_random)
         if "ego_id" in options and options["ego_id"] is not None:
             ego_id = int(options["ego_id"])
             if ego_id not in loaded.rows_of:
                 raise ValueError(f"{name}: no recorded vehicle with id {ego_id}")
         else:
-            ego_id = int(self.np_random.choice(core.eligible(name, loaded)))
+            ego_id = int(self.np_random.choice(core.scenarios.eligible(name, loaded)))
         hold = bool(options.get("hold_on_log", False))
         core.begin(name, loaded.first_frame[ego_id], [ego_id], hold_on_log=hold)
         if self.render_mode is not None:
@@ -308,7 +308,7 @@ class HighDMultiEnv(_EgoEnv, ParallelEnv):
             return worker.call("reset", seed=seed, options=options)
         options = options or {}
         core = self._core
-        name, loaded = core.pick_scenario(options, self.np_random)
+        name, loaded = core.scenarios.pick_scenario(options, self.np_random)
         traj = loaded.scenario.trajectories
         if options.get("ego_ids"):
             given = options["ego_ids"]
@@ -336,7 +336,7 @@ class HighDMultiEnv(_EgoEnv, ParallelEnv):
                 if anchor not in loaded.rows_of:
                     raise ValueError(f"{name}: no recorded vehicle with id {anchor}")
             else:
-                anchor = int(self.np_random.choice(core.eligible(name, loaded)))
+                anchor = int(self.np_random.choice(core.scenarios.eligible(name, loaded)))
             frame = loaded.first_frame[anchor]
             at = traj.iloc[loaded.scenario.frame_slice(frame)]
             direction = loaded.direction[anchor]

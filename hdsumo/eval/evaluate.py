@@ -35,6 +35,7 @@ import hdsumo
 from hdsumo.agents.registry import registered_here
 from hdsumo.common.atomic import replacing
 from hdsumo.common.checks import check_count
+from hdsumo.common.defaults import EGOS_PER_RECORDING
 from hdsumo.common.deprecation import moved, no_attribute
 from hdsumo.common.errors import EvaluationError, ResultsError
 from hdsumo.common.paths import SCENARIO_ROOT, fingerprint, finite_json
@@ -49,6 +50,7 @@ from hdsumo.data.backends import (
     map_inline,
 )
 from hdsumo.datatypes.scenario import check_recording_ids, recording_name, scenario_files
+from hdsumo.env.config import EnvConfig, check_traffic
 from hdsumo.env.ego import MAX_EGOS_AT_ONCE
 from hdsumo.eval.human import human_frames_per_action
 from hdsumo.eval.metrics import HUMAN, summary_table
@@ -93,7 +95,7 @@ class EvalConfig:
 
     policies: tuple[str, ...] = ()  # policy folders (written by Policy.save); labelled by folder name
     recordings: tuple[int, ...] = ()  # recording ids
-    egos_per_recording: int | None = 50  # egos drawn per recording; None: every eligible ego
+    egos_per_recording: int | None = EGOS_PER_RECORDING  # egos drawn per recording; None: every eligible ego
     seed: int = 0  # ego selection and environment seeds derive from it
     workers: int = 1  # parallel worker processes (Ray: the CPUs of a Ray it starts; a cluster: all of its)
     backend: str = "local"  # "local" (process pool) | "ray"
@@ -103,7 +105,7 @@ class EvalConfig:
     batch_size: int = 8  # [egos] per task: what a crashed worker can lose
     deterministic: bool = True  # policies act on their mode / mean (default for every policy)
     stochastic: tuple[str, ...] = ()  # policy folders that sample their actions whatever `deterministic` says
-    traffic: str = "replay"  # "replay" | "reactive" (followers in the ego's way handed over to SUMO's IDM)
+    traffic: str = EnvConfig.traffic  # one of TRAFFIC_MODES (reactive: followers in the ego's way to IDM)
     egos_at_once: int = 1  # each evaluated ego drives with up to K - 1 other policy-driven cars of its window
     rollouts: int = 1  # episodes per (stochastic policy, ego), each with its own seed; a deterministic one: 1
     # where the policies act (hdsumo.agents.common.resolve_device), resolved by each worker: "auto" is CUDA
@@ -127,8 +129,7 @@ class EvalConfig:
         if self.backend not in BACKENDS:
             raise ValueError(f"backend must be one of {', '.join(BACKENDS)}, got {self.backend!r}")
         check_count("batch_size", self.batch_size, 1, MAX_EGOS_PER_RECORDING)
-        if self.traffic not in ("replay", "reactive"):
-            raise ValueError(f"traffic must be 'replay' or 'reactive', got {self.traffic!r}")
+        check_traffic(self.traffic)
         check_count("egos_at_once", self.egos_at_once, 1, MAX_EGOS_AT_ONCE)
         check_count("rollouts", self.rollouts, 1, MAX_ROLLOUTS)
         from hdsumo.agents.common import check_device  # torch: only once a config is made

@@ -38,6 +38,8 @@ from hdsumo.common.atomic import naming, replacing, write_text
 from hdsumo.common.deprecation import moved_attributes
 from hdsumo.common.errors import EvaluationError, ResultsError
 from hdsumo.common.paths import finite_json
+from hdsumo.env.config import EnvConfig
+from hdsumo.env.control import ControlConfig
 
 MANIFEST = "manifest.json"
 LOCK_FILE = ".lock"
@@ -45,8 +47,12 @@ ERRORS_FILE = "errors.json"
 PARTS_DIR = "episodes"
 KEY = ("policy", "recording", "ego_id", "rollout")
 REQUIRED = ("policy", "recording", "ego_id", "status")  # in every episode row (older rows lack "rollout")
-MANIFEST_DEFAULTS = {"traffic": "replay", "egos_at_once": 1, "human_frames_per_action": 5}
-"""Settings that manifests of an older hdsumo lack, as those evaluations ran."""
+MANIFEST_DEFAULTS = {
+    "traffic": EnvConfig.traffic,
+    "egos_at_once": 1,
+    "human_frames_per_action": ControlConfig.frames_per_action,
+}
+"""Settings that manifests of an older hdsumo lack, as those evaluations ran (the environment's defaults)."""
 FIXED_SETTINGS = ("seed", "egos_per_recording", "traffic", "egos_at_once", "human_frames_per_action")
 """Manifest settings a rerun into the same folder must keep: they change what every episode means."""
 

@@ -63,9 +63,11 @@ from typing import TYPE_CHECKING, Any
 from hdsumo.agents.registry import BUDGETS
 from hdsumo.common.atomic import replacing, write_text
 from hdsumo.common.checks import is_whole
+from hdsumo.common.defaults import EGOS_PER_RECORDING
 from hdsumo.common.paths import SCENARIO_ROOT, finite_json
 from hdsumo.converters.highd import parse_recording_spec
 from hdsumo.data.dataset import VEHICLE_CLASSES
+from hdsumo.env.config import TRAFFIC_MODES, EnvConfig
 from hdsumo.env.control import ACTION_TYPES, MAX_FRAMES_PER_ACTION, ControlConfig
 from hdsumo.eval.evaluate import MAX_EGOS_PER_RECORDING, MAX_ROLLOUTS, MAX_WORKERS
 
@@ -73,7 +75,6 @@ if TYPE_CHECKING:
     from importlib.resources.abc import Traversable
 
 PROTOCOL_FILE = "protocol.json"
-TRAFFIC_MODES = ("replay", "reactive")
 DISCRETE_GRIDS = ("fitted", "fixed")  # hdsumo.agents.train.TrainConfig.discrete_grid
 QUICK_BUDGETS = BUDGETS  # --quick keys applied to every driver with that budget (a Trainer's budget_field)
 _LABEL = re.compile(r"^[A-Za-z][A-Za-z0-9_.+-]*$")
@@ -311,8 +312,8 @@ class Protocol:
     val_recordings: tuple[int, ...] = ()
     description: str = ""
     seeds: tuple[int, ...] = (0,)
-    egos_per_recording: int | None = 50  # None: every eligible ego
-    traffic: tuple[str, ...] = ("replay",)
+    egos_per_recording: int | None = EGOS_PER_RECORDING  # None: every eligible ego
+    traffic: tuple[str, ...] = (EnvConfig.traffic,)
     action_type: str = ControlConfig.action_type
     discrete_grid: str = "fitted"
     frames_per_action: int = ControlConfig.frames_per_action  # [frames] every driver's (and Human's)
