@@ -209,19 +209,6 @@ def synth(
     out.print(f"wrote {len(ids)} recording(s) to {out_dir}")
 
 
-def _available_recordings(highd_dir: Path | None) -> list[int]:
-    from hdsumo.converters.highd import resolve_data_dir
-    from hdsumo.datatypes.scenario import parse_recording_id
-
-    data_dir = resolve_data_dir(highd_dir)
-    if data_dir is None:
-        return list(range(1, 61))
-    ids = sorted(parse_recording_id(p.name.split("_", 1)[0]) for p in data_dir.glob("*_recordingMeta.csv"))
-    if not ids:
-        raise _fail(f"{data_dir}: no NN_recordingMeta.csv files found")
-    return ids
-
-
 @app.command()
 @_stops_on_os_errors
 def convert(
@@ -243,17 +230,15 @@ def convert(
     Writes SCENARIO_ROOT/track_NN/ atomically; an existing folder is kept unless --force is given.
     """
     root = _scenario_root(ctx, root, old_out, "--out")
-    from hdsumo.converters.highd import HighDFormatError, load_recording, parse_recording_spec
-    from hdsumo.converters.scenario import convert_recording
-    from hdsumo.data.builtin import highd_data_dir, older_builtin_version
-    from hdsumo.data.synth import SYNTH_FORMAT_VERSION
+    from hdsumo.converters.highd import HighDFormatError, parse_recording_spec
+    from hdsumo.data.conversion import available_recordings, convert_one
     from hdsumo.datatypes.scenario import recording_name
     from hdsumo.sim.simulation import SumoError
 
     if all_recordings == (recordings is not None):
         raise _fail("give either recordings (e.g. track_07 or 1-15) or --all")
     try:
-        ids = _available_recordings(highd_dir) if all_recordings else parse_recording_spec(recordings or "")
+        ids = available_recordings(highd_dir) if all_recordings else parse_recording_spec(recordings or "")
     except (ValueError, HighDFormatError) as e:
         raise _fail(str(e)) from None
     with _progress() as progress:
@@ -262,23 +247,11 @@ def convert(
             progress.update(task, description=f"convert {recording_name(rid)}")
             t0 = time.perf_counter()
             try:
-                recording = load_recording(highd_data_dir(highd_dir, rid), rid)
-                folder, written = convert_recording(recording, root, force=force)
+                folder, what = convert_one(rid, highd_dir, root, force)
             except (HighDFormatError, SumoError) as e:
                 progress.stop()
                 raise _fail(str(e)) from None
-            older = None if written else older_builtin_version(folder)
-            what = (
-                "written" if written
-                else f"exists, converted from version {older} of the built-in recordings, kept (use "
-                f"--force to convert version {SYNTH_FORMAT_VERSION})" if older
-                else "exists, kept (use --force to overwrite)"
-            )  # fmt: skip
-            progress.console.print(
-                f"{folder} ... {what}, {len(recording.tracks_meta)} vehicles, "
-                f"{time.perf_counter() - t0:.1f} s",
-                highlight=False,
-            )
+            progress.console.print(f"{folder} ... {what}, {time.perf_counter() - t0:.1f} s", highlight=False)
             progress.advance(task)
 
 
@@ -450,50 +423,29 @@ def evaluate(
     from rich.progress import TimeRemainingColumn
     from rich.table import Table
 
-    from hdsumo.converters.highd import HighDFormatError, parse_recording_spec
+    from hdsumo.converters.highd import HighDFormatError
     from hdsumo.datatypes.scenario import ScenarioError
-    from hdsumo.eval.evaluate import EvalConfig, EvaluationError
+    from hdsumo.eval.evaluate import EvaluationError, save_reference
     from hdsumo.eval.evaluate import evaluate as run_evaluation
-    from hdsumo.eval.metrics import HEADLINE, summary_table
+    from hdsumo.eval.options import EvaluateOptions, headline_table, plan_evaluation, result_line
     from hdsumo.eval.results import ERRORS_FILE, failure_summary
     from hdsumo.sim.simulation import SumoError
     from hdsumo.study.videos import check_video_count
 
     # Ray's workers resolve it on their own nodes: here only its form is checked
     device = _check_device(device, exists=backend != "ray")
-    if out_dir is None:
-        out_dir = Path("results") / ("-".join(p.resolve().name for p in policies or ()) or "human")
-    folders = [str(p) for p in policies or ()]
-    reference = None  # the constant-velocity driver's folder, saved once the arguments are checked
-    if constant_velocity:
-        from hdsumo.agents.constant import LABEL
-        from hdsumo.eval.evaluate import save_reference
-
-        reference = out_dir / "reference"
+    options = EvaluateOptions(
+        tuple(policies or ()), recordings, egos_per_recording, all_egos, seed, workers, backend, ray_address,
+        root, highd_dir, traffic, egos_at_once, stochastic, rollouts, device, constant_velocity, out_dir,
+    )  # fmt: skip
     try:
         check_video_count(videos)
-        ids = parse_recording_spec(recordings)
-        config = EvalConfig(
-            policies=(*folders, *([str(reference / LABEL)] if reference else [])),
-            recordings=tuple(ids),
-            egos_per_recording=None if all_egos else egos_per_recording,
-            seed=seed,
-            workers=workers,
-            backend=backend,
-            ray_address=ray_address,
-            scenario_root=str(root),
-            highd_dir=str(highd_dir) if highd_dir else None,
-            traffic=traffic,
-            egos_at_once=egos_at_once,
-            deterministic=not stochastic,
-            rollouts=rollouts,
-            device=device,
-        )
+        config, out_dir, reference = plan_evaluation(options)
     except ValueError as e:
         raise _fail(str(e)) from None
     if reference is not None:
         try:
-            save_reference(reference, folders)
+            save_reference(reference, [str(p) for p in policies or ()])
         except (EvaluationError, OSError) as e:
             raise _fail(str(e)) from None
     if gui:
@@ -531,17 +483,12 @@ def evaluate(
         except (EvaluationError, ScenarioError, HighDFormatError, SumoError) as e:
             progress.stop()
             raise _fail(str(e)) from None
-    out.print(
-        f"{out_dir}: {result.ran} episodes run ({result.failed} failed), {result.skipped} already done; "
-        f"policies drove {result.km:.1f} km; {result.wall_s:.1f} s"
-        + (f"; {result.retried} Ray task(s) retried" if result.retried else ""),
-        highlight=False,
-    )
+    out.print(result_line(out_dir, result), highlight=False)
     if len(result.episodes):
-        summary = summary_table(result.episodes[result.episodes["rollout"] == 0])
-        table = Table("policy", *(_SHORT_HEADERS.get(n, n) for n in HEADLINE))
-        for _, row in summary.iterrows():
-            table.add_row(str(row["policy"]), *(f"{row[n]:.3g}" for n in HEADLINE))
+        headers, rows = headline_table(result.episodes)
+        table = Table(*headers)
+        for row in rows:
+            table.add_row(*row)
         out.print(table)
     if videos:
         from hdsumo.study.videos import write_videos
@@ -554,14 +501,6 @@ def evaluate(
         for line in failure_summary(result.failures):
             err.print(f"  {line}", highlight=False, markup=False)
         raise typer.Exit(code=1)
-
-
-_SHORT_HEADERS = {  # metrics.HEADLINE column -> its header where shorter (the full table: `hdsumo report`)
-    "collision_rate": "coll./ep",
-    "speed_mean": "v (km/h)",
-    "acc_lon_mean": "a (m/s²)",
-    "lane_changes_per_episode": "LC/ep",
-}
 
 
 @app.command()
@@ -745,94 +684,39 @@ def train(
     TensorBoard logs in OUT/tb and OUT/validation.json. Ctrl-C leaves a loadable checkpoint; --resume
     continues it (--epochs/--timesteps then give the new total).
     """
-    import json
-
-    from hdsumo.converters.highd import HighDFormatError, parse_recording_spec
+    from hdsumo.converters.highd import HighDFormatError
 
     device = _check_device(device)
-    try:
-        from hdsumo.agents.train import TrainConfig, get_trainer, run_training
+    from hdsumo.agents.train import run_training
+    from hdsumo.agents.train_options import (
+        TrainOptions,
+        interrupted_line,
+        plan_run,
+        progress_line,
+        summary_line,
+    )
 
-        trainer_cls = get_trainer(algo)
-    except ValueError as e:
-        raise _fail(f"--algo: {e}") from None
-    offline = trainer_cls.budget_field == "epochs"
-    if (timesteps is not None or workers is not None) and offline:
-        raise _fail(f"{algo} trains offline: give --epochs, not --timesteps/--workers")
-    if epochs is not None and not offline:
-        raise _fail(f"{algo} trains in the environment: give --timesteps, not --epochs")
-    file_cfg: dict = {}
-    if config_file is not None:
-        try:
-            file_cfg = json.loads(config_file.read_text())
-        except (OSError, json.JSONDecodeError) as e:
-            raise _fail(f"--config {config_file}: {e}") from None
-        if not isinstance(file_cfg, dict) or not set(file_cfg) <= {"run", "algo", "hdsumo_version"}:
-            raise _fail(f'--config {config_file}: expected an object with "run" and/or "algo"')
-    algo_overrides = dict(file_cfg.get("algo", {}))
-    for name, value in (("epochs", epochs), ("timesteps", timesteps), ("n_envs", workers)):
-        if value is not None:
-            algo_overrides[name] = value
+    options = TrainOptions(
+        algo, train_recordings, val_recordings, seed, action_type, scenario_root, device,
+        highd_dir, epochs, timesteps, workers, val_episodes, config_file,
+    )  # fmt: skip
     try:
-        run_fields = dict(file_cfg.get("run", {})) | {
-            "algo": algo,
-            "train_recordings": parse_recording_spec(train_recordings),
-            "val_recordings": []
-            if val_recordings.lower() == "none"
-            else parse_recording_spec(val_recordings),
-            "highd_dir": str(highd_dir) if highd_dir else None,
-            "scenario_root": str(scenario_root),
-            "action_type": action_type,
-            "seed": seed,
-            "device": device,  # as given ("auto" stays auto): each --resume resolves it again
-        }
-        if val_episodes is not None:
-            run_fields["val_episodes"] = val_episodes
-        cfg = TrainConfig(**run_fields)
-    except (ValueError, TypeError) as e:
+        trainer_cls, cfg, algo_overrides = plan_run(options)
+    except ValueError as e:
         raise _fail(str(e)) from None
     out_dir = out_dir or Path("runs") / algo
     unit = trainer_cls.budget_field
-
-    def show(step: int, metrics: dict[str, float]) -> None:
-        shown = {
-            k.removeprefix("train/").removeprefix("time/").removeprefix("rollout/"): v
-            for k, v in metrics.items()
-            if not k.startswith("disc/")
-        }
-        text = ", ".join(f"{k} {v:.4g}" for k, v in shown.items())
-        err.print(f"{unit[:-1]} {step}: {text}", highlight=False)
-
     t0 = time.perf_counter()
     try:
         summary = run_training(
-            cfg,
-            algo_overrides,
-            out_dir,
-            resume=resume,
-            listener=show,
+            cfg, algo_overrides, out_dir, resume=resume,
+            listener=lambda step, metrics: err.print(progress_line(unit, step, metrics), highlight=False),
             status=lambda m: err.print(m, highlight=False),
-        )
+        )  # fmt: skip
     except KeyboardInterrupt:
-        from hdsumo.agents.train import STATE_FILE
-
-        if (out_dir / STATE_FILE).is_file():
-            err.print(f"interrupted; resume with: hdsumo train --algo {algo} --out {out_dir} --resume")
-        else:  # still building the expert data: no checkpoint to resume from
-            err.print(
-                f"interrupted before the first checkpoint; nothing was saved in {out_dir}: "
-                "rerun without --resume"
-            )
+        err.print(interrupted_line(algo, out_dir))
         raise typer.Exit(code=130) from None
     except (FileExistsError, FileNotFoundError, ValueError, HighDFormatError) as e:
         raise _fail(str(e)) from None
-    off = summary.get("offline", {})
-    line = f"{algo}: {summary['progress'][unit]} {unit} in {time.perf_counter() - t0:.1f} s -> {out_dir}"
-    if off:
-        line += (
-            f"; held-out rmse lon {off['rmse_lon']:.3f} / lat {off['rmse_lat']:.3f} m/s^2 "
-            f"(constant: {off['baseline_rmse_lon']:.3f} / {off['baseline_rmse_lat']:.3f})"
-        )
-    if cl := summary.get("closed_loop"):
-        line += f"; {cl['episodes']} episodes, collision rate {cl['collision_rate']:.2f}"
+    line = summary_line(algo, summary, unit, time.perf_counter() - t0, out_dir)
     out.print(line, highlight=False)
