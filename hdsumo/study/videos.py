@@ -93,11 +93,13 @@ def write_videos(results: Path | str, n: int) -> list[Path]:
 
 
 def _env_kwargs(policy_kwargs: dict[str, Any], manifest: dict[str, Any]) -> dict[str, Any]:
+    from hdsumo.eval.results import MANIFEST_DEFAULTS
+
     kwargs = {k: tuple(v) if isinstance(v, list) else v for k, v in policy_kwargs.items()}
     return {
         **kwargs,
         "scenario_root": manifest["scenario_root"],
-        "traffic": manifest.get("traffic", "replay"),
+        "traffic": manifest.get("traffic", MANIFEST_DEFAULTS["traffic"]),
     }
 
 
