@@ -65,6 +65,8 @@ class EnvConfig:
             raise ValueError("scenarios must name at least one scenario")
         if isinstance(self.control, dict):
             object.__setattr__(self, "control", ControlConfig(**self.control))
+        if not isinstance(self.control, ControlConfig):  # 0.2's third positional field was action_type
+            raise TypeError(f"control must be a ControlConfig, got {self.control!r}")
         check_traffic(self.traffic)
         if self.handover_ttc <= 0 or self.handover_gap < 0:
             raise ValueError("handover_ttc must be positive and handover_gap non-negative")
