@@ -25,7 +25,6 @@ from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
 from typing import Any, ClassVar
 
-import numpy as np
 import torch
 
 import hdsumo
@@ -41,13 +40,15 @@ from hdsumo.agents.common import (
 )
 from hdsumo.agents.nets import check_device, first_line
 from hdsumo.agents.registry import TRAINERS
+from hdsumo.agents.validation import action_errors, closed_loop
 from hdsumo.common.atomic import write_text
 from hdsumo.common.checks import check_count
+from hdsumo.common.defaults import TRAIN_RECORDINGS, VAL_RECORDINGS, recording_spec
 from hdsumo.common.paths import SCENARIO_ROOT, finite_json
 from hdsumo.data.dataset import DatasetConfig, ExpertDataset, load_expert_data
 from hdsumo.datatypes.scenario import check_recording_ids
+from hdsumo.env.config import EnvConfig
 from hdsumo.env.control import ControlConfig
-from hdsumo.env.envs import EnvConfig
 from hdsumo.env.observation import OBS_DIM
 
 # Bounds of the run fields (the algorithms' own are beside their configs and in agents.common)
@@ -67,8 +68,8 @@ class TrainConfig:
     """What a run trains on; the algorithm's own knobs are in its config (``BCConfig``, ...)."""
 
     algo: str
-    train_recordings: tuple[int, ...] = tuple(range(1, 16))  # highD recording ids
-    val_recordings: tuple[int, ...] = (31, 32)  # held out (disjoint from evaluate's default 16-30); () skips
+    train_recordings: tuple[int, ...] = TRAIN_RECORDINGS  # highD recording ids
+    val_recordings: tuple[int, ...] = VAL_RECORDINGS  # held out (disjoint from TEST_RECORDINGS); () skips
     highd_dir: str | None = None  # None: $HDSUMO_HIGHD_DIR, else the built-in recordings
     scenario_root: str = SCENARIO_ROOT
     action_type: str = ControlConfig.action_type  # "continuous" | "discrete" (the env's action variants)
@@ -237,64 +238,6 @@ def make_config(config_class: type, overrides: dict[str, Any]) -> Any:
         raise ValueError(f"{config_class.__name__}: {err}") from None
 
 
-# ---------------------------------------------------------------------------------------- validation
-
-
-def action_errors(policy: Policy, dataset: ExpertDataset, constant: np.ndarray) -> dict[str, float]:
-    """Held-out action errors [m/s^2] of the deterministic policy and of a constant-action baseline.
-
-    Both are compared with the expert action as the env can execute it (clipped, or snapped to the grid);
-    ``mse_ratio`` < 1 means the policy beats the constant.
-
-    Args:
-        policy: the trained policy.
-        dataset: held-out expert pairs.
-        constant: the baseline's acceleration (2,) [m/s^2], e.g. the training mean.
-    """
-    spec = policy.action_spec
-    expert = spec.from_env(spec.to_env(dataset.actions))
-    predicted = spec.from_env(policy.act(dataset.obs, deterministic=True))
-    base = spec.from_env(spec.to_env(np.asarray(constant)[None]))
-    err, base_err = (predicted - expert) ** 2, (base - expert) ** 2
-    return {
-        "samples": len(dataset),
-        "rmse_lon": float(np.sqrt(err[:, 0].mean())),
-        "rmse_lat": float(np.sqrt(err[:, 1].mean())),
-        "baseline_rmse_lon": float(np.sqrt(base_err[:, 0].mean())),
-        "baseline_rmse_lat": float(np.sqrt(base_err[:, 1].mean())),
-        "mse_ratio": float((err / spec.scale**2).sum() / max((base_err / spec.scale**2).sum(), 1e-12)),
-    }
-
-
-def closed_loop(policy: Policy, env_config: EnvConfig, episodes: int, seed: int = 0) -> dict[str, float]:
-    """Drive ``episodes`` episodes (random egos) with the deterministic policy; collision and off-road rates.
-
-    Opens one simulation in this process: call only when no other is open here.
-    """
-    from hdsumo.env.envs import HighDEnv
-    from hdsumo.env.rollout import rollout
-
-    env = HighDEnv(env_config, **policy.env_kwargs)
-    ends = {"collision": 0, "off_road": 0}
-    distance, steps = [], 0
-    try:
-        for ep in range(episodes):
-            trace, events = rollout(env, policy, seed + ep)
-            ends["collision"] += bool(trace.collision_with)
-            ends["off_road"] += trace.off_road
-            distance.append(trace.distance)
-            steps += events["steps"]
-    finally:
-        env.close()
-    return {
-        "episodes": episodes,
-        "collision_rate": ends["collision"] / max(episodes, 1),
-        "off_road_rate": ends["off_road"] / max(episodes, 1),
-        "mean_distance_m": float(np.mean(distance)) if distance else 0.0,
-        "mean_steps": steps / max(episodes, 1),
-    }
-
-
 # ---------------------------------------------------------------------------------------- runs
 
 
@@ -309,7 +252,7 @@ def env_config_for(
     return EnvConfig(
         scenarios=tuple(scenario_dir(Path(cfg.scenario_root), r).name for r in recordings),
         scenario_root=str(cfg.scenario_root),
-        **control.env_kwargs,
+        control=control,
     )
 
 
@@ -417,7 +360,7 @@ def run_training(
 
     t0 = time.perf_counter()
     if expert is None:
-        status(f"building expert data from recordings {_spec(cfg.train_recordings)} ...")
+        status(f"building expert data from recordings {recording_spec(cfg.train_recordings)} ...")
         train, val = expert_data(cfg)
     else:
         train, val = expert
@@ -481,12 +424,3 @@ def run_training(
             )
     write_text(out / VALIDATION_FILE, json.dumps(summary, indent=2))
     return summary
-
-
-def _spec(ids: Sequence[int]) -> str:
-    ids = sorted(ids)
-    return (
-        f"{ids[0]}-{ids[-1]}"
-        if ids == list(range(ids[0], ids[-1] + 1)) and len(ids) > 1
-        else ",".join(map(str, ids))
-    )

@@ -41,6 +41,7 @@ CONVERTERS = tuple(
 )
 LIGHT = {
     "hdsumo.env.control": ("torch", "libsumo", "pandas", "hdsumo.env.envs"),
+    "hdsumo.env.config": ("torch", "libsumo", "pandas", "hdsumo.env.envs", "hdsumo.env.core"),
     "hdsumo.env": ("libsumo", "hdsumo.env.envs"),  # the package alone: its environments load when named
     "hdsumo.datatypes.geometry": ("torch", "libsumo"),
     "hdsumo.env.observation": ("torch", "libsumo"),

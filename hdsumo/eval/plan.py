@@ -17,10 +17,12 @@ from pathlib import Path
 import numpy as np
 
 from hdsumo.common.checks import check_count
+from hdsumo.common.defaults import EGOS_PER_RECORDING
 from hdsumo.common.errors import EvaluationError
 from hdsumo.common.paths import SCENARIO_ROOT, fingerprint, finite_json
 from hdsumo.data.backends import BACKENDS
 from hdsumo.datatypes.scenario import check_recording_ids, recording_name
+from hdsumo.env.config import EnvConfig, check_traffic
 from hdsumo.env.ego import MAX_EGOS_AT_ONCE
 from hdsumo.eval.metrics import HUMAN
 from hdsumo.eval.results import PolicySpec
@@ -38,7 +40,7 @@ class EvalConfig:
 
     policies: tuple[str, ...] = ()  # policy folders (written by Policy.save); labelled by folder name
     recordings: tuple[int, ...] = ()  # recording ids
-    egos_per_recording: int | None = 50  # egos drawn per recording; None: every eligible ego
+    egos_per_recording: int | None = EGOS_PER_RECORDING  # egos drawn per recording; None: every eligible ego
     seed: int = 0  # ego selection and environment seeds derive from it
     workers: int = 1  # parallel worker processes (Ray: the CPUs of a Ray it starts; a cluster: all of its)
     backend: str = "local"  # "local" (process pool) | "ray"
@@ -48,7 +50,7 @@ class EvalConfig:
     batch_size: int = 8  # [egos] per task: what a crashed worker can lose
     deterministic: bool = True  # policies act on their mode / mean (default for every policy)
     stochastic: tuple[str, ...] = ()  # policy folders that sample their actions whatever `deterministic` says
-    traffic: str = "replay"  # "replay" | "reactive" (followers in the ego's way handed over to SUMO's IDM)
+    traffic: str = EnvConfig.traffic  # one of TRAFFIC_MODES (reactive: followers in the ego's way to IDM)
     egos_at_once: int = 1  # each evaluated ego drives with up to K - 1 other policy-driven cars of its window
     rollouts: int = 1  # episodes per (stochastic policy, ego), each with its own seed; a deterministic one: 1
     # where the policies act (hdsumo.agents.nets.resolve_device), resolved by each worker: "auto" is CUDA
@@ -78,8 +80,7 @@ class EvalConfig:
         if self.backend not in BACKENDS:
             raise ValueError(f"backend must be one of {', '.join(BACKENDS)}, got {self.backend!r}")
         check_count("batch_size", self.batch_size, 1, MAX_EGOS_PER_RECORDING)
-        if self.traffic not in ("replay", "reactive"):
-            raise ValueError(f"traffic must be 'replay' or 'reactive', got {self.traffic!r}")
+        check_traffic(self.traffic)
         check_count("egos_at_once", self.egos_at_once, 1, MAX_EGOS_AT_ONCE)
         check_count("rollouts", self.rollouts, 1, MAX_ROLLOUTS)
         from hdsumo.agents.nets import check_device  # torch: only once a config is made

@@ -43,8 +43,10 @@ from dataclasses import MISSING, asdict, dataclass, field, fields
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from hdsumo.common.defaults import EGOS_PER_RECORDING
 from hdsumo.common.paths import SCENARIO_ROOT
 from hdsumo.data.dataset import VEHICLE_CLASSES
+from hdsumo.env.config import EnvConfig
 from hdsumo.env.control import ACTION_TYPES, MAX_FRAMES_PER_ACTION, ControlConfig
 from hdsumo.eval.plan import MAX_ROLLOUTS, MAX_WORKERS
 from hdsumo.study.protocol_checks import (
@@ -166,8 +168,8 @@ class Protocol:
     val_recordings: tuple[int, ...] = ()
     description: str = ""
     seeds: tuple[int, ...] = (0,)
-    egos_per_recording: int | None = 50  # None: every eligible ego
-    traffic: tuple[str, ...] = ("replay",)
+    egos_per_recording: int | None = EGOS_PER_RECORDING  # None: every eligible ego
+    traffic: tuple[str, ...] = (EnvConfig.traffic,)
     action_type: str = ControlConfig.action_type
     discrete_grid: str = "fitted"
     frames_per_action: int = ControlConfig.frames_per_action  # [frames] every driver's (and Human's)

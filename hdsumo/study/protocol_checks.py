@@ -19,7 +19,6 @@ from hdsumo.common.checks import is_whole
 from hdsumo.converters.highd import parse_recording_spec
 from hdsumo.eval.plan import MAX_EGOS_PER_RECORDING
 
-TRAFFIC_MODES = ("replay", "reactive")
 DISCRETE_GRIDS = ("fitted", "fixed")  # hdsumo.agents.train.TrainConfig.discrete_grid
 QUICK_BUDGETS = BUDGETS  # --quick keys applied to every driver with that budget (a Trainer's budget_field)
 _NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")  # a folder name: no separator, not "." or ".."
