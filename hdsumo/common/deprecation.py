@@ -21,14 +21,16 @@ from types import ModuleType
 from typing import TypeVar
 
 REMOVED_IN = "0.3"
+REMOVED_IN_NEXT = "0.4"  # what moved in 0.3 (the layer folders) stays one more release
 
 T = TypeVar("T")
 
 
-def moved(old: str, new: str, value: T) -> T:
-    """Warn that ``old`` (a dotted name) is now ``new`` and goes in :data:`REMOVED_IN`; return ``value``."""
+def moved(old: str, new: str, value: T, removed_in: str = REMOVED_IN) -> T:
+    """Warn that ``old`` (a dotted name) is now ``new`` and goes in ``removed_in`` (0.2's moves:
+    :data:`REMOVED_IN`; 0.3's: :data:`REMOVED_IN_NEXT`); return ``value``."""
     warnings.warn(
-        f"{old} is deprecated, use {new}; {old} will be removed in {REMOVED_IN}",
+        f"{old} is deprecated, use {new}; {old} will be removed in {removed_in}",
         DeprecationWarning,
         stacklevel=3,  # the caller of the module's __getattr__: the line that names the old attribute
     )
@@ -47,7 +49,7 @@ def moved_attributes(module: str, homes: dict[str, str]) -> Callable[[str], obje
     def __getattr__(name: str) -> object:
         if name in homes:
             value = getattr(importlib.import_module(homes[name]), name)
-            return moved(f"{module}.{name}", f"{homes[name]}.{name}", value)
+            return moved(f"{module}.{name}", f"{homes[name]}.{name}", value, REMOVED_IN_NEXT)
         raise no_attribute(module, name)
 
     return __getattr__
@@ -116,7 +118,8 @@ class _MovedModules(importlib.abc.MetaPathFinder, importlib.abc.Loader):
         new = _new_home(module.__name__)
         assert new is not None
         warnings.warn(
-            f"module {module.__name__} is deprecated, use {new}; the old name will be removed in 0.4",
+            f"module {module.__name__} is deprecated, use {new}; "
+            f"the old name will be removed in {REMOVED_IN_NEXT}",
             DeprecationWarning,
             stacklevel=2,
         )

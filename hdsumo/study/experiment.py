@@ -349,7 +349,6 @@ __getattr__ = moved_attributes(
         ),
         **dict.fromkeys(
             (
-                "TRAFFIC_MODES",
                 "DISCRETE_GRIDS",
                 "QUICK_BUDGETS",
                 "SEED_MAX",
@@ -359,5 +358,6 @@ __getattr__ = moved_attributes(
             ),
             "hdsumo.study.protocol_checks",
         ),
+        "TRAFFIC_MODES": "hdsumo.env.config",
     },
 )

@@ -381,6 +381,4 @@ def figure(table: PaperTable, path: Path, reference: Mapping[str, Mapping[str, f
 
 
 # policy labels' seeds moved to the results folder's owner in 0.3 (the realism score reads them too)
-__getattr__ = moved_attributes(
-    __name__, {"drivers_of": "hdsumo.eval.results", "SEED_LABEL": "hdsumo.eval.results"}
-)
+__getattr__ = moved_attributes(__name__, {"SEED_LABEL": "hdsumo.eval.results"})

@@ -46,7 +46,7 @@ from typing import TYPE_CHECKING, Any
 from hdsumo.common.defaults import EGOS_PER_RECORDING
 from hdsumo.common.paths import SCENARIO_ROOT
 from hdsumo.data.dataset import VEHICLE_CLASSES
-from hdsumo.env.config import EnvConfig
+from hdsumo.env.config import TRAFFIC_MODES, EnvConfig
 from hdsumo.env.control import ACTION_TYPES, MAX_FRAMES_PER_ACTION, ControlConfig
 from hdsumo.eval.plan import MAX_ROLLOUTS, MAX_WORKERS
 from hdsumo.study.protocol_checks import (
@@ -56,7 +56,6 @@ from hdsumo.study.protocol_checks import (
     MAX_SEEDS,
     QUICK_BUDGETS,
     SEED_MAX,
-    TRAFFIC_MODES,
     ProtocolError,
     _choice,
     _config_types,
