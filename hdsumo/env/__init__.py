@@ -1,6 +1,8 @@
-"""The environments (Gymnasium ``HighDEnv``, PettingZoo ``HighDMultiEnv``, their vector forms) and their
-pure kernels: observation, control, the ego's dynamics, collisions, hand-over; ``rollout`` runs a policy
-through them and records its trace.
+"""The environments (Gymnasium ``HighDEnv``, PettingZoo ``HighDMultiEnv`` in ``envs``, their vector forms)
+and their pure kernels: ``config`` (``EnvConfig``), ``control``, ``observation``, the ego (``ego``,
+``ego_scenario``), ``collision``, ``handover``; ``core`` is the step loop over ``lifecycle`` (scenarios and
+their replay), ``reward`` (reward and info) and ``pictures``; ``rollout`` runs a policy through them and
+records its ``trace`` (where lane changes and distance are defined, once).
 
 May import: :mod:`hdsumo.common`, :mod:`hdsumo.datatypes`, :mod:`hdsumo.sim`, :mod:`hdsumo.converters`.
 
