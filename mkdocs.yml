@@ -47,10 +47,15 @@ nav:
       - Results: results.md
   - API:
       - hdsumo.env: api/env.md
+      - hdsumo.env.config: api/env.config.md
+      - hdsumo.env.trace: api/env.trace.md
       - hdsumo.datatypes.scenario: api/datatypes.scenario.md
+      - hdsumo.datatypes.road_log: api/datatypes.road_log.md
       - hdsumo.sim.simulation: api/simulation.md
+      - hdsumo.common.defaults: api/common.defaults.md
       - hdsumo.datatypes.dynamics: api/dynamics.md
       - hdsumo.eval.metrics: api/metrics.md
+      - hdsumo.eval.episodes: api/eval.episodes.md
       - hdsumo.eval.evaluate: api/evaluate.md
       - hdsumo.eval.plan: api/plan.md
       - hdsumo.eval.results: api/results.md

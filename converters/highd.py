@@ -359,7 +359,9 @@ def write_recording(
 __getattr__ = moved_attributes(
     __name__,
     {
-        "check_recording_ids": "hdsumo.datatypes.scenario",
+        **dict.fromkeys(
+            ("check_recording_ids", "recording_name", "MAX_RECORDING_ID"), "hdsumo.datatypes.scenario"
+        ),
         **dict.fromkeys(
             (
                 "VEHICLE_CLASSES",

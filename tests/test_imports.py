@@ -8,6 +8,7 @@ modules together, and hides a cycle from the first view). Imports under ``if TYP
 from __future__ import annotations
 
 import ast
+import importlib
 import json
 import re
 import subprocess
@@ -187,6 +188,26 @@ def test_each_layer_says_what_it_may_import(layer: str) -> None:
     assert "May import:" in doc, f"{layer}'s docstring does not say what it may import"
     said = set(re.findall(r":mod:`(hdsumo\.\w+)`", doc.split("May import:")[1].split("\n\n")[0]))
     assert said == set(LAYERS[: LAYERS.index(layer)]), f"{layer}'s docstring names {sorted(said)}"
+
+
+# A deprecated alias resolved only when its old name is used, removed in 0.4: 0.2's
+# hdsumo.agents.constant.save_reference, which moved up to the evaluation it needs.
+UPWARD_ALIASES = {("hdsumo.agents.constant", "hdsumo.eval.evaluate")}
+
+
+def test_deprecation_shims_point_down_the_layers() -> None:
+    from hdsumo.common.deprecation import SHIMS
+
+    for name in MODULES:
+        importlib.import_module(name)  # each shim registers its table when its module is loaded
+    assert len(SHIMS) >= 10, sorted(SHIMS)
+    upward = sorted(
+        (module, home)
+        for module, homes in SHIMS.items()
+        for home in set(homes.values())
+        if _layer(home) > _layer(module) and (module, home) not in UPWARD_ALIASES
+    )
+    assert not upward, f"deprecated names forwarded up the layers: {upward}"
 
 
 def test_the_layer_rule_would_catch_an_import_upwards(tmp_path: Path) -> None:

@@ -42,9 +42,15 @@ def no_attribute(module: str, name: str) -> AttributeError:
     return AttributeError(f"module {module!r} has no attribute {name!r}")
 
 
+SHIMS: dict[str, dict[str, str]] = {}
+"""Every :func:`moved_attributes` table made so far, by module: what tests/test_imports.py checks against
+the layers (a shim's import is a string, so the import graph does not see it)."""
+
+
 def moved_attributes(module: str, homes: dict[str, str]) -> Callable[[str], object]:
     """A module-level ``__getattr__`` for names that moved to another module in 0.3: name -> its new
     module's dotted name. The new home is imported by name when an old name is used, and only then."""
+    SHIMS[module] = dict(homes)
 
     def __getattr__(name: str) -> object:
         if name in homes:

@@ -26,7 +26,7 @@ KEY_COLUMNS: Columns = (
     ("algo", "str"),
     ("recording", "str"),
     ("ego_id", "int64"),
-    ("seed", "int64"),  # hdsumo.eval.evaluate.episode_seed
+    ("seed", "int64"),  # hdsumo.eval.plan.episode_seed
     ("status", "str"),  # "ok" or "error"
     ("error", "str"),  # the exception of a failed episode, "" otherwise
 )

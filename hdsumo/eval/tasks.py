@@ -31,7 +31,7 @@ class Task:
 
     recording: str
     episodes: tuple[tuple[str, int, int], ...]  # (policy label, ego id, rollout); HUMAN: the recorded driver
-    seeds: tuple[int, ...]  # of each episode (hdsumo.eval.evaluate.episode_seed)
+    seeds: tuple[int, ...]  # of each episode (hdsumo.eval.plan.episode_seed)
     policies: tuple[PolicySpec, ...]  # the specs of the labels above (none for a HUMAN task)
     env_kwargs: str  # JSON of the group's EnvConfig overrides
     scenario_root: str

@@ -81,7 +81,7 @@ class Replay:
     """Replays a scenario in SUMO, one frame per step.
 
     Args:
-        scenario: from :func:`hdsumo.converters.scenario.load_scenario`.
+        scenario: from :func:`hdsumo.datatypes.scenario.load_scenario`.
         directions: driving directions to replay (1, 2 or both); the other carriageway stays empty.
         exclude: recorded ids not to replay (e.g. the vehicle an ego policy drives).
         gui: run sumo-gui through TraCI instead of headless.

@@ -135,7 +135,7 @@ def video_links(results: list[Path], report_dir: Path) -> list[str]:
 
 def watch_episode(config: Any) -> str:
     """Drive one episode in sumo-gui at real time, the ego in red: the first policy of an
-    :class:`~hdsumo.eval.evaluate.EvalConfig` (or, without one, the recorded driver) on its first recording's
+    :class:`~hdsumo.eval.plan.EvalConfig` (or, without one, the recorded driver) on its first recording's
     first selected ego, with the evaluation's settings and seed. Returns a one-line summary. Needs a display.
     """
     from hdsumo.agents.common import load_policy
