@@ -91,28 +91,34 @@ class OfflineTrainer(Trainer):
         return {}
 
     def fit(self, checkpoint: Callable[[], None]) -> None:
-        n, batch = len(self.obs), int(self.config.batch_size)
         self._epoch_end = self._snapshot()
         while self.progress < self.budget:
-            t0 = time.perf_counter()
-            self.policy.net.train()
-            totals: dict[str, float] = {}
-            counts: dict[str, int] = {}  # samples per loss: not every loss comes every step (gan: g_loss)
-            for idx in minibatches(n, batch, self.rng):
-                for k, v in self.update(self.obs[idx], self.target[idx]).items():
-                    totals[k] = totals.get(k, 0.0) + v * len(idx)
-                    counts[k] = counts.get(k, 0) + len(idx)
-            self.policy.net.eval()
+            metrics = self.train_epoch()
             self.progress += 1
-            seconds = time.perf_counter() - t0
-            metrics = {f"train/{k}": v / counts[k] for k, v in totals.items()}
-            metrics["time/samples_per_s"] = n / seconds
-            if self.val is not None:
-                with torch.no_grad():
-                    metrics |= {f"val/{k}": v for k, v in self.losses(*self.val).items()}
             self._epoch_end = self._snapshot()
             checkpoint()
             self.logger.log(self.progress, metrics)
+
+    def train_epoch(self) -> dict[str, float]:
+        """One pass over the expert pairs in shuffled minibatches of :meth:`update`; returns the epoch's mean
+        training losses (``train/...``), its speed and, with held-out pairs, their losses (``val/...``)."""
+        n, batch = len(self.obs), int(self.config.batch_size)
+        t0 = time.perf_counter()
+        self.policy.net.train()
+        totals: dict[str, float] = {}
+        counts: dict[str, int] = {}  # samples per loss: not every loss comes every step (gan: g_loss)
+        for idx in minibatches(n, batch, self.rng):
+            for k, v in self.update(self.obs[idx], self.target[idx]).items():
+                totals[k] = totals.get(k, 0.0) + v * len(idx)
+                counts[k] = counts.get(k, 0) + len(idx)
+        self.policy.net.eval()
+        seconds = time.perf_counter() - t0
+        metrics = {f"train/{k}": v / counts[k] for k, v in totals.items()}
+        metrics["time/samples_per_s"] = n / seconds
+        if self.val is not None:
+            with torch.no_grad():
+                metrics |= {f"val/{k}": v for k, v in self.losses(*self.val).items()}
+        return metrics
 
     def _snapshot(self) -> tuple[dict[str, Any], dict[str, Any]]:
         """Copies of the weights and the trainer state (state dicts hold live tensors)."""

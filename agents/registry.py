@@ -40,6 +40,7 @@ BUILTIN: dict[str, tuple[str, str, str | None]] = {
     "gan": ("hdsumo.agents.gan", "GANPolicy", "GANTrainer"),
     "gail": ("hdsumo.agents.gail", "GAILPolicy", "GAILTrainer"),
     "air-gail": ("hdsumo.agents.air_gail", "AIRGAILPolicy", "AIRGAILTrainer"),
+    "catk-bc": ("hdsumo.agents.catk", "CATKPolicy", "CATKTrainer"),
     # the untrained reference of the realism score, evaluated like any policy
     "constant-velocity": ("hdsumo.agents.constant", "ConstantVelocityPolicy", None),
 }

@@ -647,7 +647,8 @@ def train(
     ] = None,
     seed: Annotated[int, typer.Option(help="Random seed.")] = 0,
     epochs: Annotated[
-        int | None, typer.Option(help="Training epochs (bc, mdn-bc, gan).", min=0, show_default=False)
+        int | None,
+        typer.Option(help="Training epochs (bc, mdn-bc, gan; catk-bc: rounds).", min=0, show_default=False),
     ] = None,
     timesteps: Annotated[
         int | None,

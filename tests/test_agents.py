@@ -26,7 +26,7 @@ from hdsumo.data.dataset import DatasetConfig, ExpertDataset, build_dataset
 from hdsumo.env import EnvConfig
 from helpers import BAD_POLICIES
 
-ALGOS = {"bc", "mdn-bc", "gan", "gail", "air-gail"}
+ALGOS = {"bc", "mdn-bc", "gan", "gail", "air-gail", "catk-bc"}
 
 
 @pytest.fixture(autouse=True)
@@ -56,11 +56,11 @@ def _trainer(algo: str, data: TrainingData, **fields):
     return cls(cls.config_class(**fields), data, RunLogger(), seed=0)
 
 
-def test_registries_hold_the_five_algorithms() -> None:
+def test_registries_hold_the_six_algorithms() -> None:
     from hdsumo.agents.registry import BUILTIN
 
     get_trainer("bc")
-    # the five are what is built in to train; other tests may register test trainers and policies
+    # the six are what is built in to train; other tests may register test trainers and policies
     assert {algo for algo, (_, _, trainer) in BUILTIN.items() if trainer} == ALGOS
     assert ALGOS <= set(TRAINERS) and ALGOS <= set(POLICIES)
     with pytest.raises(ValueError, match="unknown algo"):

@@ -45,7 +45,7 @@ def _outcomes(env: dict[str, str], *calls: str) -> list[str]:
 def test_a_plugin_driver_trains_evaluates_and_reports(highd_dir: Path, nets: Path, tmp_path: Path) -> None:
     site = install_distribution(tmp_path / "site", "hdsumo-linear", LINEAR, {"linear_driver": guide_driver()})
     env = with_pythonpath(site)
-    assert "air-gail; installed plugins: linear." in _flat(_hdsumo(env, "train", "--help").stdout)
+    assert "air-gail, catk-bc; installed plugins: linear." in _flat(_hdsumo(env, "train", "--help").stdout)
 
     run = tmp_path / "runs" / "linear"
     done = _hdsumo(env, "train", "--algo", "linear", "--epochs", "1", "--highd-dir", str(highd_dir),
@@ -98,7 +98,7 @@ def test_refused_plugins_are_named_without_a_traceback(tmp_path: Path) -> None:
     assert "distribution hdsumo-clash 0.1, entry point bc = 'clash_driver:Trainer'" in message
     assert "'bc' is a built-in driver's name" in message and "imported" not in message
     assert _outcomes(with_pythonpath(clash), "get_trainer('bc').__name__", "trainable()") == [
-        "'BCTrainer'", "'bc, mdn-bc, gan, gail, air-gail'"
+        "'BCTrainer'", "'bc, mdn-bc, gan, gail, air-gail, catk-bc'"
     ]  # fmt: skip
 
     # one that does not import, one that is no driver, one whose class has another name, a policy only
@@ -123,7 +123,8 @@ def test_refused_plugins_are_named_without_a_traceback(tmp_path: Path) -> None:
     assert "entry point notdriver = 'odd_driver:thing'" in lines[0] and "names 42, not a hdsumo" in lines[0]
     assert "StillPolicy.algo is 'still', not the entry point's name" in lines[1]
     assert "'still' is a driver nothing trains" in lines[2]
-    assert "unknown algo 'nosuch' (known: air-gail, bc, broken, gail, gan, mdn-bc, notdriver" in lines[3]
+    known = "known: air-gail, bc, broken, catk-bc, gail, gan, mdn-bc, notdriver"
+    assert f"unknown algo 'nosuch' ({known}" in lines[3]
     assert "policy.json: distribution hdsumo-odd 0.1, entry point broken = " in lines[4]
 
 

@@ -253,6 +253,31 @@ class HighDEnv(_EgoEnv):
             self._paced_at = time.perf_counter()
         return obs[sid], rewards[sid], terms[sid], truncs[sid], infos[sid]
 
+    # ------------------------------------------------------------------ road-frame states (look-ahead)
+
+    def ego_state(self) -> np.ndarray:
+        """The ego's road-frame state now: (4,) float64 s, d [m], v_lon, v_lat [m/s], the state
+        :func:`hdsumo.datatypes.dynamics.integrate` moves, so a learner can look a decision ahead from it."""
+        if self._worker is not None:
+            return self._worker.call("ego_state")
+        if not self._core.egos:
+            raise RuntimeError("no ego before reset()")
+        e = self._core.egos[0]
+        return np.array([e.s, e.d, e.v_lon, e.v_lat], dtype=np.float64)
+
+    def log_state(self, frame: int) -> np.ndarray | None:
+        """The road-frame state (4,) float64 s, d [m], v_lon, v_lat [m/s] that the ego's recorded vehicle
+        had at ``frame`` (the scenario's road log, :attr:`hdsumo.env.ego_scenario.EgoScenario.log`); None
+        where it was not recorded then (before its first frame, after its log ended)."""
+        if self._worker is not None:
+            return self._worker.call("log_state", frame)
+        if not self._core.egos:
+            raise RuntimeError("no ego before reset()")
+        row = self._core.egos[0].recorded_row(int(frame))
+        if row is None:
+            return None
+        return self._core.loaded.log.table[row, [0, 1, 3, 4]].astype(np.float64)
+
 
 class HighDMultiEnv(_EgoEnv, ParallelEnv):
     """``hdsumo/HighDMulti-v0``: up to ``num_egos`` recorded vehicles of one time window driven at once.
