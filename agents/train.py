@@ -354,6 +354,11 @@ def run_training(
     elif (out / CONFIG_FILE).exists():
         raise FileExistsError(f"{out} already holds a run: pass --resume, or choose another --out")
     trainer_cls = get_trainer(cfg.algo)
+    if cfg.action_type not in trainer_cls.action_types:  # before minutes of expert data (catk-bc: discrete)
+        raise ValueError(
+            f"action_type: {cfg.algo} trains for {' or '.join(trainer_cls.action_types)} actions, "
+            f"got {cfg.action_type!r} (--action-type)"
+        )
     algo_cfg = make_config(trainer_cls.config_class, algo_fields | algo_overrides)
     device = resolve_device(cfg.device)  # before the expert data: no CUDA here fails at once
     torch.set_num_threads(cfg.threads or trainer_cls.threads)
