@@ -13,6 +13,7 @@ from collections.abc import Iterable
 from typing import Any
 
 import numpy as np
+import pandas as pd
 
 from hdsumo.env.trace import EVENT_COLUMNS, Trace
 from hdsumo.eval.metrics import EPISODE_METRICS, SAMPLES
@@ -50,7 +51,7 @@ ALL_VEHICLE_COLUMNS: Columns = (
     ("samples_speed", "list"),
     ("samples_acc_lon", "list"),
 )
-"""A row of :func:`hdsumo.study.paper_table.all_vehicle_episodes` (every recorded vehicle), in order."""
+"""A row of :func:`all_vehicle_rows` (every recorded vehicle), in order."""
 
 
 def episode_columns() -> Columns:
@@ -97,6 +98,33 @@ def episode_row(
         "rollout": int(rollout),
     }
     return check_row(row, episode_columns())
+
+
+def all_vehicle_rows(
+    label: str,
+    recording: str,
+    vehicles: np.ndarray,
+    counts: np.ndarray,
+    speeds: list[np.ndarray],
+    accelerations: list[np.ndarray],
+) -> pd.DataFrame:
+    """The every-vehicle rows of one recording (:data:`ALL_VEHICLE_COLUMNS`), a row per vehicle: its id
+    (``vehicles``, (n,)), its (distance [m], lane changes) (``counts``, (n, 2)), its speeds [km/h] and
+    longitudinal accelerations [m/s^2] at its decision steps (n arrays each); no collisions."""
+    rows = pd.DataFrame(
+        {
+            "policy": label,
+            "recording": recording,
+            "ego_id": np.asarray(vehicles).astype(np.int64),
+            "collision": 0.0,
+            "distance": counts[:, 0] if len(counts) else np.zeros(0),
+            "lane_changes": counts[:, 1] if len(counts) else np.zeros(0),
+            "samples_speed": [np.asarray(v).astype(np.float32) for v in speeds],
+            "samples_acc_lon": [np.asarray(a).astype(np.float32) for a in accelerations],
+        }
+    )
+    check_columns(rows.columns, ALL_VEHICLE_COLUMNS, "every-vehicle episode rows")
+    return rows
 
 
 def episode_record(trace: Trace) -> dict[str, object]:

@@ -188,7 +188,7 @@ def all_vehicle_episodes(scenario, frames_per_action: int) -> pd.DataFrame:
     collisions."""
     from hdsumo.data.dataset import VEHICLE_CLASSES, DatasetConfig, scenario_pairs
     from hdsumo.env.trace import recorded_counts
-    from hdsumo.eval.episodes import ALL_VEHICLE_COLUMNS, check_columns
+    from hdsumo.eval.episodes import all_vehicle_rows
 
     k = frames_per_action
     pairs = scenario_pairs(scenario, DatasetConfig(frames_per_action=k, classes=VEHICLE_CLASSES))
@@ -198,33 +198,25 @@ def all_vehicle_episodes(scenario, frames_per_action: int) -> pd.DataFrame:
     vehicles, starts = np.unique(pairs["vehicle"][order], return_index=True)
     chunks = np.split(order, starts[1:])
     counts = np.array([recorded_counts(*log, k) for log in _road_logs(scenario, vehicles)])
-    rows = pd.DataFrame(
-        {
-            "policy": HUMAN_ALL,
-            "recording": scenario.name,
-            "ego_id": vehicles.astype(np.int64),
-            "collision": 0.0,
-            "distance": counts[:, 0] if len(counts) else np.zeros(0),
-            "lane_changes": counts[:, 1] if len(counts) else np.zeros(0),
-            "samples_speed": [speed[rows].astype(np.float32) for rows in chunks],
-            "samples_acc_lon": [pairs["actions"][rows, 0].astype(np.float32) for rows in chunks],
-        }
+    return all_vehicle_rows(
+        HUMAN_ALL,
+        scenario.name,
+        vehicles,
+        counts,
+        [speed[rows] for rows in chunks],
+        [pairs["actions"][rows, 0] for rows in chunks],
     )
-    check_columns(rows.columns, ALL_VEHICLE_COLUMNS, "every-vehicle episode rows")
-    return rows
 
 
 def _road_logs(scenario, vehicles: np.ndarray):
-    """Per vehicle (ascending ids), its log in the road frame: (frames, centre s [m], lane index), (n,) each,
-    in frame order."""
-    traj = scenario.trajectories
-    s, lane = np.zeros(len(traj)), np.zeros(len(traj), dtype=np.int64)
+    """Per vehicle (ascending ids), its log in the road frame (``scenario.road_log``): (frames, centre s [m],
+    lane index), (n,) each, in frame order."""
+    traj, log = scenario.trajectories, scenario.road_log
+    s, lane = log.s, np.zeros(len(traj), dtype=np.int64)
     for direction in (1, 2):
         on = (traj["direction"] == direction).to_numpy()
         if on.any():
-            road = scenario.road(direction)
-            s[on], d, _ = road.to_road(*(traj.loc[on, c].to_numpy() for c in ("x", "y", "angle", "length")))
-            lane[on] = road.lane_of(d)
+            lane[on] = scenario.road(direction).lane_of(log.d[on])
     ids, frames = traj["id"].to_numpy(), traj["frame"].to_numpy()
     order = np.lexsort((frames, ids))
     found, starts, n = np.unique(ids[order], return_index=True, return_counts=True)
