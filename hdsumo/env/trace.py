@@ -14,8 +14,9 @@ import numpy as np
 
 from hdsumo.env.observation import feature_names
 
-_FEATURES = {name: i for i, name in enumerate(feature_names())}
-V_LON, V_LAT = _FEATURES["v_lon"], _FEATURES["v_lat"]
+FEATURE_INDEX = {name: i for i, name in enumerate(feature_names())}
+"""Observation feature name -> its column in an observation (:func:`hdsumo.env.observation.feature_names`)."""
+V_LON, V_LAT = FEATURE_INDEX["v_lon"], FEATURE_INDEX["v_lat"]
 """Columns of the observation holding the ego's own longitudinal and lateral speed [m/s]."""
 
 

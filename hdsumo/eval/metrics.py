@@ -25,7 +25,7 @@ import numpy as np
 import pandas as pd
 
 from hdsumo.common.deprecation import moved_attributes
-from hdsumo.env.trace import _FEATURES, V_LAT, V_LON, Trace
+from hdsumo.env.trace import FEATURE_INDEX, V_LAT, V_LON, Trace
 
 # nuPlan's ego_is_comfortable bounds (nuplan-devkit, planning/metrics config), on longitudinal acceleration,
 # lateral acceleration and longitudinal jerk.
@@ -101,7 +101,7 @@ def jerk_lon(trace: Trace) -> np.ndarray:
 
 def _neighbour(trace: Trace, slot: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(present, bumper-to-bumper gap [m], its relative v_lon [m/s]) of a same-lane neighbour, (T,) each."""
-    f = _FEATURES
+    f = FEATURE_INDEX
     present = trace.obs[:, f[f"{slot}.present"]] > 0.5
     return present, trace.obs[:, f[f"{slot}.gap"]], trace.obs[:, f[f"{slot}.rel_v_lon"]]
 

@@ -48,7 +48,7 @@ import numpy as np
 import pandas as pd
 
 from hdsumo.env.observation import NEIGHBOURS
-from hdsumo.env.trace import _FEATURES, V_LAT, V_LON, Trace
+from hdsumo.env.trace import FEATURE_INDEX, V_LAT, V_LON, Trace
 from hdsumo.eval.metrics import HUMAN, MIN_HEADWAY_SPEED
 
 WOSAC_PSEUDOCOUNT = 0.1
@@ -132,7 +132,7 @@ def _jerk(acc: np.ndarray, dt: float) -> np.ndarray:
 
 def step_features(trace: Trace) -> dict[str, np.ndarray]:
     """Every histogram feature of :data:`FEATURES` at every decision step, (T,) each, NaN where undefined."""
-    f, obs = _FEATURES, trace.obs
+    f, obs = FEATURE_INDEX, trace.obs
     acc_lon, acc_lat = trace.actions[:, 0].astype(np.float64), trace.actions[:, 1].astype(np.float64)
     v = obs[:, V_LON]
     present = obs[:, f["preceding.present"]] > 0.5
@@ -160,7 +160,7 @@ def nearest_distance(obs: np.ndarray) -> np.ndarray:
     """[m] (T,) distance to the nearest of the eight neighbours, NaN without one: the bumper-to-bumper gap
     (0 for one alongside) and the centre-to-centre lateral offset combined, an approximation from the
     observation of WOSAC's box-to-box distance."""
-    f = _FEATURES
+    f = FEATURE_INDEX
     out = np.full(len(obs), np.inf)
     for slot in NEIGHBOURS:
         present = obs[:, f[f"{slot}.present"]] > 0.5

@@ -31,7 +31,7 @@ from hdsumo.common.deprecation import moved_attributes
 from hdsumo.common.paths import SCENARIO_ROOT, finite_json
 from hdsumo.eval.plan import MAX_WORKERS
 from hdsumo.study.protocol import Driver, Protocol, ProtocolError
-from hdsumo.study.protocol_checks import _whole
+from hdsumo.study.protocol_checks import whole
 
 PROTOCOL_FILE = "protocol.json"
 
@@ -152,7 +152,7 @@ def run_experiment(
     if backend not in BACKENDS:  # before any stage: a typo must not train every run here first
         raise ValueError(f"backend must be one of {', '.join(BACKENDS)}, got {backend!r}")
     if workers is not None:
-        _whole("--workers", workers, 1, MAX_WORKERS)
+        whole("--workers", workers, 1, MAX_WORKERS)
     from hdsumo.agents.nets import check_device
 
     check_device(device)  # its form: where it runs, run_training and the workers resolve it

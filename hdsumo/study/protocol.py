@@ -49,6 +49,7 @@ from hdsumo.data.dataset import VEHICLE_CLASSES
 from hdsumo.env.config import TRAFFIC_MODES, EnvConfig
 from hdsumo.env.control import ACTION_TYPES, MAX_FRAMES_PER_ACTION, ControlConfig
 from hdsumo.eval.plan import MAX_ROLLOUTS, MAX_WORKERS
+from hdsumo.study import protocol_checks as checks
 from hdsumo.study.protocol_checks import (
     DISCRETE_GRIDS,
     MAX_DRIVERS,
@@ -57,18 +58,6 @@ from hdsumo.study.protocol_checks import (
     QUICK_BUDGETS,
     SEED_MAX,
     ProtocolError,
-    _choice,
-    _config_types,
-    _egos,
-    _flag,
-    _items,
-    _name,
-    _recordings,
-    _reference,
-    _shown,
-    _text,
-    _val_episodes,
-    _whole,
 )
 
 if TYPE_CHECKING:
@@ -81,7 +70,9 @@ def _drivers(key: str, value: Any) -> tuple[Driver, ...]:
     if not value:
         raise ProtocolError(f"{key}: a protocol needs at least one [[drivers]] table")
     if not isinstance(value, list | tuple) or len(value) > MAX_DRIVERS:
-        raise ProtocolError(f"{key}: expected 1 to {MAX_DRIVERS} [[drivers]] tables, got {_shown(value)}")
+        raise ProtocolError(
+            f"{key}: expected 1 to {MAX_DRIVERS} [[drivers]] tables, got {checks.shown(value)}"
+        )
     if not all(isinstance(d, Driver) for d in value):
         raise ProtocolError(f"{key}: expected Driver objects")
     return tuple(value)
@@ -89,25 +80,25 @@ def _drivers(key: str, value: Any) -> tuple[Driver, ...]:
 
 # Protocol field -> its check: the value as given (TOML's, or a Python caller's) -> the value held
 _FIELDS: dict[str, Callable[[str, Any], Any]] = {
-    "name": _name,
-    "train_recordings": _recordings,
-    "test_recordings": _recordings,
+    "name": checks.name,
+    "train_recordings": checks.recordings,
+    "test_recordings": checks.recordings,
     "drivers": _drivers,
-    "val_recordings": _recordings,
-    "description": _text,
-    "seeds": _items(lambda k, v: _whole(k, v, 0, SEED_MAX), MAX_SEEDS),
-    "egos_per_recording": _egos,
-    "traffic": _items(_choice(TRAFFIC_MODES), len(TRAFFIC_MODES)),
-    "action_type": _choice(ACTION_TYPES),
-    "discrete_grid": _choice(DISCRETE_GRIDS),
-    "frames_per_action": lambda k, v: _whole(k, v, 1, MAX_FRAMES_PER_ACTION),
-    "expert_classes": _items(_choice(VEHICLE_CLASSES), len(VEHICLE_CLASSES)),
-    "val_episodes": _val_episodes,
-    "human_all_vehicles": _flag,
-    "workers": lambda k, v: _whole(k, v, 1, MAX_WORKERS),
-    "eval_seed": lambda k, v: _whole(k, v, 0, SEED_MAX),
-    "rollouts": lambda k, v: _whole(k, v, 1, MAX_ROLLOUTS),
-    "reference": _reference,
+    "val_recordings": checks.recordings,
+    "description": checks.text,
+    "seeds": checks.items(lambda k, v: checks.whole(k, v, 0, SEED_MAX), MAX_SEEDS),
+    "egos_per_recording": checks.egos,
+    "traffic": checks.items(checks.choice(TRAFFIC_MODES), len(TRAFFIC_MODES)),
+    "action_type": checks.choice(ACTION_TYPES),
+    "discrete_grid": checks.choice(DISCRETE_GRIDS),
+    "frames_per_action": lambda k, v: checks.whole(k, v, 1, MAX_FRAMES_PER_ACTION),
+    "expert_classes": checks.items(checks.choice(VEHICLE_CLASSES), len(VEHICLE_CLASSES)),
+    "val_episodes": checks.val_episodes,
+    "human_all_vehicles": checks.flag,
+    "workers": lambda k, v: checks.whole(k, v, 1, MAX_WORKERS),
+    "eval_seed": lambda k, v: checks.whole(k, v, 0, SEED_MAX),
+    "rollouts": lambda k, v: checks.whole(k, v, 1, MAX_ROLLOUTS),
+    "reference": checks.reference,
 }
 
 
@@ -129,24 +120,24 @@ class Driver:
         ):
             raise ProtocolError(
                 f"label: letters, digits and _.+- only, starting with a letter, at most {MAX_NAME} "
-                f"characters, and not ending in -sN (run folders add that), got {_shown(self.label)}"
+                f"characters, and not ending in -sN (run folders add that), got {checks.shown(self.label)}"
             )
         from hdsumo.agents.constant import LABEL as FLOOR
         from hdsumo.eval.metrics import HUMAN
 
         if self.label in (HUMAN, FLOOR):  # the report's own columns: a driver named so would merge into one
             raise ProtocolError(f"label: {self.label!r} is the report's own column; choose another")
-        _flag("stochastic", self.stochastic)
+        checks.flag("stochastic", self.stochastic)
         if not isinstance(self.config, Mapping):
-            raise ProtocolError(f"config: expected a table, got {_shown(self.config)}")
+            raise ProtocolError(f"config: expected a table, got {checks.shown(self.config)}")
         from hdsumo.agents.train import get_trainer, make_config
 
-        _text("algo", self.algo)
+        checks.text("algo", self.algo)
         try:
             trainer = get_trainer(self.algo)
         except ValueError as e:
             raise ProtocolError(f"algo: {e}") from None
-        _config_types(trainer.config_class, self.config)
+        checks.config_types(trainer.config_class, self.config)
         try:
             make_config(trainer.config_class, dict(self.config))
         except (ValueError, TypeError) as e:
@@ -318,14 +309,14 @@ def _protocol(raw: dict[str, Any], quick: bool) -> Protocol:
     known = {f.name for f in fields(Protocol)}
     quick_table = raw.pop("quick", {})
     if not isinstance(quick_table, dict):
-        raise ProtocolError(f"quick: expected a table, got {_shown(quick_table)}")
+        raise ProtocolError(f"quick: expected a table, got {checks.shown(quick_table)}")
     quick_table = dict(quick_table)
     if unknown := sorted(set(quick_table) - (known - {"drivers"}) - set(QUICK_BUDGETS)):
         raise ProtocolError(f"quick: unknown keys {unknown} (known: {sorted(known - {'drivers'})}, "
                             f"and the budgets {', '.join(QUICK_BUDGETS)})")  # fmt: skip
     for key, value in quick_table.items():  # checked even without --quick: the file is malformed
         if key in QUICK_BUDGETS:
-            _whole(f"quick.{key}", value, 0)
+            checks.whole(f"quick.{key}", value, 0)
         else:
             _FIELDS[key](f"quick.{key}", value)
     budgets = {k: quick_table.pop(k) for k in QUICK_BUDGETS if k in quick_table}
@@ -339,11 +330,11 @@ def _protocol(raw: dict[str, Any], quick: bool) -> Protocol:
             raise ProtocolError(f"{f.name}: missing (a protocol needs {need})")
     tables = raw.pop("drivers")
     if not isinstance(tables, list):
-        raise ProtocolError(f"drivers: expected [[drivers]] tables, got {_shown(tables)}")
+        raise ProtocolError(f"drivers: expected [[drivers]] tables, got {checks.shown(tables)}")
     drivers = []
     for i, d in enumerate(tables):
         if not isinstance(d, dict):
-            raise ProtocolError(f"drivers[{i}]: expected a table, got {_shown(d)}")
+            raise ProtocolError(f"drivers[{i}]: expected a table, got {checks.shown(d)}")
         if unknown := sorted(set(d) - {f.name for f in fields(Driver)}):
             raise ProtocolError(
                 f"drivers[{i}]: unknown keys {unknown} (known: label, algo, config, stochastic)"

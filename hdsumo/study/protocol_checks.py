@@ -38,128 +38,137 @@ class ProtocolError(ValueError):
     """A protocol file is malformed, or a study folder was made with another protocol."""
 
 
-def _shown(value: Any) -> str:
+def shown(value: Any) -> str:
     """``value`` as TOML writes it (true, "a", 1.5), shortened: for messages."""
-    text = json.dumps(value, default=str, ensure_ascii=False)
-    return text if len(text) <= 60 else text[:57] + "..."
+    out = json.dumps(value, default=str, ensure_ascii=False)
+    return out if len(out) <= 60 else out[:57] + "..."
 
 
-def _whole(key: str, value: Any, lo: int | None = None, hi: int | None = None) -> int:
+def whole(key: str, value: Any, lo: int | None = None, hi: int | None = None) -> int:
+    """A whole number (not a bool) in lo..hi, either bound optional; raises ProtocolError naming ``key``."""
     # bool is an int in Python: true must not run as seed 1
     if not is_whole(value) or (lo is not None and value < lo) or (hi is not None and value > hi):
         want = f" in {lo}..{hi}" if hi is not None else f" >= {lo}" if lo is not None else ""
-        raise ProtocolError(f"{key}: expected a whole number{want}, got {_shown(value)}")
+        raise ProtocolError(f"{key}: expected a whole number{want}, got {shown(value)}")
     return int(value)
 
 
-def _text(key: str, value: Any) -> str:
+def text(key: str, value: Any) -> str:
+    """A string; raises ProtocolError naming ``key``."""
     if not isinstance(value, str):
-        raise ProtocolError(f"{key}: expected a string, got {_shown(value)}")
+        raise ProtocolError(f"{key}: expected a string, got {shown(value)}")
     return value
 
 
-def _flag(key: str, value: Any) -> bool:
+def flag(key: str, value: Any) -> bool:
+    """true or false; raises ProtocolError naming ``key``."""
     if not isinstance(value, bool):
-        raise ProtocolError(f"{key}: expected true or false, got {_shown(value)}")
+        raise ProtocolError(f"{key}: expected true or false, got {shown(value)}")
     return value
 
 
-def _choice(choices: Sequence[str]) -> Callable[[str, Any], str]:
+def choice(choices: Sequence[str]) -> Callable[[str, Any], str]:
+    """A check of one of ``choices`` (strings)."""
+
     def check(key: str, value: Any) -> str:
         if value not in choices or not isinstance(value, str):
-            raise ProtocolError(f"{key}: expected one of {', '.join(choices)}, got {_shown(value)}")
+            raise ProtocolError(f"{key}: expected one of {', '.join(choices)}, got {shown(value)}")
         return value
 
     return check
 
 
-def _items(check: Callable[[str, Any], Any], most: int) -> Callable[[str, Any], tuple[Any, ...]]:
+def items(check: Callable[[str, Any], Any], most: int) -> Callable[[str, Any], tuple[Any, ...]]:
     """A check of a list of at least one and at most ``most`` distinct items, each passing ``check``."""
 
     def check_list(key: str, value: Any) -> tuple[Any, ...]:
         if not isinstance(value, list | tuple) or not 1 <= len(value) <= most:
-            raise ProtocolError(f"{key}: expected a list of 1 to {most} items, got {_shown(value)}")
-        items = tuple(check(f"{key}[{i}]", v) for i, v in enumerate(value))
-        if len(set(items)) != len(items):
-            raise ProtocolError(f"{key}: the items must differ, got {_shown(list(items))}")
-        return items
+            raise ProtocolError(f"{key}: expected a list of 1 to {most} items, got {shown(value)}")
+        held = tuple(check(f"{key}[{i}]", v) for i, v in enumerate(value))
+        if len(set(held)) != len(held):
+            raise ProtocolError(f"{key}: the items must differ, got {shown(list(held))}")
+        return held
 
     return check_list
 
 
-def _name(key: str, value: Any) -> str:
+def name(key: str, value: Any) -> str:
+    """A plain folder name (:data:`MAX_NAME` characters at most); raises ProtocolError naming ``key``."""
     if not isinstance(value, str) or not _NAME.match(value) or len(value) > MAX_NAME:
         raise ProtocolError(
             f"{key}: expected a plain name (letters, digits and _.-, starting with a letter or digit, at "
-            f"most {MAX_NAME} characters: it names the folder results/NAME), got {_shown(value)}"
+            f"most {MAX_NAME} characters: it names the folder results/NAME), got {shown(value)}"
         )
     return value
 
 
-def _recordings(key: str, value: Any) -> tuple[int, ...]:
+def recordings(key: str, value: Any) -> tuple[int, ...]:
+    """Recording ids from a spec ("1-15", [1, 2], 7) as a tuple; raises ProtocolError naming ``key``."""
     if isinstance(value, list | tuple) and all(isinstance(v, str) or is_whole(v) for v in value):
         value = ",".join(str(v) for v in value)
     elif is_whole(value):
         value = str(value)
     if not isinstance(value, str):
-        raise ProtocolError(f'{key}: expected recordings like "1-15" or [1, 2], got {_shown(value)}')
+        raise ProtocolError(f'{key}: expected recordings like "1-15" or [1, 2], got {shown(value)}')
     try:
         return tuple(parse_recording_spec(value)) if value.strip() else ()
     except ValueError as e:
         raise ProtocolError(f"{key}: {e}") from None
 
 
-def _egos(key: str, value: Any) -> int | None:
+def egos(key: str, value: Any) -> int | None:
+    """Egos per recording: 1..MAX_EGOS_PER_RECORDING, or None for "all"; raises ProtocolError otherwise."""
     if value is None or value == "all":  # None: how "all" is held
         return None
     if not is_whole(value) or not 1 <= value <= MAX_EGOS_PER_RECORDING:
         raise ProtocolError(
-            f'{key}: expected a whole number in 1..{MAX_EGOS_PER_RECORDING} or "all", got {_shown(value)}'
+            f'{key}: expected a whole number in 1..{MAX_EGOS_PER_RECORDING} or "all", got {shown(value)}'
         )
     return int(value)
 
 
-def _val_episodes(key: str, value: Any) -> int:
+def val_episodes(key: str, value: Any) -> int:
+    """Validation episodes: 0..the runs' MAX_VAL_EPISODES; raises ProtocolError naming ``key``."""
     # the run's own bound; agents.train (torch) is imported by then: every Driver checks its algo there
     from hdsumo.agents.train import MAX_VAL_EPISODES
 
-    return _whole(key, value, 0, MAX_VAL_EPISODES)
+    return whole(key, value, 0, MAX_VAL_EPISODES)
 
 
-def _reference(key: str, value: Any) -> dict[str, Any]:
+def reference(key: str, value: Any) -> dict[str, Any]:
     """The ``[reference]`` table's shape; its driver labels and rows are checked against the protocol."""
     if not isinstance(value, Mapping):
-        raise ProtocolError(f"{key}: expected a table, got {_shown(value)}")
+        raise ProtocolError(f"{key}: expected a table, got {shown(value)}")
     if unknown := sorted(set(value) - {"source", "note", "values"}):
         raise ProtocolError(f"{key}: unknown keys {unknown} (known: source, note, values)")
     for k in ("source", "note"):
         if k in value:
-            _text(f"{key}.{k}", value[k])
+            text(f"{key}.{k}", value[k])
     values = value.get("values", {})
     if not isinstance(values, Mapping):
-        raise ProtocolError(f"{key}.values: expected tables of figures per driver, got {_shown(values)}")
+        raise ProtocolError(f"{key}.values: expected tables of figures per driver, got {shown(values)}")
     for driver, rows in values.items():
         if not isinstance(rows, Mapping):
-            raise ProtocolError(f"{key}.values.{driver}: expected a table of figures, got {_shown(rows)}")
+            raise ProtocolError(f"{key}.values.{driver}: expected a table of figures, got {shown(rows)}")
         for row, figure in rows.items():
             if not isinstance(figure, int | float) or isinstance(figure, bool) or not math.isfinite(figure):
-                raise ProtocolError(f"{key}.values.{driver}.{row}: expected a number, got {_shown(figure)}")
+                raise ProtocolError(f"{key}.values.{driver}.{row}: expected a number, got {shown(figure)}")
     return value  # as given: protocol.json holds it unchanged
 
 
-def _config_types(config_class: type, config: Mapping[str, Any]) -> None:
+def config_types(config_class: type, config: Mapping[str, Any]) -> None:
     """Each override of the type of its field's default (the config classes do not check types: a
     string of epochs would fail only in training)."""
     defaults = {f.name: f.default for f in fields(config_class)}
     for name, value in config.items():
         default = defaults.get(name)  # unknown names (and MISSING): make_config names them
         if isinstance(default, bool):
-            _flag(f"config.{name}", value)
+            flag(f"config.{name}", value)
         elif isinstance(default, int):
-            _whole(f"config.{name}", value)  # its range: the config class checks it
+            whole(f"config.{name}", value)  # its range: the config class checks it
         elif isinstance(default, float) and (not isinstance(value, int | float) or isinstance(value, bool)):
-            raise ProtocolError(f"config.{name}: expected a number, got {_shown(value)}")
+            raise ProtocolError(f"config.{name}: expected a number, got {shown(value)}")
         elif isinstance(default, str):
-            _text(f"config.{name}", value)
+            text(f"config.{name}", value)
         elif isinstance(default, tuple) and not isinstance(value, list | tuple):
-            raise ProtocolError(f"config.{name}: expected a list, got {_shown(value)}")
+            raise ProtocolError(f"config.{name}: expected a list, got {shown(value)}")
