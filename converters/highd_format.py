@@ -37,6 +37,8 @@ NEIGHBOUR_COLUMNS = TRACKS_COLUMNS[16:24]
 """The eight neighbour-id columns of tracks.csv, in file order (0 = no such neighbour)."""
 
 VEHICLE_CLASSES = ("Car", "Truck")
+"""highD's vehicle classes (tracksMeta.csv's ``class``), in order: the converter's, the expert pairs' and
+the protocol's."""
 
 STRETCH_X = (-50.0, 500.0)
 """Range of box centres' x [m]: highD's pictures span about 420 m of road from x = 0, and boxes that

@@ -21,12 +21,11 @@ import numpy as np
 import hdsumo
 from hdsumo.common.atomic import replacing, write_text
 from hdsumo.common.paths import SCENARIO_ROOT
+from hdsumo.converters.highd_format import VEHICLE_CLASSES
 from hdsumo.datatypes import dynamics
 from hdsumo.datatypes.scenario import Scenario, load_scenario
 from hdsumo.env.control import ControlConfig, check_frames_per_action, decision_frames
 from hdsumo.env.observation import ObservationConfig, feature_names, observe
-
-VEHICLE_CLASSES = ("Car", "Truck")
 
 
 @dataclass(frozen=True)

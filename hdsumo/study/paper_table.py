@@ -186,7 +186,8 @@ def all_vehicle_episodes(scenario, frames_per_action: int) -> pd.DataFrame:
     accelerations [m/s^2] at its decision steps (the expert-pair builder's), its lane changes and the
     distance it drove, counted as the Human baseline's (:func:`hdsumo.env.trace.recorded_counts`); no
     collisions."""
-    from hdsumo.data.dataset import VEHICLE_CLASSES, DatasetConfig, scenario_pairs
+    from hdsumo.converters.highd_format import VEHICLE_CLASSES
+    from hdsumo.data.dataset import DatasetConfig, scenario_pairs
     from hdsumo.env.trace import recorded_counts
     from hdsumo.eval.episodes import all_vehicle_rows
 

@@ -45,7 +45,7 @@ from typing import TYPE_CHECKING, Any
 
 from hdsumo.common.defaults import EGOS_PER_RECORDING
 from hdsumo.common.paths import SCENARIO_ROOT
-from hdsumo.data.dataset import VEHICLE_CLASSES
+from hdsumo.converters.highd_format import VEHICLE_CLASSES
 from hdsumo.env.config import TRAFFIC_MODES, EnvConfig
 from hdsumo.env.control import ACTION_TYPES, MAX_FRAMES_PER_ACTION, ControlConfig
 from hdsumo.eval.plan import MAX_ROLLOUTS, MAX_WORKERS
