@@ -268,6 +268,9 @@ def _tracks_meta(tracks: pd.DataFrame, demand: Demand, demand_index: np.ndarray)
         m = np.minimum.reduceat(np.where(v > 0, v, np.inf), starts)
         return np.where(np.isfinite(m), m, -1.0)
 
+    # numLaneChanges is highD's own tracksMeta column, which highD counts on its laneId (the lane of the
+    # box), so the synthetic files do too; the episodes' lane changes are another definition, on the road
+    # frame's lane of the centre (hdsumo.env.trace.lane_changes), and do not read this column
     lane = tracks["laneId"].to_numpy()
     changes = np.concatenate([[0], (lane[1:] != lane[:-1]) & (ids[1:] == ids[:-1])])
     count = ends - starts
