@@ -385,7 +385,12 @@ def write_errors(out_dir: Path, failures: list[dict[str, Any]]) -> None:
 
 
 SEED_LABEL = re.compile(r"^(?P<driver>.+)-s(?P<seed>\d+)$")
-"""A policy label ``NAME-sK``: seed K of driver NAME."""
+"""A policy label ``NAME-sK``: seed K of driver NAME (:func:`seed_label`)."""
+
+
+def seed_label(driver: str, seed: int) -> str:
+    """The policy label of seed ``seed`` of driver ``driver``: ``DRIVER-sSEED`` (:data:`SEED_LABEL`)."""
+    return f"{driver}-s{seed}"
 
 
 def drivers_of(labels: Sequence[str]) -> dict[str, list[str]]:

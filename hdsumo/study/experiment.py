@@ -30,6 +30,7 @@ from hdsumo.common.atomic import replacing, write_text
 from hdsumo.common.deprecation import moved_attributes
 from hdsumo.common.paths import SCENARIO_ROOT, finite_json
 from hdsumo.eval.plan import MAX_WORKERS
+from hdsumo.eval.results import seed_label
 from hdsumo.study.protocol import Driver, Protocol, ProtocolError
 from hdsumo.study.protocol_checks import whole
 
@@ -45,7 +46,7 @@ class StudyPaths:
         return self.root / "expert"
 
     def run(self, driver: Driver, seed: int) -> Path:
-        return self.root / "runs" / f"{driver.label}-s{seed}"
+        return self.root / "runs" / seed_label(driver.label, seed)
 
     def evaluation(self, traffic: str) -> Path:
         return self.root / "eval" / traffic

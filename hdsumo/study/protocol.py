@@ -112,11 +112,13 @@ class Driver:
     stochastic: bool = False  # evaluated sampling its actions (MDN mixture, GAN z, PPO Gaussian)
 
     def __post_init__(self) -> None:
+        from hdsumo.eval.results import SEED_LABEL
+
         if (
             not isinstance(self.label, str)
             or not _LABEL.match(self.label)
             or len(self.label) > MAX_NAME
-            or re.search(r"-s\d+$", self.label)
+            or SEED_LABEL.match(self.label)  # after _LABEL: a label starts with a letter, so never "-sN"
         ):
             raise ProtocolError(
                 f"label: letters, digits and _.+- only, starting with a letter, at most {MAX_NAME} "
