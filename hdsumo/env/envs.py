@@ -40,6 +40,7 @@ from hdsumo.env.config import EnvConfig
 from hdsumo.env.control import HIGHD_FRAME_RATE, ControlConfig
 from hdsumo.env.core import EnvCore
 from hdsumo.env.ego import EGO_ID, MAX_EGOS_AT_ONCE, Ego
+from hdsumo.env.ego_scenario import EgoScenario
 from hdsumo.env.observation import observation_bounds
 from hdsumo.env.worker import SECOND_SIMULATION, EnvWorker
 from hdsumo.sim.render import Window
@@ -106,10 +107,22 @@ class _EgoEnv(gym.Env):
                 self._core.close()  # its own (stopped) simulation: the worker has one of its own now
             if not _said_second:
                 _said_second = True
-                warnings.warn(SECOND_SIMULATION, stacklevel=4)
+                warnings.warn(SECOND_SIMULATION, stacklevel=5)  # reset's caller
             args, kwargs = self._worker_args()
             self._worker = EnvWorker(type(self), args, kwargs)
         return self._worker
+
+    def _start_reset(
+        self, seed: int | None, options: dict[str, Any] | None
+    ) -> EnvWorker | tuple[dict[str, Any], str, EgoScenario]:
+        """The opening of both resets: seeds ``np_random`` (gymnasium's reset), then returns this env's
+        worker if its episodes run in one (:meth:`_in_worker`), else (options, name, loaded): the options
+        ({} for None) and the scenario they pick (``ScenarioReplays.pick_scenario``, hdsumo.env.lifecycle)."""
+        super().reset(seed=seed)
+        if worker := self._in_worker():
+            return worker
+        options = options or {}
+        return (options, *self._core.scenarios.pick_scenario(options, self.np_random))
 
     @property
     def frame_dt(self) -> float:
@@ -216,12 +229,10 @@ class HighDEnv(_EgoEnv):
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         """Start an episode. ``options``: ``recording`` (a scenario of the config), ``ego_id`` (a recorded
         vehicle id), ``hold_on_log`` (place the ego on its log, ignoring actions)."""
-        super().reset(seed=seed)
-        if worker := self._in_worker():
-            return worker.call("reset", seed=seed, options=options)
-        options = options or {}
-        core = self._core
-        name, loaded = core.scenarios.pick_scenario(options, self.np_random)
+        start = self._start_reset(seed, options)
+        if isinstance(start, EnvWorker):
+            return start.call("reset", seed=seed, options=options)
+        core, (options, name, loaded) = self._core, start
         if "ego_id" in options and options["ego_id"] is not None:
             ego_id = int(options["ego_id"])
             if ego_id not in loaded.rows_of:
@@ -308,12 +319,10 @@ class HighDMultiEnv(_EgoEnv, ParallelEnv):
         """``options``: ``recording``; ``ego_id`` (the anchor, else sampled); or ``ego_ids`` (distinct
         recorded ids, at most ``num_egos``, present at ``frame``, default the first one's first frame) to
         choose every ego."""
-        super().reset(seed=seed)
-        if worker := self._in_worker():
-            return worker.call("reset", seed=seed, options=options)
-        options = options or {}
-        core = self._core
-        name, loaded = core.scenarios.pick_scenario(options, self.np_random)
+        start = self._start_reset(seed, options)
+        if isinstance(start, EnvWorker):
+            return start.call("reset", seed=seed, options=options)
+        core, (options, name, loaded) = self._core, start
         traj = loaded.scenario.trajectories
         if options.get("ego_ids"):
             given = options["ego_ids"]
