@@ -40,6 +40,7 @@ from hdsumo.common.deprecation import moved_attributes
 from hdsumo.common.paths import SCENARIO_ROOT
 from hdsumo.converters.highd_format import Recording, sumo_lane_index
 from hdsumo.converters.network import Carriageway, write_network
+from hdsumo.datatypes.geometry import centre_to_bumper
 from hdsumo.datatypes.scenario import (
     SCENARIO_FILE,
     TRAJECTORY_FILE,
@@ -107,9 +108,7 @@ def trajectories(recording: Recording, roads: list[Carriageway]) -> pd.DataFrame
     rel = np.where(np.abs(v_lon) >= MIN_HEADING_SPEED, np.arctan2(v_lat, np.maximum(v_lon, 1e-9)), 0.0)
     road_heading = np.where(direction == 2, 0.0, np.pi)  # mathematical angle of travel
     heading = road_heading + rel
-    front_x = cx + np.cos(heading) * length / 2
-    front_y = cy + np.sin(heading) * length / 2
-    angle = np.mod(90.0 - np.degrees(heading), 360.0)
+    front_x, front_y, angle = centre_to_bumper(cx, cy, heading, length)
     n_up = len(recording.meta.upper_lane_markings)
     n_low = len(recording.meta.lower_lane_markings)
     lane = sumo_lane_index(t["laneId"].to_numpy(), direction, n_up, n_low).astype(np.int8)

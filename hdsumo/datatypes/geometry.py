@@ -92,9 +92,7 @@ class Road:
         heading = (0.0 if self.direction == 2 else np.pi) + np.asarray(psi, dtype=float)
         cx = self._sign * np.asarray(s, dtype=float)
         cy = self.y_right + self._sign * np.asarray(d, dtype=float)
-        x = cx + np.cos(heading) * np.asarray(length) / 2
-        y = cy + np.sin(heading) * np.asarray(length) / 2
-        return x, y, np.mod(90.0 - np.degrees(heading), 360.0)
+        return centre_to_bumper(cx, cy, heading, length)
 
     def pose_to_sumo(self, s: float, d: float, psi: float, length: float) -> tuple[float, float, float]:
         """:meth:`to_sumo` of one vehicle, without numpy's per-call overhead (the ego's, every frame)."""
@@ -112,6 +110,14 @@ def bumper_to_centre(x: np.ndarray, y: np.ndarray, angle: np.ndarray, length: np
     cx = np.asarray(x, dtype=float) - np.cos(heading) * np.asarray(length) / 2
     cy = np.asarray(y, dtype=float) - np.sin(heading) * np.asarray(length) / 2
     return cx, cy, heading
+
+
+def centre_to_bumper(cx: np.ndarray, cy: np.ndarray, heading: np.ndarray, length: np.ndarray):
+    """Box centre (x, y) [m] in SUMO's frame and mathematical heading [rad] -> SUMO front bumper (x, y) [m]
+    and navigational angle [deg]: the inverse of :func:`bumper_to_centre`; arrays of one shape (or floats)."""
+    x = cx + np.cos(heading) * np.asarray(length) / 2
+    y = cy + np.sin(heading) * np.asarray(length) / 2
+    return x, y, np.mod(90.0 - np.degrees(heading), 360.0)
 
 
 def speed_components(speed, psi):
