@@ -32,10 +32,12 @@ class TrainOptions:
     workers: int | None = None
     val_episodes: int | None = None
     config_file: Path | None = None
+    out_dir: Path | None = None  # the run folder (None: runs/ALGO)
 
 
-def plan_run(o: TrainOptions) -> tuple[type[Trainer], TrainConfig, dict[str, Any]]:
-    """The trainer, the run config and the algorithm config overrides the options ask for.
+def plan_run(o: TrainOptions) -> tuple[type[Trainer], TrainConfig, dict[str, Any], Path]:
+    """The trainer, the run config, the algorithm config overrides and the run folder (default
+    ``runs/ALGO``) the options ask for.
 
     Raises:
         ValueError: an unknown ``--algo``, a budget option of the other kind of learner, an unreadable
@@ -72,9 +74,10 @@ def plan_run(o: TrainOptions) -> tuple[type[Trainer], TrainConfig, dict[str, Any
         }
         if o.val_episodes is not None:
             run_fields["val_episodes"] = o.val_episodes
-        return trainer_cls, TrainConfig(**run_fields), algo_overrides
+        config = TrainConfig(**run_fields)
     except TypeError as e:  # a --config "run" field TrainConfig does not have
         raise ValueError(str(e)) from None
+    return trainer_cls, config, algo_overrides, o.out_dir or Path("runs") / o.algo
 
 
 def read_config_file(path: Path) -> dict[str, Any]:

@@ -18,7 +18,9 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 import hdsumo
 from hdsumo.agents.registry import trainable
 from hdsumo.common.defaults import (
+    BUILTIN_IDS,
     EGOS_PER_RECORDING,
+    SYNTH_DIR,
     TEST_RECORDINGS,
     TRAIN_RECORDINGS,
     VAL_RECORDINGS,
@@ -167,10 +169,10 @@ def main(
 def synth(
     recordings: Annotated[
         str, typer.Option("--recordings", "-r", help="Recording ids, e.g. 7, track_07, 1-60 or 1-3,7.")
-    ] = "1-60",
+    ] = recording_spec(BUILTIN_IDS),
     out_dir: Annotated[
         Path, typer.Option("--out", "-o", help="Folder that receives the NN_*.csv files.")
-    ] = Path("data/highd-synth"),
+    ] = SYNTH_DIR,
     duration: Annotated[
         float | None,
         typer.Option(help="Length of each recording in seconds. Default: full length (17 min).", min=1.0),
@@ -292,43 +294,22 @@ def replay(
     """
     root = _scenario_root(ctx, root, old_root, "--root")
     from hdsumo.datatypes.scenario import ScenarioError, load_scenario
-    from hdsumo.sim.replay import replay_scenario
+    from hdsumo.sim.replay_run import check_replay_options, replay_line, replay_video_line
     from hdsumo.sim.simulation import SumoError
 
-    if begin is not None and end is not None and end <= begin:
-        raise _fail(f"--end ({end}) must be after --begin ({begin})")
-    if video is not None and (gui or fcd_output):
-        raise _fail("--video replays headless by itself: use it without --gui and --fcd-output")
-    if gui:
-        from hdsumo.sim.render import has_display
-
-        if not has_display():
-            raise _fail("--gui needs a display (DISPLAY is not set); --video writes the replay headless")
-    if video is not None:
-        from hdsumo.sim.render import replay_video
-
-        try:
-            t0 = time.perf_counter()
-            frames = replay_video(load_scenario(scenario, root), video, begin, end)
-        except (ScenarioError, SumoError) as e:
-            raise _fail(str(e)) from None
-        out.print(f"{video}: {frames} frames in {time.perf_counter() - t0:.1f} s", highlight=False)
-        return
+    try:
+        check_replay_options(begin, end, video, gui, fcd_output)
+    except ValueError as e:
+        raise _fail(str(e)) from None
     try:
         sc = load_scenario(scenario, root)
-        args = ["--fcd-output", str(fcd_output)] if fcd_output else []
-        stats = replay_scenario(sc, gui=gui, begin=begin, end=end, sumo_args=args, speed=speed)
-        wall = stats.wall_seconds if speed is None and not gui else stats.run_seconds
+        if video is not None:
+            line = replay_video_line(sc, video, begin, end)
+        else:
+            line = replay_line(sc, gui, begin, end, fcd_output, speed)
     except (ScenarioError, SumoError) as e:
         raise _fail(str(e)) from None
-    simulated = stats.frames * sc.step_length
-    factor = simulated / wall if wall > 0 else float("inf")
-    out.print(
-        f"{sc.name}: {stats.frames} frames ({simulated:.1f} s) in {wall:.2f} s wall, "
-        f"{factor:.{0 if factor >= 10 else 2}f}x real time; {len(stats.collisions)} SUMO collisions, "
-        f"{stats.teleports} teleports" + ("; the sumo-gui window was closed" if stats.window_closed else ""),
-        highlight=False,
-    )
+    out.print(line, highlight=False)
 
 
 @app.command()
@@ -425,7 +406,7 @@ def evaluate(
 
     from hdsumo.converters.highd import HighDFormatError
     from hdsumo.datatypes.scenario import ScenarioError
-    from hdsumo.eval.evaluate import EvaluationError, save_reference
+    from hdsumo.eval.evaluate import EvaluationError
     from hdsumo.eval.evaluate import evaluate as run_evaluation
     from hdsumo.eval.options import EvaluateOptions, headline_table, plan_evaluation, result_line
     from hdsumo.eval.results import ERRORS_FILE, failure_summary
@@ -440,14 +421,9 @@ def evaluate(
     )  # fmt: skip
     try:
         check_video_count(videos)
-        config, out_dir, reference = plan_evaluation(options)
-    except ValueError as e:
+        config, out_dir = plan_evaluation(options)
+    except (ValueError, EvaluationError, OSError) as e:
         raise _fail(str(e)) from None
-    if reference is not None:
-        try:
-            save_reference(reference, [str(p) for p in policies or ()])
-        except (EvaluationError, OSError) as e:
-            raise _fail(str(e)) from None
     if gui:
         from hdsumo.sim.render import has_display
         from hdsumo.study.videos import watch_episode
@@ -556,7 +532,7 @@ def experiment(
     from hdsumo.datatypes.scenario import ScenarioError
     from hdsumo.eval.evaluate import EvaluationError
     from hdsumo.sim.simulation import SumoError
-    from hdsumo.study.experiment import run_experiment
+    from hdsumo.study.experiment import default_out_dir, resume_command, run_experiment
     from hdsumo.study.protocol import ProtocolError, load_protocol, shipped_descriptions
 
     if list_shipped:
@@ -570,7 +546,7 @@ def experiment(
     except ProtocolError as e:
         raise _fail(str(e)) from None
     device = _check_device(device, exists=backend != "ray")
-    out_dir = out_dir or Path("results") / (protocol.name + ("-quick" if quick else ""))
+    out_dir = out_dir or default_out_dir(protocol, quick)
     t0 = time.perf_counter()
     progress = _progress()
     task = None
@@ -595,12 +571,7 @@ def experiment(
         )  # fmt: skip
     except KeyboardInterrupt:
         progress.stop()
-        # every option that says where the study's inputs are: a rerun from elsewhere resumes the same study
-        again = (
-            f"hdsumo experiment {protocol_file} --out {out_dir} --scenario-root {root}"
-            + (f" --highd-dir {highd_dir}" if highd_dir else "")
-            + (" --quick" if quick else "")
-        )
+        again = resume_command(protocol_file, out_dir, root, highd_dir, quick)
         err.print(f"interrupted; rerun the same command to resume: {again}", markup=False)
         raise typer.Exit(code=130) from None
     except (ProtocolError, EvaluationError, ScenarioError, HighDFormatError, SumoError, ValueError) as e:
@@ -699,13 +670,12 @@ def train(
 
     options = TrainOptions(
         algo, train_recordings, val_recordings, seed, action_type, scenario_root, device,
-        highd_dir, epochs, timesteps, workers, val_episodes, config_file,
+        highd_dir, epochs, timesteps, workers, val_episodes, config_file, out_dir,
     )  # fmt: skip
     try:
-        trainer_cls, cfg, algo_overrides = plan_run(options)
+        trainer_cls, cfg, algo_overrides, out_dir = plan_run(options)
     except ValueError as e:
         raise _fail(str(e)) from None
-    out_dir = out_dir or Path("runs") / algo
     unit = trainer_cls.budget_field
     t0 = time.perf_counter()
     try:

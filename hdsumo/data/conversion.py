@@ -6,13 +6,12 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from hdsumo.common.defaults import BUILTIN_IDS
 from hdsumo.converters.highd import load_recording, resolve_data_dir
 from hdsumo.converters.scenario import convert_recording
 from hdsumo.data.builtin import highd_data_dir, older_builtin_version
 from hdsumo.data.synth import SYNTH_FORMAT_VERSION
 from hdsumo.datatypes.scenario import parse_recording_id
-
-BUILTIN_IDS = tuple(range(1, 61))  # the built-in recordings' ids, as highD's
 
 
 def available_recordings(highd_dir: Path | None) -> list[int]:

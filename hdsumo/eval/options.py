@@ -12,7 +12,7 @@ from typing import Any
 import pandas as pd
 
 from hdsumo.converters.highd import parse_recording_spec
-from hdsumo.eval.evaluate import EvalConfig
+from hdsumo.eval.evaluate import EvalConfig, save_reference
 from hdsumo.eval.metrics import HEADLINE, summary_table
 
 SHORT_HEADERS = {  # metrics.HEADLINE column -> its header where shorter (the full table: `hdsumo report`)
@@ -46,10 +46,14 @@ class EvaluateOptions:
     out_dir: Path | None
 
 
-def plan_evaluation(o: EvaluateOptions) -> tuple[EvalConfig, Path, Path | None]:
-    """The evaluation's config, its results folder (default ``results/<policies>``, ``results/human``) and
-    the folder the constant-velocity driver is to be saved in (None without ``--constant-velocity``);
-    raises ValueError for a bad option."""
+def plan_evaluation(o: EvaluateOptions) -> tuple[EvalConfig, Path]:
+    """The evaluation's config and its results folder (default ``results/<policies>``, ``results/human``);
+    with ``--constant-velocity``, once every option is checked, saves that driver in OUT/reference
+    (:func:`hdsumo.eval.evaluate.save_reference`), which the config evaluates too.
+
+    Raises:
+        ValueError: a bad option. EvaluationError, OSError: the reference driver could not be saved.
+    """
     out_dir = o.out_dir or Path("results") / ("-".join(p.resolve().name for p in o.policies) or "human")
     folders = [str(p) for p in o.policies]
     reference = None
@@ -73,7 +77,9 @@ def plan_evaluation(o: EvaluateOptions) -> tuple[EvalConfig, Path, Path | None]:
         rollouts=o.rollouts,
         device=o.device,
     )
-    return config, out_dir, reference
+    if reference is not None:
+        save_reference(reference, folders)
+    return config, out_dir
 
 
 def result_line(out_dir: Path, result: Any) -> str:

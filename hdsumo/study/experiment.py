@@ -56,6 +56,24 @@ class StudyPaths:
         return self.root / "report"
 
 
+def default_out_dir(protocol: Protocol, quick: bool) -> Path:
+    """Where ``hdsumo experiment`` writes a study without ``--out``: ``results/NAME``, ``results/NAME-quick``
+    with ``--quick``."""
+    return Path("results") / (protocol.name + ("-quick" if quick else ""))
+
+
+def resume_command(
+    protocol_file: Path | str, out_dir: Path, scenario_root: Path, highd_dir: Path | None, quick: bool
+) -> str:
+    """The ``hdsumo experiment`` command that resumes an interrupted study: every option that says where the
+    study's inputs are, so that a rerun from elsewhere resumes the same study."""
+    return (
+        f"hdsumo experiment {protocol_file} --out {out_dir} --scenario-root {scenario_root}"
+        + (f" --highd-dir {highd_dir}" if highd_dir else "")
+        + (" --quick" if quick else "")
+    )
+
+
 def _differences(old: Any, new: Any, prefix: str = "") -> list[str]:
     if isinstance(old, dict) and isinstance(new, dict):
         out = []
