@@ -86,10 +86,11 @@ def trajectories(recording: Recording, roads: list[Carriageway]) -> pd.DataFrame
     """Per frame and vehicle, the SUMO-frame state that the replay engine forces, sorted by (frame, id).
 
     Columns (units): frame, id, time [s] (frame 1 at 0), x, y (front-bumper centre, SUMO frame) [m],
-    angle [navigational deg], speed [m/s], edge, lane (SUMO index, -1 off the lanes), lane_pos (front
-    bumper along the edge) [m], lane_id (highD), direction, class, length, width [m]. Readers take the road
-    frame from ``Scenario.road_log`` (:mod:`hdsumo.datatypes.road_log`), which turns these back once.
-    (0.2 also wrote lat_speed, acc_lon and acc_lat, which nothing read; its scenario folders still load.)
+    angle [navigational deg], speed [m/s], lane (SUMO index, -1 off the lanes), lane_pos (front bumper
+    along the edge) [m], direction (its edge: :func:`hdsumo.datatypes.scenario.edge_id`), class, length,
+    width [m]. Readers take the road frame from ``Scenario.road_log`` (:mod:`hdsumo.datatypes.road_log`),
+    which turns these back once. (0.2 also wrote lat_speed, acc_lon and acc_lat, and 0.2 and 0.3's first
+    versions edge and lane_id, which nothing read; their scenario folders still load.)
     """
     t = recording.tracks
     tm = recording.tracks_meta.set_index("id")
@@ -124,10 +125,8 @@ def trajectories(recording: Recording, roads: list[Carriageway]) -> pd.DataFrame
             "y": front_y,
             "angle": angle,
             "speed": np.hypot(vx, vy),
-            "edge": pd.Categorical.from_codes(direction - 1, [edge_id(1), edge_id(2)]),
             "lane": lane,
             "lane_pos": lane_pos,
-            "lane_id": t["laneId"].to_numpy().astype(np.int8),
             "direction": direction,
             "class": pd.Categorical(tm.loc[vid, "class"].to_numpy(), categories=list(VEHICLE_TYPES)),
             "length": length,

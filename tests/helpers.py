@@ -18,6 +18,18 @@ from hdsumo.datatypes.road_log import Others
 
 # ------------------------------------------------------------------------------------------ highD files
 
+
+def highd_lane_ids(highd_dir: Path, recording_id: int, traj) -> np.ndarray:
+    """highD's own laneId (tracks.csv) of each row of the converted recording's trajectories ``traj``,
+    matched on (id, frame); (n,) int."""
+    from hdsumo.converters.highd import load_recording
+
+    tracks = load_recording(highd_dir, recording_id).tracks[["id", "frame", "laneId"]]
+    rows = traj[["id", "frame"]].merge(tracks, on=["id", "frame"], how="left", validate="one_to_one")
+    assert len(rows) == len(traj) and not rows["laneId"].isna().any(), "every row is one of highD's"
+    return rows["laneId"].to_numpy().astype(np.int64)
+
+
 Rows = list[list[str]]
 
 

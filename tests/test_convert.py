@@ -22,9 +22,10 @@ from hdsumo.converters.highd import HighDFormatError, generator_file, load_recor
 from hdsumo.converters.scenario import convert_recording
 from hdsumo.data.builtin import ensure_scenarios
 from hdsumo.data.synth import SYNTH_FORMAT_VERSION
-from hdsumo.datatypes.scenario import SCENARIO_FILE, TRAJECTORY_FILE, ScenarioError, load_scenario
+from hdsumo.datatypes.scenario import SCENARIO_FILE, TRAJECTORY_FILE, ScenarioError, edge_id, load_scenario
 from hdsumo.sim.simulation import SumoSimulation, run_sumo_tool
 from hdsumo.sim.sumo_setup import SUMO_OPTIONS
+from helpers import highd_lane_ids
 
 
 @pytest.fixture(scope="module")
@@ -61,13 +62,15 @@ def test_lane_centres_on_marking_midpoints(scenarios, highd_dir: Path, lanes: in
             assert (heading > 0) == (direction == 2)
 
 
-def test_trajectory_lanes_match_highd_lane_ids(scenarios) -> None:
-    for folder in scenarios.values():
+def test_trajectory_lanes_match_highd_lane_ids(scenarios, highd_dir: Path) -> None:
+    for rid, folder in scenarios.items():
         traj = pd.read_parquet(folder / TRAJECTORY_FILE)
+        traj["lane_id"] = highd_lane_ids(highd_dir, rid, traj)  # highD's own, from its tracks.csv
         net = _net(folder)
         on_lane = traj[traj["lane"] >= 0]
         assert len(on_lane) > 0.99 * len(traj)
-        for (edge, lane), rows in on_lane.groupby(["edge", "lane"], observed=True):
+        for (direction, lane), rows in on_lane.groupby(["direction", "lane"], observed=True):
+            edge = edge_id(int(direction))
             sumo_lane = net.getEdge(edge).getLane(int(lane))
             centre_y = sumo_lane.getShape()[0][1]
             # the recorded box centre (front bumper minus half a length) lies on that lane
@@ -75,7 +78,7 @@ def test_trajectory_lanes_match_highd_lane_ids(scenarios) -> None:
             cy = rows["y"].to_numpy() - np.sin(heading) * rows["length"].to_numpy() / 2
             assert np.all(np.abs(cy - centre_y) <= sumo_lane.getWidth() / 2 + 1e-6), (edge, lane)
         # one highD laneId per SUMO lane of each edge
-        pairs = on_lane.groupby(["edge", "lane"], observed=True)["lane_id"].nunique()
+        pairs = on_lane.groupby(["direction", "lane"], observed=True)["lane_id"].nunique()
         assert (pairs == 1).all()
 
 
@@ -93,13 +96,13 @@ def test_move_to_xy_reads_back_within_a_centimetre(scenarios) -> None:
             api.vehicle.add(vid, f"r{r.direction}", typeID="DEFAULT_VEHTYPE", departSpeed="0")
             api.vehicle.setLength(vid, r.length)
             api.vehicle.setWidth(vid, r.width)
-            api.vehicle.moveToXY(vid, r.edge, int(r.lane), r.x, r.y, r.angle, keepRoute=2)
+            api.vehicle.moveToXY(vid, edge_id(r.direction), int(r.lane), r.x, r.y, r.angle, keepRoute=2)
         sim.step()
         for i, r in enumerate(rows.itertuples()):
             vid = f"v{i}"
             x, y = api.vehicle.getPosition(vid)
             assert np.hypot(x - r.x, y - r.y) < 0.01, (r, x, y)
-            assert api.vehicle.getRoadID(vid) == r.edge
+            assert api.vehicle.getRoadID(vid) == edge_id(r.direction)
             assert api.vehicle.getLaneIndex(vid) == r.lane
             assert abs((api.vehicle.getAngle(vid) - r.angle + 180) % 360 - 180) < 0.01
 

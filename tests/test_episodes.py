@@ -20,6 +20,7 @@ from hdsumo.eval.episodes import (
     episode_row,
     failed_row,
 )
+from helpers import highd_lane_ids
 
 
 @pytest.mark.parametrize(
@@ -71,11 +72,12 @@ def test_recorded_counts_cover_the_frames_a_policy_drives() -> None:
     assert recorded_counts(frame[:1], s[:1], lane[:1], 5) == (0.0, 0)
 
 
-def test_logged_lane_ids_count_as_road_frame_lanes(nets: Path) -> None:
-    # the logs' lane ids (which the Human and paper table once counted) and the road-frame lanes of the
+def test_logged_lane_ids_count_as_road_frame_lanes(nets: Path, highd_dir: Path) -> None:
+    # highD's lane ids (which the Human and paper table once counted) and the road-frame lanes of the
     # centres (the environment's) give every recorded vehicle the same lane changes
     sc = load_scenario("track_07", nets)
-    traj = sc.trajectories.sort_values(["id", "frame"])
+    traj = sc.trajectories.assign(lane_id=highd_lane_ids(highd_dir, 7, sc.trajectories))
+    traj = traj.sort_values(["id", "frame"])
     changed = 0
     for _, g in traj.groupby("id", sort=True):
         road = sc.road(int(g["direction"].iloc[0]))

@@ -21,8 +21,8 @@ from hdsumo.datatypes.scenario import TRAJECTORY_FILE, load_scenario
 from hdsumo.env.observation import ObservationConfig, observe
 
 TRAJECTORY_COLUMNS = [
-    "frame", "id", "time", "x", "y", "angle", "speed", "edge", "lane", "lane_pos", "lane_id", "direction",
-    "class", "length", "width",
+    "frame", "id", "time", "x", "y", "angle", "speed", "lane", "lane_pos", "direction", "class", "length",
+    "width",
 ]  # fmt: skip
 
 
@@ -85,11 +85,12 @@ def test_a_scenario_folder_of_0_2_with_its_unread_columns_still_loads(nets: Path
     old = tmp_path / "track_07"
     shutil.copytree(nets / "track_07", old)
     table = pq.read_table(old / TRAJECTORY_FILE)
-    for name in ("lat_speed", "acc_lon", "acc_lat"):  # what 0.2 wrote and nothing read
+    unread = ("lat_speed", "acc_lon", "acc_lat", "edge", "lane_id")  # what 0.2 wrote and nothing read
+    for name in unread:
         table = table.append_column(name, pa.array(np.zeros(len(table))))
     pq.write_table(table, old / TRAJECTORY_FILE)
     got, want = load_scenario(old), load_scenario("track_07", nets)
-    assert {"lat_speed", "acc_lon", "acc_lat"} <= set(got.trajectories.columns)
+    assert set(unread) <= set(got.trajectories.columns)
     np.testing.assert_array_equal(got.road_log.table, want.road_log.table)
 
 

@@ -14,6 +14,7 @@ from hdsumo.agents.train import closed_loop
 from hdsumo.env import EnvConfig, HighDEnv
 from hdsumo.env.rollout import rollout
 from hdsumo.eval.metrics import AGGREGATES, HEADLINE, TABLE_ROWS
+from helpers import highd_lane_ids
 
 
 def test_rollout_of_a_braking_ego(nets: Path) -> None:
@@ -47,14 +48,15 @@ def test_validation_counts_the_rollouts(nets: Path) -> None:
 
 
 @pytest.mark.parametrize("k", [5, 3])
-def test_human_and_a_replay_of_the_log_count_alike(nets: Path, k: int) -> None:
+def test_human_and_a_replay_of_the_log_count_alike(nets: Path, highd_dir: Path, k: int) -> None:
     # the recorded driver scored as the Human baseline, and an episode of the environment's ego held on its
     # log (a policy replaying it exactly): the same lane changes and distance, for egos that change lanes
     from hdsumo.datatypes.scenario import load_scenario
     from hdsumo.env.trace import lane_changes
     from hdsumo.eval.human import RecordedDrivers
 
-    traj = load_scenario("track_07", nets).trajectories.sort_values("frame")
+    traj = load_scenario("track_07", nets).trajectories
+    traj = traj.assign(lane_id=highd_lane_ids(highd_dir, 7, traj)).sort_values("frame")  # highD's own
     env = HighDEnv(scenarios=("track_07",), scenario_root=str(nets), frames_per_action=k)
     try:
         eligible = [int(e) for e in env.eligible_egos("track_07")]

@@ -197,7 +197,8 @@ def load_scenario(name_or_path: str | Path, root: Path | str = SCENARIO_ROOT) ->
         traj = pq.read_table(folder / files["trajectories"]).to_pandas()
     except (OSError, pa.ArrowException) as err:
         raise ScenarioError(f"{folder / files['trajectories']}: unreadable ({err})") from None
-    expected = {"frame", "id", "x", "y", "angle", "speed", "edge", "lane", "lane_pos", "direction", "length"}
+    # what the readers read (older folders' unread columns, e.g. edge and lane_id, are loaded and ignored)
+    expected = {"frame", "id", "x", "y", "angle", "speed", "lane", "lane_pos", "direction", "length"}
     if not expected <= set(traj.columns):
         missing = ", ".join(sorted(expected - set(traj.columns)))
         raise ScenarioError(f"{folder / files['trajectories']}: missing column(s) {missing}")
