@@ -40,6 +40,7 @@ from hdsumo.common.deprecation import moved_attributes
 from hdsumo.common.paths import SCENARIO_ROOT
 from hdsumo.converters.highd_format import Recording, sumo_lane_index
 from hdsumo.converters.network import Carriageway, write_network
+from hdsumo.datatypes.geometry import centre_to_bumper
 from hdsumo.datatypes.scenario import (
     SCENARIO_FILE,
     TRAJECTORY_FILE,
@@ -85,10 +86,11 @@ def trajectories(recording: Recording, roads: list[Carriageway]) -> pd.DataFrame
     """Per frame and vehicle, the SUMO-frame state that the replay engine forces, sorted by (frame, id).
 
     Columns (units): frame, id, time [s] (frame 1 at 0), x, y (front-bumper centre, SUMO frame) [m],
-    angle [navigational deg], speed [m/s], edge, lane (SUMO index, -1 off the lanes), lane_pos (front
-    bumper along the edge) [m], lane_id (highD), direction, class, length, width [m]. Readers take the road
-    frame from ``Scenario.road_log`` (:mod:`hdsumo.datatypes.road_log`), which turns these back once.
-    (0.2 also wrote lat_speed, acc_lon and acc_lat, which nothing read; its scenario folders still load.)
+    angle [navigational deg], speed [m/s], lane (SUMO index, -1 off the lanes), lane_pos (front bumper
+    along the edge) [m], direction (its edge: :func:`hdsumo.datatypes.scenario.edge_id`), class, length,
+    width [m]. Readers take the road frame from ``Scenario.road_log`` (:mod:`hdsumo.datatypes.road_log`),
+    which turns these back once. (0.2 also wrote lat_speed, acc_lon and acc_lat, and 0.2 and 0.3's first
+    versions edge and lane_id, which nothing read; their scenario folders still load.)
     """
     t = recording.tracks
     tm = recording.tracks_meta.set_index("id")
@@ -107,9 +109,7 @@ def trajectories(recording: Recording, roads: list[Carriageway]) -> pd.DataFrame
     rel = np.where(np.abs(v_lon) >= MIN_HEADING_SPEED, np.arctan2(v_lat, np.maximum(v_lon, 1e-9)), 0.0)
     road_heading = np.where(direction == 2, 0.0, np.pi)  # mathematical angle of travel
     heading = road_heading + rel
-    front_x = cx + np.cos(heading) * length / 2
-    front_y = cy + np.sin(heading) * length / 2
-    angle = np.mod(90.0 - np.degrees(heading), 360.0)
+    front_x, front_y, angle = centre_to_bumper(cx, cy, heading, length)
     n_up = len(recording.meta.upper_lane_markings)
     n_low = len(recording.meta.lower_lane_markings)
     lane = sumo_lane_index(t["laneId"].to_numpy(), direction, n_up, n_low).astype(np.int8)
@@ -125,10 +125,8 @@ def trajectories(recording: Recording, roads: list[Carriageway]) -> pd.DataFrame
             "y": front_y,
             "angle": angle,
             "speed": np.hypot(vx, vy),
-            "edge": pd.Categorical.from_codes(direction - 1, [edge_id(1), edge_id(2)]),
             "lane": lane,
             "lane_pos": lane_pos,
-            "lane_id": t["laneId"].to_numpy().astype(np.int8),
             "direction": direction,
             "class": pd.Categorical(tm.loc[vid, "class"].to_numpy(), categories=list(VEHICLE_TYPES)),
             "length": length,

@@ -30,8 +30,9 @@ from hdsumo.common.atomic import replacing, write_text
 from hdsumo.common.deprecation import moved_attributes
 from hdsumo.common.paths import SCENARIO_ROOT, finite_json
 from hdsumo.eval.plan import MAX_WORKERS
+from hdsumo.eval.results import seed_label
 from hdsumo.study.protocol import Driver, Protocol, ProtocolError
-from hdsumo.study.protocol_checks import _whole
+from hdsumo.study.protocol_checks import whole
 
 PROTOCOL_FILE = "protocol.json"
 
@@ -45,7 +46,7 @@ class StudyPaths:
         return self.root / "expert"
 
     def run(self, driver: Driver, seed: int) -> Path:
-        return self.root / "runs" / f"{driver.label}-s{seed}"
+        return self.root / "runs" / seed_label(driver.label, seed)
 
     def evaluation(self, traffic: str) -> Path:
         return self.root / "eval" / traffic
@@ -53,6 +54,24 @@ class StudyPaths:
     @property
     def report(self) -> Path:
         return self.root / "report"
+
+
+def default_out_dir(protocol: Protocol, quick: bool) -> Path:
+    """Where ``hdsumo experiment`` writes a study without ``--out``: ``results/NAME``, ``results/NAME-quick``
+    with ``--quick``."""
+    return Path("results") / (protocol.name + ("-quick" if quick else ""))
+
+
+def resume_command(
+    protocol_file: Path | str, out_dir: Path, scenario_root: Path, highd_dir: Path | None, quick: bool
+) -> str:
+    """The ``hdsumo experiment`` command that resumes an interrupted study: every option that says where the
+    study's inputs are, so that a rerun from elsewhere resumes the same study."""
+    return (
+        f"hdsumo experiment {protocol_file} --out {out_dir} --scenario-root {scenario_root}"
+        + (f" --highd-dir {highd_dir}" if highd_dir else "")
+        + (" --quick" if quick else "")
+    )
 
 
 def _differences(old: Any, new: Any, prefix: str = "") -> list[str]:
@@ -152,7 +171,7 @@ def run_experiment(
     if backend not in BACKENDS:  # before any stage: a typo must not train every run here first
         raise ValueError(f"backend must be one of {', '.join(BACKENDS)}, got {backend!r}")
     if workers is not None:
-        _whole("--workers", workers, 1, MAX_WORKERS)
+        whole("--workers", workers, 1, MAX_WORKERS)
     from hdsumo.agents.nets import check_device
 
     check_device(device)  # its form: where it runs, run_training and the workers resolve it
