@@ -59,10 +59,10 @@ def test_decision_dt_is_frames_per_action_frames(make_env, nets) -> None:
     try:
         _, firsts = multi.reset(seed=0)
         assert multi.frame_dt == pytest.approx(1 / 25)
-        assert multi.decision_dt == pytest.approx(multi.config.frames_per_action / 25)
+        assert multi.decision_dt == pytest.approx(multi.config.control.frames_per_action / 25)
         _, _, _, _, infos = multi.step({a: np.zeros(2, dtype=np.float32) for a in multi.agents})
         assert infos and all(
-            infos[a]["frame"] - firsts[a]["frame"] == multi.config.frames_per_action for a in infos
+            infos[a]["frame"] - firsts[a]["frame"] == multi.config.control.frames_per_action for a in infos
         )
     finally:
         multi.close()

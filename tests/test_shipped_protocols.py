@@ -41,7 +41,8 @@ def test_a_path_wins_and_an_unknown_name_is_named(tmp_path: Path, monkeypatch: p
     with pytest.raises(ProtocolError, match="demo: train_recordings: missing"):
         load_protocol("demo")
     assert find_protocol("yildirim2023") == shipped_protocols()["yildirim2023"]
-    with pytest.raises(ProtocolError, match=r"sub/demo: no such file.*\(shipped: beyond-yildirim2023, demo, yildirim2023,"):
+    shipped = r"\(shipped: beyond-yildirim2023, demo, yildirim2023,"
+    with pytest.raises(ProtocolError, match=rf"sub/demo: no such file.*{shipped}"):
         find_protocol("sub/demo")  # a path with folders is never a shipped name
     done = _hdsumo("experiment", "nosuch", cwd=tmp_path)
     assert done.returncode == 2 and "Traceback" not in done.stderr

@@ -11,7 +11,7 @@ from collections.abc import Collection
 
 import numpy as np
 
-from hdsumo.env.collision import Others
+from hdsumo.datatypes.road_log import Others
 from hdsumo.env.ego import Ego
 from hdsumo.env.ego_scenario import EgoScenario
 from hdsumo.sim.render import CAR, HANDED_OVER, OTHER_EGO, TRUCK, Boxes, ego_view
