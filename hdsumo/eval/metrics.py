@@ -140,6 +140,7 @@ def duration(trace: Trace) -> float:
 
 @episode_metric("distance", "m", "distance driven along the road")
 def distance(trace: Trace) -> float:
+    # the trace's figure, measured by the one definition (hdsumo.env.trace.distance)
     return float(trace.distance)
 
 
@@ -185,6 +186,7 @@ def jerk_lon_abs_mean(trace: Trace) -> float:
 
 @episode_metric("lane_changes", "count", "lane changes")
 def lane_changes(trace: Trace) -> float:
+    # the trace's count, by the one definition (hdsumo.env.trace.lane_changes)
     return float(trace.lane_changes)
 
 
