@@ -34,19 +34,28 @@ class Others:
     table: np.ndarray
 
     @classmethod
-    def of(cls, ids, s, d, psi, v_lon, v_lat, length, width) -> Others:
-        """From road-frame arrays of shape (N,)."""
-        reach_s, reach_d = half_extents(psi, length, width)
-        return cls(
-            np.asarray(ids), np.stack([s, d, psi, v_lon, v_lat, length, width, reach_s, reach_d], axis=1)
-        )
+    def of(cls, ids, s, d, psi, v_lon, v_lat, length, width, hull: bool = True) -> Others:
+        """From road-frame arrays of shape (N,). ``hull=False`` leaves reach_s, reach_d NaN: for a table only
+        observed (:func:`hdsumo.env.observation.observe` reads no hull), never one checked for overlaps."""
+        # filled column by column: what np.stack gives, without its per-call overhead (every observation
+        # builds one from SUMO's states, about 3 % of an environment step)
+        table = np.empty((len(ids), len(OTHERS_COLUMNS)))
+        for i, column in enumerate((s, d, psi, v_lon, v_lat, length, width)):
+            table[:, i] = column
+        if hull:
+            table[:, 7], table[:, 8] = half_extents(table[:, 2], table[:, 5], table[:, 6])
+        else:
+            table[:, 7:] = np.nan
+        return cls(np.asarray(ids), table)
 
     @classmethod
-    def from_sumo(cls, road: Road, ids, x, y, angle, speed, length, width) -> Others:
-        """From SUMO-frame states: front bumper (x, y) [m], angle [deg], speed [m/s], sizes [m]."""
+    def from_sumo(cls, road: Road, ids, x, y, angle, speed, length, width, hull: bool = True) -> Others:
+        """From SUMO-frame states: front bumper (x, y) [m], angle [deg], speed [m/s], sizes [m]; ``hull`` as
+        in :meth:`of`."""
         s, d, psi = road.to_road(x, y, angle, length)
         v_lon, v_lat = speed_components(np.asarray(speed, dtype=float), psi)
-        return cls.of(ids, s, d, psi, v_lon, v_lat, np.asarray(length, dtype=float), np.asarray(width, float))
+        length, width = np.asarray(length, dtype=float), np.asarray(width, float)
+        return cls.of(ids, s, d, psi, v_lon, v_lat, length, width, hull)
 
     def __len__(self) -> int:
         return len(self.ids)

@@ -154,7 +154,10 @@ class EnvCore:
         """An ego's observation: the recorded vehicles as SUMO holds them now, plus every active ego."""
         states = self.replay.read_states()
         sizes = self.replay.sizes(states.ids)
-        snap = Others.from_sumo(e.road, states.ids, states.x, states.y, states.angle, states.speed, *sizes)
+        # observed only, never checked for overlaps: no hulls (about 1 % of a step)
+        snap = Others.from_sumo(
+            e.road, states.ids, states.x, states.y, states.angle, states.speed, *sizes, False
+        )
         egos = [o for o in self.active() if o is not e] + [e]
         for o in egos:
             snap = snap.concat(o.as_others())
@@ -258,7 +261,9 @@ class EnvCore:
                 r["sumo_collision"] |= e.sumo_id in sumo_hits
                 others = self._shown[e.sumo_id] = self._others(e)
                 lane = e.road.lane_index(e.d)
-                if lane_changes((e.lane, lane)):
+                # lane != e.lane first: the same lane is no change by the definition, and it is this loop's
+                # every frame, so it skips the definition's array work (about 3 % of a step)
+                if lane != e.lane and lane_changes((e.lane, lane)):
                     e.lane_changes += 1
                     e.lane = lane
                     # a collision soon after may be this cut-in's fault
