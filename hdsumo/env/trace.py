@@ -73,7 +73,10 @@ def distance(s: Sequence[float] | np.ndarray) -> float:
     """[m] driven along the road over a series of road positions s (n,) [m] at the ends of its steps: the
     steps' progress summed in order, as the environment accrues it step by step (the same floats, which
     s[-1] - s[0] is not to the last bit); 0 for fewer than two."""
-    return float(sum(np.diff(np.asarray(s, dtype=np.float64)).tolist(), 0.0))
+    # plain floats: the same subtractions and the same left-to-right sum as np.diff and sum, without numpy's
+    # per-call cost, which the environment pays on (s before, s after) at every decision
+    s = [float(x) for x in (s.tolist() if isinstance(s, np.ndarray) else s)]
+    return float(sum((b - a for a, b in zip(s, s[1:], strict=False)), 0.0))
 
 
 EVENT_COLUMNS: tuple[tuple[str, str], ...] = (
