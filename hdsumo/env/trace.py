@@ -75,7 +75,7 @@ def distance(s: Sequence[float] | np.ndarray) -> float:
     s[-1] - s[0] is not to the last bit); 0 for fewer than two."""
     # plain floats: the same subtractions and the same left-to-right sum as np.diff and sum, without numpy's
     # per-call cost, which the environment pays on (s before, s after) at every decision
-    s = [float(x) for x in (s.tolist() if isinstance(s, np.ndarray) else s)]
+    s = s.astype(np.float64).tolist() if isinstance(s, np.ndarray) else [float(x) for x in s]
     return float(sum((b - a for a, b in zip(s, s[1:], strict=False)), 0.0))
 
 
