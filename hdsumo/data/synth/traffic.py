@@ -8,7 +8,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import traci.constants as tc  # the variable ids, the same for libsumo and TraCI
 
 from hdsumo.converters.network import Carriageway, write_network
 from hdsumo.data.synth.demand import Demand
@@ -45,7 +44,12 @@ _CLASS_DRIVING = {
                   laneChangeModel="LC2013"),
 }  # fmt: skip
 # The generator's options on top of the shared ones: its own seed and lane-change duration, and quiet.
-_EXTRA_OPTIONS = {"no-warnings": "true", "duration-log.disable": "true"}
+# No collision occurs (the tests check dhw > 0 in every built-in recording), and SUMO's collision checks
+# took 70 % of its step here: they are off, which changes no trajectory.
+_EXTRA_OPTIONS = {
+    "no-warnings": "true", "duration-log.disable": "true",
+    "collision.action": "none", "collision.check-junctions": "false",
+}  # fmt: skip
 
 
 def vehicle_type_id(index: int) -> str:
@@ -118,35 +122,38 @@ class _SlowZones:
         self.active: list[tuple[CongestionEvent, set[str]]] = []  # with the vehicles each one slowed
         # Front-bumper x beyond which a vehicle is in the slow zone: its centre has left the window.
         self.exit_x = {1: -20.0, 2: plan.window_length + 20.0}
-        self.done: set[str] = set()
+        self.done = np.zeros(len(direction), dtype=bool)  # by demand index: slowed once, never again
         self.hold: dict[str, tuple[float, float]] = {}  # vehicle -> (time its ramp ends [s], speed [m/s])
 
-    def update(self, t: float, results: dict[str, dict[int, Any]], pos_var: int, speed_var: int) -> None:
-        """Act on the subscription results (vehicle -> {variable: value}) of the step ending at t [s]."""
+    def update(self, t: float, ids: tuple[str, ...], index: np.ndarray, x: np.ndarray) -> None:
+        """Act on the vehicles in the network after the step ending at t [s]: their SUMO ids, demand
+        indices and front-bumper x [m], in the same order."""
         while self.pending and self.pending[0].start <= t:
             self.active.append((self.pending.pop(0), set()))
+        if not (self.active or self.hold):
+            return
+        present = set(ids)
         for event, slowed in [a for a in self.active if t >= a[0].start + a[0].duration]:
-            for vid in slowed & results.keys():
+            for vid in slowed & present:
                 self.api.setSpeed(vid, -1.0)  # back to car following (also ends a running slowDown)
                 self.hold.pop(vid, None)
             self.active.remove((event, slowed))
         for vid, (t_hold, speed) in list(self.hold.items()):
             if t >= t_hold:
-                if vid in results:
+                if vid in present:
                     self.api.setSpeed(vid, speed)
                 del self.hold[vid]
         for event, slowed in self.active:
             exit_x = self.exit_x[event.direction]
-            for vid, r in results.items():
-                if vid in self.done or self.direction[int(vid)] != event.direction:
-                    continue
-                x = r[pos_var][0]
-                if (x > exit_x) if event.direction == 2 else (x < exit_x):
-                    ramp = max(r[speed_var] - event.speed, 0.0) / _SLOW_ZONE_DECEL
-                    self.api.slowDown(vid, event.speed, ramp)
-                    self.hold[vid] = (t + ramp, event.speed)
-                    self.done.add(vid)
-                    slowed.add(vid)
+            beyond = (x > exit_x) if event.direction == 2 else (x < exit_x)
+            entering = np.flatnonzero(beyond & (self.direction[index] == event.direction) & ~self.done[index])
+            for k in entering.tolist():
+                vid = ids[k]
+                ramp = max(self.api.getSpeed(vid) - event.speed, 0.0) / _SLOW_ZONE_DECEL
+                self.api.slowDown(vid, event.speed, ramp)
+                self.hold[vid] = (t + ramp, event.speed)
+                slowed.add(vid)
+            self.done[index[entering]] = True
 
 
 def simulate(plan: RecordingPlan, demand: Demand, work_dir: Path) -> Samples:
@@ -168,21 +175,19 @@ def simulate(plan: RecordingPlan, demand: Demand, work_dir: Path) -> Samples:
         "-n", str(net), "-a", str(add),
         "--step-length", f"{STEP_LENGTH}", "--begin", "0", "--end", f"{num_steps * STEP_LENGTH + 1:.2f}",
         "--seed", str(plan.seed % 2**31), "--lanechange.duration", f"{_LANE_CHANGE_DURATION}",
-        # No collision occurs (tests: dhw > 0), so the shared options' warn changes nothing.
-        *option_args(SUMO_OPTIONS), *option_args(_EXTRA_OPTIONS),
+        *option_args({**SUMO_OPTIONS, **_EXTRA_OPTIONS}),
     ]  # fmt: skip
     # A lane change seen in the window gets its S-shape from the whole manoeuvre (hdsumo.data.synth.columns),
     # which may begin out of sight.
     first_frame = -lead_steps
     lo, hi = -SAMPLE_MARGIN, plan.window_length + SAMPLE_MARGIN
-    frames: list[int] = []
-    vehicles: list[int] = []
-    xs: list[float] = []
-    ys: list[float] = []
+    frames: list[np.ndarray] = []
+    vehicles: list[np.ndarray] = []
+    points: list[np.ndarray] = []
+    no_points = np.empty((0, 2))
     with SumoSimulation(args) as sim:
         api = sim.api
         veh = api.vehicle
-        pos_var, speed_var = tc.VAR_POSITION, tc.VAR_SPEED
         # departSpeed "desired": SUMO retries each step until that speed is safe. "max" (the fastest safe
         # speed) inserts slow vehicles into short gaps, which then jam the entry and cap the flow.
         for i in range(len(demand)):
@@ -190,23 +195,25 @@ def simulate(plan: RecordingPlan, demand: Demand, work_dir: Path) -> Samples:
                     depart=f"{demand.depart[i]:.2f}", departLane=str(int(demand.lane[i])),
                     departSpeed="desired")  # fmt: skip
         zones = _SlowZones(plan, veh, demand.direction)
+        get_ids, get_position = veh.getIDList, veh.getPosition
+        # The getters, not subscriptions: SUMO evaluates a subscription inside every step, which doubled
+        # its step time with ~220 vehicles on the road (benchmarks/bench_synth.py --profile).
         for step in range(1, num_steps + 1):
             api.simulationStep()
-            for vid in api.simulation.getDepartedIDList():
-                veh.subscribe(vid, (pos_var, speed_var))
+            ids = get_ids()
+            xy = np.array([get_position(v) for v in ids]) if ids else no_points
+            index = np.array(ids, dtype=np.int64)  # the vehicle ids are the demand's indices
+            zones.update(step * STEP_LENGTH, ids, index, xy[:, 0])
             frame = step - warm_steps
-            results = veh.getAllSubscriptionResults()
-            zones.update(step * STEP_LENGTH, results, pos_var, speed_var)
             if frame < first_frame:
                 continue
-            for vid, r in results.items():
-                x, y = r[pos_var]
-                if lo <= x <= hi:
-                    frames.append(frame)
-                    vehicles.append(int(vid))
-                    xs.append(x)
-                    ys.append(y)
+            near = (xy[:, 0] >= lo) & (xy[:, 0] <= hi)
+            vehicles.append(index[near])
+            points.append(xy[near])
+            frames.append(np.full(len(vehicles[-1]), frame, dtype=np.int64))
+    xy = np.concatenate(points) if points else no_points
     return Samples(
-        frame=np.asarray(frames, dtype=np.int64), vehicle=np.asarray(vehicles, dtype=np.int64),
-        x=np.asarray(xs), y=np.asarray(ys),
+        frame=np.concatenate(frames) if frames else np.empty(0, np.int64),
+        vehicle=np.concatenate(vehicles) if vehicles else np.empty(0, np.int64),
+        x=np.ascontiguousarray(xy[:, 0]), y=np.ascontiguousarray(xy[:, 1]),
     )  # fmt: skip
