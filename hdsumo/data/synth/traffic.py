@@ -119,41 +119,76 @@ class _SlowZones:
         self.api = vehicle_api
         self.direction = direction
         self.pending = list(plan.events)  # not started yet, by start
-        self.active: list[tuple[CongestionEvent, set[str]]] = []  # with the vehicles each one slowed
+        self.active: list[tuple[CongestionEvent, set[int]]] = []  # with the vehicles each one slowed
         # Front-bumper x beyond which a vehicle is in the slow zone: its centre has left the window.
         self.exit_x = {1: -20.0, 2: plan.window_length + 20.0}
         self.done = np.zeros(len(direction), dtype=bool)  # by demand index: slowed once, never again
-        self.hold: dict[str, tuple[float, float]] = {}  # vehicle -> (time its ramp ends [s], speed [m/s])
+        self.hold: dict[int, tuple[float, float]] = {}  # vehicle -> (time its ramp ends [s], speed [m/s])
 
-    def update(self, t: float, ids: tuple[str, ...], index: np.ndarray, x: np.ndarray) -> None:
-        """Act on the vehicles in the network after the step ending at t [s]: their SUMO ids, demand
-        indices and front-bumper x [m], in the same order."""
+    def update(self, t: float, live: set[int], index: np.ndarray, x: np.ndarray) -> None:
+        """Act on the step ending at t [s]: ``live`` the vehicles in the network, ``index`` those of them
+        whose front-bumper x [m] was read (every one that may be past a zone's entry) and ``x`` theirs."""
         while self.pending and self.pending[0].start <= t:
             self.active.append((self.pending.pop(0), set()))
-        if not (self.active or self.hold):
-            return
-        present = set(ids)
         for event, slowed in [a for a in self.active if t >= a[0].start + a[0].duration]:
-            for vid in slowed & present:
-                self.api.setSpeed(vid, -1.0)  # back to car following (also ends a running slowDown)
-                self.hold.pop(vid, None)
+            for i in slowed & live:
+                self.api.setSpeed(str(i), -1.0)  # back to car following (also ends a running slowDown)
+                self.hold.pop(i, None)
             self.active.remove((event, slowed))
-        for vid, (t_hold, speed) in list(self.hold.items()):
+        for i, (t_hold, speed) in list(self.hold.items()):
             if t >= t_hold:
-                if vid in present:
-                    self.api.setSpeed(vid, speed)
-                del self.hold[vid]
+                if i in live:
+                    self.api.setSpeed(str(i), speed)
+                del self.hold[i]
         for event, slowed in self.active:
             exit_x = self.exit_x[event.direction]
             beyond = (x > exit_x) if event.direction == 2 else (x < exit_x)
-            entering = np.flatnonzero(beyond & (self.direction[index] == event.direction) & ~self.done[index])
-            for k in entering.tolist():
-                vid = ids[k]
-                ramp = max(self.api.getSpeed(vid) - event.speed, 0.0) / _SLOW_ZONE_DECEL
-                self.api.slowDown(vid, event.speed, ramp)
-                self.hold[vid] = (t + ramp, event.speed)
-                slowed.add(vid)
-            self.done[index[entering]] = True
+            entering = index[beyond & (self.direction[index] == event.direction) & ~self.done[index]]
+            for i in entering.tolist():
+                ramp = max(self.api.getSpeed(str(i)) - event.speed, 0.0) / _SLOW_ZONE_DECEL
+                self.api.slowDown(str(i), event.speed, ramp)
+                self.hold[i] = (t + ramp, event.speed)
+                slowed.add(i)
+            self.done[entering] = True
+
+
+class _Reader:
+    """Reads the front-bumper positions SUMO's vehicles have after each step, skipping those still too
+    far upstream to reach the sampled stretch ``[lo, hi]`` before a later read: a vehicle moves at most
+    its maximum speed, so one ``gap`` metres upstream is next read ``gap / (max_speed * step)`` steps on.
+
+    The run-up holds about a third of the vehicles on the road; reading each one through SUMO's getters
+    every step was the generator's largest cost after SUMO's own step (benchmarks/bench_synth.py --profile).
+    Subscriptions cost more: SUMO evaluates them inside every step, which doubled its step time.
+    """
+
+    def __init__(self, api: Any, demand: Demand, lo: float, hi: float) -> None:
+        self.api = api
+        self.names = [str(i) for i in range(len(demand))]  # the SUMO ids are the demand's indices
+        self.live: set[int] = set()
+        self._live = np.empty(0, dtype=np.int64)
+        self.due = np.zeros(len(demand), dtype=np.int64)  # the step of each vehicle's next read
+        # [m] the entry into [lo, hi] by direction of travel, and the most a vehicle moves in a step
+        self.entry = np.where(demand.direction == 2, lo, -hi)
+        self.sign = np.where(demand.direction == 2, 1.0, -1.0)
+        self.reach = demand.speed * STEP_LENGTH * 1.01  # 1 %: SUMO's speeds never exceed the maximum
+
+    def read(self, step: int) -> tuple[np.ndarray, np.ndarray]:
+        """After SUMO's step ``step``: (demand indices read, their positions (n, 2) [m])."""
+        sim = self.api.simulation
+        departed, arrived = sim.getDepartedIDList(), sim.getArrivedIDList()
+        if departed or arrived:
+            self.live.update(map(int, departed))
+            self.live.difference_update(map(int, arrived))
+            self._live = np.fromiter(sorted(self.live), dtype=np.int64, count=len(self.live))
+        index = self._live[self.due[self._live] <= step]
+        if not len(index):
+            return index, np.empty((0, 2))
+        get_position, names = self.api.vehicle.getPosition, self.names
+        xy = np.array([get_position(names[i]) for i in index.tolist()])
+        gap = self.entry[index] - self.sign[index] * xy[:, 0]  # > 0: upstream of the sampled stretch
+        self.due[index] = step + np.maximum(np.floor(gap / self.reach[index]), 1).astype(np.int64)
+        return index, xy
 
 
 def simulate(plan: RecordingPlan, demand: Demand, work_dir: Path) -> Samples:
@@ -184,7 +219,6 @@ def simulate(plan: RecordingPlan, demand: Demand, work_dir: Path) -> Samples:
     frames: list[np.ndarray] = []
     vehicles: list[np.ndarray] = []
     points: list[np.ndarray] = []
-    no_points = np.empty((0, 2))
     with SumoSimulation(args) as sim:
         api = sim.api
         veh = api.vehicle
@@ -195,15 +229,11 @@ def simulate(plan: RecordingPlan, demand: Demand, work_dir: Path) -> Samples:
                     depart=f"{demand.depart[i]:.2f}", departLane=str(int(demand.lane[i])),
                     departSpeed="desired")  # fmt: skip
         zones = _SlowZones(plan, veh, demand.direction)
-        get_ids, get_position = veh.getIDList, veh.getPosition
-        # The getters, not subscriptions: SUMO evaluates a subscription inside every step, which doubled
-        # its step time with ~220 vehicles on the road (benchmarks/bench_synth.py --profile).
+        reader = _Reader(api, demand, lo, hi)
         for step in range(1, num_steps + 1):
             api.simulationStep()
-            ids = get_ids()
-            xy = np.array([get_position(v) for v in ids]) if ids else no_points
-            index = np.array(ids, dtype=np.int64)  # the vehicle ids are the demand's indices
-            zones.update(step * STEP_LENGTH, ids, index, xy[:, 0])
+            index, xy = reader.read(step)
+            zones.update(step * STEP_LENGTH, reader.live, index, xy[:, 0])
             frame = step - warm_steps
             if frame < first_frame:
                 continue
@@ -211,7 +241,7 @@ def simulate(plan: RecordingPlan, demand: Demand, work_dir: Path) -> Samples:
             vehicles.append(index[near])
             points.append(xy[near])
             frames.append(np.full(len(vehicles[-1]), frame, dtype=np.int64))
-    xy = np.concatenate(points) if points else no_points
+    xy = np.concatenate(points) if points else np.empty((0, 2))
     return Samples(
         frame=np.concatenate(frames) if frames else np.empty(0, np.int64),
         vehicle=np.concatenate(vehicles) if vehicles else np.empty(0, np.int64),
