@@ -282,6 +282,28 @@ def test_scenarios_of_older_built_in_recordings_are_converted_again(tmp_path: Pa
     assert capsys.readouterr().err == "" and json.loads(info_file.read_text()) == real
 
 
+def test_scenarios_prepared_on_two_workers_equal_those_prepared_in_turn(tmp_path: Path, monkeypatch) -> None:
+    """The experiment's scenario stage generates and converts recordings on its workers: the same files
+    as one after the other (a dense and a free-flowing built-in recording, each generated twice)."""
+    monkeypatch.setenv("HDSUMO_CACHE_DIR", str(tmp_path / "cache-pool"))
+    pooled = ensure_scenarios([3, 7], root=tmp_path / "pool", workers=2)
+    monkeypatch.setenv("HDSUMO_CACHE_DIR", str(tmp_path / "cache-serial"))
+    serial = ensure_scenarios([3, 7], root=tmp_path / "serial")
+    assert [s.folder.name for s in pooled] == [s.folder.name for s in serial] == ["track_03", "track_07"]
+    for rid in (3, 7):
+        a, b = (tmp_path / k / f"track_{rid:02d}" for k in ("pool", "serial"))
+        files = sorted(p.relative_to(a) for p in a.rglob("*") if p.is_file())
+        assert files == sorted(p.relative_to(b) for p in b.rglob("*") if p.is_file())
+        for name in files:
+            if name != Path(SCENARIO_FILE):  # names its source files, under each cache folder
+                assert (a / name).read_bytes() == (b / name).read_bytes(), name
+        for kind in ("tracks", "tracksMeta", "recordingMeta"):
+            pool_csv = tmp_path / "cache-pool" / f"highd-synth-v{SYNTH_FORMAT_VERSION}-20s" / "data"
+            serial_csv = tmp_path / "cache-serial" / f"highd-synth-v{SYNTH_FORMAT_VERSION}-20s" / "data"
+            name = f"{rid:02d}_{kind}.csv"
+            assert (pool_csv / name).read_bytes() == (serial_csv / name).read_bytes(), name
+
+
 def test_rerun_after_kill_9_removes_its_stale_temporaries(highd_dir: Path, tmp_path: Path) -> None:
     out = tmp_path / "nets"
     out.mkdir()

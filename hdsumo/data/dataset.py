@@ -318,10 +318,11 @@ def load_expert_data(
         frames_per_action: decision interval [frames], as the environment's.
         classes: the vehicle classes whose pairs are kept (the experts; egos are cars).
         workers, backend, ray_address: where the recordings' pairs are computed, one recording per
-            worker (see :func:`build_dataset`); conversions run here.
+            worker (see :func:`build_dataset`); conversions run on this machine, on ``workers`` local
+            processes with the local backend.
     """
     from hdsumo.data.builtin import ensure_scenarios  # converts what is missing, from highD or built-in files
 
-    scenarios = ensure_scenarios(list(recording_ids), highd_dir, root)
+    scenarios = ensure_scenarios(list(recording_ids), highd_dir, root, workers if backend == "local" else 1)
     config = DatasetConfig(frames_per_action=frames_per_action, classes=tuple(classes))
     return build_dataset(scenarios, config, root, workers=workers, backend=backend, ray_address=ray_address)

@@ -243,7 +243,7 @@ def _stages(
     t0 = time.perf_counter()
     every = sorted({*protocol.train_recordings, *protocol.val_recordings, *protocol.test_recordings})
     status(f"[1/{stages}] scenarios: {len(every)} recordings ...")
-    ensure_scenarios(every, highd_dir, scenario_root)
+    ensure_scenarios(every, highd_dir, scenario_root, workers=workers or protocol.workers)
     times.add("scenarios", len(every), time.perf_counter() - t0)
     status(f"[1/{stages}] scenarios ready under {scenario_root}/ ({time.perf_counter() - t0:.1f} s)")
 
