@@ -83,6 +83,40 @@ def test_bad_protocols_are_named(tmp_path: Path, text: str, match: str) -> None:
     assert "study.toml" in str(e.value)
 
 
+def test_runs_trained_side_by_side_equal_runs_trained_in_turn(highd_dir: Path, tmp_path: Path) -> None:
+    """With two workers the offline runs train on two processes, one torch thread each: their policies and
+    held-out figures are those of a study that trains them in turn on two threads, byte for byte (timings
+    aside)."""
+    text = tiny_protocol(first_recording_with(2))
+    assert "workers = 1" in text
+    kw = {"scenario_root": str(tmp_path / "nets"), "highd_dir": str(highd_dir)}
+
+    class Stop(KeyboardInterrupt):
+        pass
+
+    def status(line: str) -> None:
+        lines.append(line)
+        if line.startswith("[4/5]"):
+            raise Stop
+
+    for name, workers in (("in-turn", 1), ("side-by-side", 2)):
+        lines: list[str] = []
+        changed = text.replace("workers = 1", f"workers = {workers}")
+        protocol = load_protocol(write_protocol(tmp_path, changed))
+        with pytest.raises(Stop):
+            run_experiment(protocol, tmp_path / name, status=status, **kw)
+    assert sum("on 2 local workers" in line for line in lines) == 4  # the second study used the pool
+    runs = sorted(p.name for p in (tmp_path / "in-turn" / "runs").iterdir())
+    assert runs == ["BC-s0", "BC-s1", "MDN-s0", "MDN-s1"]
+    for run in runs:
+        a, b = tmp_path / "in-turn" / "runs" / run, tmp_path / "side-by-side" / "runs" / run
+        for name in ("weights.pt", "policy.json"):
+            assert (a / name).read_bytes() == (b / name).read_bytes(), f"{run}/{name}"
+        held_out = [json.loads((f / "validation.json").read_text()) for f in (a, b)]
+        untimed = [{k: v for k, v in h.items() if not k.endswith("_seconds")} for h in held_out]
+        assert untimed[0] == untimed[1] and "progress" in untimed[0], run
+
+
 def test_study_runs_resumes_and_refuses_a_changed_protocol(highd_dir: Path, tmp_path: Path) -> None:
     test = first_recording_with(2)
     protocol = load_protocol(write_protocol(tmp_path, tiny_protocol(test)))

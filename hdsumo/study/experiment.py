@@ -206,9 +206,10 @@ class StageTimes:
 
     def lines(self) -> list[str]:
         total = sum(s for _, _, s in self.rows) or 1.0
-        out = [f"{'stage':<28} {'runs':>7} {'seconds':>9} {'share':>6}"]
-        out += [f"{stage:<28} {runs:>7} {s:>9.1f} {s / total:>6.1%}" for stage, runs, s in self.rows]
-        return [*out, f"{'total':<28} {'':>7} {total:>9.1f} {1:>6.0%}"]
+        width = max([28, *(len(stage) for stage, _, _ in self.rows)])
+        out = [f"{'stage':<{width}} {'runs':>7} {'seconds':>9} {'share':>6}"]
+        out += [f"{stage:<{width}} {runs:>7} {s:>9.1f} {s / total:>6.1%}" for stage, runs, s in self.rows]
+        return [*out, f"{'total':<{width}} {'':>7} {total:>9.1f} {1:>6.0%}"]
 
     def csv(self) -> str:
         total = sum(s for _, _, s in self.rows) or 1.0
@@ -291,8 +292,23 @@ def _stages(
             status(_trained_line(heads[job.label], time.perf_counter() - t0, summary))
         times.add("train (Ray)", len(jobs), time.perf_counter() - t_train)
     else:
+        from hdsumo.study.local_training import split_jobs, train_on_pool
+
+        pooled, alone = split_jobs(jobs, workers or protocol.workers)
+        if pooled:
+            t0 = time.perf_counter()
+            heads = {job.label: head for head, job in pooled}
+            n = min(workers or protocol.workers, len(pooled))
+            for head, job in pooled:
+                status(f"{head}: {'resuming' if (job.out / STATE_FILE).is_file() else 'training'} "
+                       f"{job.cfg.algo} on {n} local workers ...")  # fmt: skip
+            val_file = files["val"] if val is not None else None
+            for job, summary, seconds in train_on_pool([j for _, j in pooled], files["train"], val_file, n):
+                status(_trained_line(heads[job.label], seconds, summary))
+            algos = ", ".join(dict.fromkeys(job.cfg.algo for _, job in pooled))
+            times.add(f"train {algos} ({n} workers)", len(pooled), time.perf_counter() - t0)
         per_algo: dict[str, list[float]] = {}
-        for head, job in jobs:
+        for head, job in alone:
             t0 = time.perf_counter()
             resume = (job.out / STATE_FILE).is_file()  # else run_training starts over what is there
             status(f"{head}: {'resuming' if resume else 'training'} {job.cfg.algo} ...")

@@ -148,11 +148,10 @@ def _train_job(
 def _cpus(job: TrainJob, largest_node: float) -> float:
     """The CPUs a job reserves: its torch threads, or its environment workers if it has more (GAIL's
     ``n_envs``), at most the largest node's (a job runs on one node)."""
-    from hdsumo.agents.train import get_trainer, make_config
+    from hdsumo.agents.train import get_trainer
+    from hdsumo.study.local_training import environments
 
-    trainer = get_trainer(job.cfg.algo)
-    algo = make_config(trainer.config_class, job.overrides)
-    want = max(job.cfg.threads or trainer.threads, int(getattr(algo, "n_envs", 1)))
+    want = max(job.cfg.threads or get_trainer(job.cfg.algo).threads, environments(job))
     return float(min(want, max(largest_node, 1.0)))
 
 

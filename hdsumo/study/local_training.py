@@ -1,0 +1,103 @@
+"""A study's training jobs on this machine: the runs that train on one core side by side, the runs that
+drive environments of their own one at a time.
+
+An offline learner (BC, MDN-BC, GAN, CAT-K: minibatches of hundreds of pairs) keeps one core busy; run one
+after another with two torch threads each, the training stage left a core idle much of the time, and two
+threads on a machine with anything else running slowed a run four to eight times (benchmarks/README.md,
+"The study's stages"). Here those runs go to a pool of ``workers`` processes with one torch thread each.
+torch gives the same weights on one thread as on two (``tests/test_experiment.py``), so each run's policy is
+the one a lone ``hdsumo train`` writes.
+
+A run that drives several environments at once (GAIL's ``n_envs`` worker processes, which spin on a shared
+counter while they wait for each other) needs the cores to itself: those run in this process, after the
+pool, one after another.
+"""
+
+from __future__ import annotations
+
+import functools
+import sys
+import time
+from collections.abc import Iterator
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any
+
+from hdsumo.data.dataset import ExpertDataset
+from hdsumo.study.ray_training import TrainJob
+
+
+@dataclass(frozen=True)
+class _PoolJob:
+    """A pool worker's work item: the job, and where the study saved its expert pairs."""
+
+    job: TrainJob
+    train_file: str
+    val_file: str | None
+    modules: tuple[str, ...]
+    sys_path: tuple[str, ...]
+
+
+@functools.lru_cache(maxsize=1)
+def _expert(train_file: str, val_file: str | None) -> tuple[ExpertDataset, ExpertDataset | None]:
+    """The expert pairs, loaded once per worker process (every run of a study trains on the same)."""
+    val = ExpertDataset.load(Path(val_file)) if val_file else None
+    return ExpertDataset.load(Path(train_file)), val
+
+
+def _train_pooled(item: _PoolJob) -> tuple[str, dict[str, Any], float]:
+    """Train one job in a pool worker on one torch thread: (its label, validation summary, seconds)."""
+    from hdsumo.agents.train import STATE_FILE, run_training
+    from hdsumo.data.backends import prepare_worker
+
+    prepare_worker(item.modules, item.sys_path)
+    t0 = time.perf_counter()
+    job = item.job
+    summary = run_training(replace(job.cfg, threads=1), job.overrides, job.out,
+                           resume=(job.out / STATE_FILE).is_file(), status=lambda m: None,
+                           expert=_expert(item.train_file, item.val_file))  # fmt: skip
+    return job.label, summary, time.perf_counter() - t0
+
+
+def train_on_pool(
+    jobs: list[TrainJob],
+    train_file: Path,
+    val_file: Path | None,
+    workers: int,
+) -> Iterator[tuple[TrainJob, dict[str, Any], float]]:
+    """Train single-core ``jobs`` on ``workers`` local processes; yields each finished job with its
+    validation summary and its own wall time [s], in the order they finish.
+
+    ``train_file``/``val_file``: the expert pairs as :meth:`ExpertDataset.save` wrote them (each worker
+    loads them once, instead of receiving them with every job).
+    """
+    from hdsumo.agents.registry import registered_here
+    from hdsumo.data.backends import local_pool
+
+    by_label = {job.label: job for job in jobs}
+    val = str(val_file) if val_file else None
+    items = [_PoolJob(job, str(train_file), val, registered_here(), tuple(sys.path)) for job in jobs]
+    with local_pool(min(workers, len(items))) as map_:
+        for result in map_(_train_pooled, items):
+            if isinstance(result, tuple):  # not a progress tick
+                label, summary, seconds = result
+                yield by_label[label], summary, seconds
+
+
+def environments(job: TrainJob) -> int:
+    """The environments a job drives at once: its algorithm's ``n_envs`` (GAIL's), else 1."""
+    from hdsumo.agents.train import get_trainer, make_config
+
+    algo = make_config(get_trainer(job.cfg.algo).config_class, job.overrides)
+    return int(getattr(algo, "n_envs", 1))
+
+
+def split_jobs(jobs: list[tuple[str, TrainJob]], workers: int) -> tuple[list, list]:
+    """(the jobs for the pool, those to run here one after another): the pool takes the single-core ones
+    when there are workers for more than one at a time."""
+    if workers < 2:
+        return [], jobs
+    pooled = [(head, job) for head, job in jobs if environments(job) <= 1]
+    if len(pooled) < 2:
+        return [], jobs
+    return pooled, [(head, job) for head, job in jobs if environments(job) > 1]
