@@ -1,6 +1,7 @@
 """Replay and environment throughput on full-size recordings.
 
     python benchmarks/bench_replay.py [--traci-seconds S] [--env-steps N] [--rounds R] [--env-only]
+                                      [--one-process] [--duration S]
 
 Prints:
 - replay of a full-size typical recording with libsumo: wall seconds and real-time factor; the same first
@@ -32,6 +33,7 @@ import numpy as np
 from gymnasium import spaces
 
 from benchdata import full_size_scenario
+from hdsumo.data.synth import DEFAULT_DURATION
 from hdsumo.datatypes.scenario import Scenario
 from hdsumo.sim.replay import MATCH_RADIUS, Replay
 from hdsumo.sim.simulation import SumoSimulation
@@ -98,6 +100,62 @@ def sumo_calls_seconds(scenario: Scenario) -> float:
     elapsed = time.perf_counter() - t0
     replay.close()
     return elapsed
+
+
+class _Recording:
+    """A stand-in for the libsumo module (or one of its domains) that records every call made through it,
+    the function and its arguments, into ``calls`` before making it."""
+
+    def __init__(self, target: Any, calls: list[tuple[Any, tuple, dict]]) -> None:
+        self._target, self._calls = target, calls
+
+    def __getattr__(self, name: str) -> Any:
+        attr = getattr(self._target, name)
+        if isinstance(attr, type):  # a domain (vehicle, simulation, route)
+            return _Recording(attr, self._calls)
+
+        def call(*args: Any, **kwargs: Any) -> Any:
+            self._calls.append((attr, args, kwargs))
+            return attr(*args, **kwargs)
+
+        return call
+
+
+def env_sumo_calls(scenario: Scenario, steps: int) -> tuple[float, float, dict[str, int]]:
+    """The environment's own libsumo calls alone, as a bound on its steps/s: one run of ``steps`` random
+    steps (resets included) records every call its replay makes (removals, insertions and their setters,
+    ``moveToXY``/``setSpeed`` of the replayed vehicles and of the ego, ``simulationStep``, the reads of
+    states, collisions and teleports), then a second environment, reset with the same seed to the same
+    SUMO state, has them replayed with every argument prepared before the clock starts. Returns (env
+    steps/s of the recorded run, steps/s of the calls alone, calls per step by name)."""
+    import libsumo
+
+    make = _make_env(str(scenario.folder.parent), scenario.folder.name)
+    rng = np.random.default_rng(0)
+    actions = rng.uniform(-0.2, 0.2, (steps, 2)).astype(np.float32)
+    calls: list[tuple[Any, tuple, dict]] = []
+    env = make()
+    env.reset(seed=0)
+    env.replay.sim.api = _Recording(libsumo, calls)
+    t0 = time.perf_counter()
+    for a in actions:
+        _, _, terminated, truncated, _ = env.step(a)
+        if terminated or truncated:
+            env.reset()
+    env_rate = steps / (time.perf_counter() - t0)
+    env.replay.sim.api = libsumo
+    env.close()
+    env = make()
+    env.reset(seed=0)  # the same ego at the same frame: the SUMO state the recorded calls began in
+    t0 = time.perf_counter()
+    for fn, args, kwargs in calls:
+        fn(*args, **kwargs)
+    calls_rate = steps / (time.perf_counter() - t0)
+    env.close()
+    names: dict[str, int] = {}
+    for fn, _, _ in calls:
+        names[fn.__name__] = names.get(fn.__name__, 0) + 1
+    return env_rate, calls_rate, names
 
 
 def _make_env(root: str, name: str):
@@ -246,9 +304,19 @@ def main() -> None:
     parser.add_argument("--env-steps", type=int, default=5000)
     parser.add_argument("--rounds", type=int, default=3, help="interleaved rounds of the env figures")
     parser.add_argument("--env-only", action="store_true", help="only the env figures (and memory)")
+    parser.add_argument(
+        "--one-process", action="store_true", help="only one process's env figure and its SUMO calls' bound"
+    )
+    parser.add_argument(
+        "--duration", type=float, default=DEFAULT_DURATION, help="recording seconds (default: full size)"
+    )
     args = parser.parse_args()
-    typical = full_size_scenario(dense=False)
-    dense = full_size_scenario(dense=True)
+    dense = full_size_scenario(dense=True, duration=args.duration)
+    if args.one_process:
+        print(f"python {sys.version.split()[0]}; scenario {dense.folder}")
+        one_process_figures(dense, args.env_steps, args.rounds)
+        return
+    typical = full_size_scenario(dense=False, duration=args.duration)
     fps = 1.0 / typical.step_length
     print(f"python {sys.version.split()[0]}; scenarios {typical.folder}, {dense.folder}")
     if not args.env_only:
@@ -278,18 +346,45 @@ def replay_figures(typical: Scenario, dense: Scenario, fps: float, traci_seconds
     )
 
 
+def one_process_figures(dense: Scenario, steps: int, rounds: int) -> None:
+    """The env in one process beside its SUMO calls alone, interleaved rounds."""
+    env, calls = [], []
+    for _ in range(rounds):
+        env.append(env_steps_per_second(dense, steps, 1, "sumo"))
+        calls.append(env_sumo_calls(dense, steps)[1])
+    names = env_sumo_calls(dense, steps)[2]
+    one, bound = float(np.median(env)), float(np.median(calls))
+    print(
+        f"env on dense, random policy, frames_per_action=5, one process, median of {rounds} rounds: "
+        f"{one:.0f} steps/s; its SUMO calls alone {bound:.0f} steps/s (SUMO's share of the env's time "
+        f"{one / bound:.0%})"
+    )
+    print(
+        "  rounds: env "
+        + ", ".join(f"{v:.0f}" for v in env)
+        + "; calls "
+        + ", ".join(f"{v:.0f}" for v in calls)
+    )
+    print(
+        "  calls a step: "
+        + ", ".join(f"{k} {v / steps:.1f}" for k, v in sorted(names.items(), key=lambda kv: -kv[1]))
+    )
+
+
 def env_figures(dense: Scenario, steps: int, rounds: int) -> None:
     # Interleaved rounds, medians: this VM's speed drifts by tens of percent over minutes.
-    runs: dict[str, list[float]] = {"one": [], "sumo": [], "subproc": [], "free": []}
+    runs: dict[str, list[float]] = {"one": [], "calls": [], "sumo": [], "subproc": [], "free": []}
     for _ in range(rounds):
         runs["one"].append(env_steps_per_second(dense, steps, 1, "sumo"))
+        runs["calls"].append(env_sumo_calls(dense, steps)[1])
         runs["sumo"].append(env_steps_per_second(dense, steps, 2, "sumo"))
         runs["subproc"].append(env_steps_per_second(dense, steps, 2, "subproc"))
         runs["free"].append(free_running_steps_per_second(dense, steps, 2))
-    one, two, sub = (float(np.median(runs[k])) for k in ("one", "sumo", "subproc"))
+    one, calls, two, sub = (float(np.median(runs[k])) for k in ("one", "calls", "sumo", "subproc"))
     print(
         f"env on dense, random policy, frames_per_action=5, median of {rounds} rounds: 1 process "
-        f"{one:.0f} steps/s (reset {reset_ms(dense):.1f} ms); 2 workers: hdsumo SumoVecEnv {two:.0f} "
+        f"{one:.0f} steps/s (reset {reset_ms(dense):.1f} ms), its SUMO calls alone {calls:.0f} steps/s "
+        f"(the env's time {one / calls:.0%} SUMO's); 2 workers: hdsumo SumoVecEnv {two:.0f} "
         f"steps/s = {two / one:.2f}x, SB3 SubprocVecEnv {sub:.0f} steps/s = {sub / one:.2f}x"
     )
     over = vec_env_overhead_us()
