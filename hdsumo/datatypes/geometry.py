@@ -52,8 +52,9 @@ class Road:
     def num_lanes(self) -> int:
         return len(self.lane_edges) - 1
 
-    @property
+    @cached_property
     def width(self) -> float:
+        # kept: the environment asks several times a frame, and a numpy scalar's float() is not free
         return float(self.lane_edges[-1])
 
     @property
@@ -77,7 +78,9 @@ class Road:
         return self.lane_edges.tolist()
 
     def lane_centre(self, lane: np.ndarray) -> np.ndarray:
-        lane = np.clip(np.asarray(lane), 0, self.num_lanes - 1)
+        # np.minimum/np.maximum, not np.clip: the same lanes without np.clip's integer-limits checks (tens of
+        # µs a call; the environment's observation asks at every decision)
+        lane = np.minimum(np.maximum(np.asarray(lane), 0), self.num_lanes - 1)
         return (self.lane_edges[lane] + self.lane_edges[lane + 1]) / 2
 
     def to_road(self, x: np.ndarray, y: np.ndarray, angle: np.ndarray, length: np.ndarray):

@@ -29,9 +29,11 @@ def first_overlap(s: float, d: float, psi: float, length: float, width: float, o
     # half_extents computes it, in scalar math: this runs every frame.
     c_e, s_e = abs(math.cos(psi)), abs(math.sin(psi))
     reach_s, reach_d = (length * c_e + width * s_e) / 2, (length * s_e + width * c_e) / 2
-    near = np.flatnonzero(
-        (np.abs(others.s - s) < others.reach_s + reach_s) & (np.abs(others.d - d) < others.reach_d + reach_d)
-    )
+    # s and d at once (columns 0, 1 of the table, their hull's reach 7, 8): the same comparisons in half the
+    # numpy calls, which cost more than their arithmetic on a frame's dozen vehicles
+    t = others.table
+    inside = np.abs(t[:, :2] - (s, d)) < t[:, 7:] + (reach_s, reach_d)
+    near = (inside[:, 0] & inside[:, 1]).nonzero()[0]
     if len(near) == 0:
         return None
     hit = obb_overlap(

@@ -12,6 +12,7 @@ stated here only; the environment, the training run and the dataset take theirs 
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass
 from typing import Any
 
@@ -112,10 +113,12 @@ class ControlConfig:
         a = np.asarray(action, dtype=np.float64)
         if a.shape != (2,):
             raise ValueError(f"action must have shape (2,), got {a.shape}")
-        if not np.all(np.isfinite(a)):
-            raise ValueError(f"action must be finite, got {a.tolist()}")
-        a = np.clip(a, -1.0, 1.0)
-        return float(a[0] * self.max_acc_lon), float(a[1] * self.max_acc_lat)
+        # plain floats: the values np.clip and numpy's products give, without numpy's per-call cost (about
+        # 10 % of the Python time of an environment step went to these few small-array calls)
+        lon, lat = a.tolist()
+        if not (math.isfinite(lon) and math.isfinite(lat)):
+            raise ValueError(f"action must be finite, got {[lon, lat]}")
+        return min(max(lon, -1.0), 1.0) * self.max_acc_lon, min(max(lat, -1.0), 1.0) * self.max_acc_lat
 
     def from_env(self, actions: np.ndarray) -> np.ndarray:
         """Environment actions (continuous (B, 2) or grid indices (B,)) -> accelerations (B, 2) [m/s^2]."""

@@ -55,6 +55,9 @@ class EnvCore:
         self._shown: dict[str, Others] = {}  # the other vehicles each ego saw at the last frame
         self._last_accs: dict[str, tuple[float, float]] = {}
         self._pictures = Pictures()
+        self._log: Others = Others(np.zeros(0, np.int64), np.zeros((0, 9)))  # the episode's (begin)
+        self._along = self._log.s
+        self._reach = 0.0
 
     @property
     def replay(self) -> Replay | None:
@@ -86,6 +89,11 @@ class EnvCore:
         self._hold_on_log = hold_on_log
         self.frame_dt = loaded.scenario.step_length
         self.scenarios.start(name, frame, direction, ego_ids)
+        # what every frame reads of the scenario, looked up once an episode: its road-frame log, the log's s
+        # (the replay's window coordinate) and the window's reach beyond the egos
+        self._log = loaded.log
+        self._along = self._log.s
+        self._reach = self.config.observation.sensing_range + loaded.max_length + 1.0
         columns = self.replay.columns
         self.egos = []
         for k, vid in enumerate(ego_ids):
@@ -126,12 +134,10 @@ class EnvCore:
         is within the range plus half the two lengths of the ego's; the window adds the longest vehicle's
         length to the range. Moving the others as well would cost SUMO time and change nothing the ego sees.
         """
-        s = [e.s for e in self.active()]
+        s = [e.s for e in self.egos if not e.done]
         if not s:
             return
-        loaded = self.loaded
-        reach = self.config.observation.sensing_range + loaded.max_length + 1.0
-        self.replay.restrict(loaded.log.s, min(s) - reach, max(s) + reach)
+        self.replay.restrict(self._along, min(s) - self._reach, max(s) + self._reach)
 
     def ego_pose(self, e: Ego) -> tuple[float, float, float]:
         """An ego's SUMO front bumper (x, y) [m] and angle [deg]; its heading follows its velocity."""
@@ -158,9 +164,13 @@ class EnvCore:
         snap = Others.from_sumo(
             e.road, states.ids, states.x, states.y, states.angle, states.speed, *sizes, False
         )
+        # the egos' rows as Ego.as_others has them, hull left out as above, in one concatenation (building
+        # each ego's table apart cost more than the observation's own arithmetic)
         egos = [o for o in self.active() if o is not e] + [e]
-        for o in egos:
-            snap = snap.concat(o.as_others())
+        rows = [(o.s, o.d, o.psi, o.v_lon, o.v_lat, o.length, o.width, np.nan, np.nan) for o in egos]
+        snap = Others(
+            np.concatenate([snap.ids, np.array([o.id for o in egos])]), np.concatenate([snap.table, rows])
+        )
         return observe(snap, np.array([len(snap) - 1]), e.road, self.config.observation)[0].astype(np.float32)
 
     def _others(self, e: Ego) -> Others:
@@ -171,7 +181,7 @@ class EnvCore:
         other egos are where the agent drove them.
         """
         rows = self.replay.last_rows
-        others = self.loaded.log.take(rows)
+        others = self._log.take(rows)
         if self.replay.released:
             st = self.replay.read_states(released_only=True)
             others = others.concat(

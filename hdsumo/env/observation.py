@@ -64,6 +64,7 @@ MAX_SPEED = 80.0  # [m/s] 288 km/h: bounds speeds along the road and their diffe
 MAX_LATERAL_SPEED = 10.0  # [m/s] bounds speeds across the road (twice that for their differences)
 MAX_ROAD_WIDTH = 30.0  # [m] bounds every lateral distance: wider than any highD carriageway
 MAX_LANES = 8
+_SLOTS = np.arange(len(NEIGHBOURS))
 
 
 def feature_names() -> list[str]:
@@ -109,11 +110,17 @@ def observe(snap: Others, ego: np.ndarray, road: Road, config: ObservationConfig
     """
     ego = np.atleast_1d(np.asarray(ego, dtype=np.int64))
     rng = config.sensing_range
+    n_ego, table = len(ego), snap.table
+    s, d, length = table[:, 0], table[:, 1], table[:, 5]
+    # np.minimum/np.maximum, not np.clip: the same values, without np.clip's Python-level dispatch (about 4 µs
+    # a call, and the environment observes at every decision)
     # lane of each vehicle; one off the carriageway counts in the nearest lane
-    lane = np.clip(np.searchsorted(road.lane_edges, snap.d, side="right") - 1, 0, road.num_lanes - 1)
-    ds = snap.s[None, :] - snap.s[ego, None]  # (E, N)
+    lane = road.lane_edges.searchsorted(d, side="right") - 1
+    lane = np.minimum(np.maximum(lane, 0, out=lane), road.num_lanes - 1, out=lane)
+    me = table[ego]  # (E, 9): the egos' rows
+    ds = s[None, :] - me[:, :1]  # (E, N)
     dist = np.abs(ds)
-    half = (snap.length[ego, None] + snap.length[None, :]) / 2
+    half = (me[:, 5:6] + length[None, :]) / 2
     rel_lane = lane[None, :] - lane[ego, None]
     alongside = dist < half
     ahead = ds > 0
@@ -122,36 +129,34 @@ def observe(snap: Others, ego: np.ndarray, road: Road, config: ObservationConfig
     position = np.where(alongside, 1, np.where(ahead, 0, 2))
     slot = np.where(rel_lane == 0, np.where(ahead, 0, 1), np.where(rel_lane == 1, 2, 5) + position)
     other = np.arange(len(snap))[None, :] != ego[:, None]
-    slot = np.where(other & (np.abs(rel_lane) <= 1) & (dist <= rng + half), slot, -1)
+    slot[~(other & (np.abs(rel_lane) <= 1) & (dist <= rng + half))] = -1
     # Bumper to bumper ahead and behind; the signed centre offset for a vehicle alongside in the next lane.
     gap_of = np.where((rel_lane != 0) & alongside, ds, np.where(ahead, ds - half, -ds - half))
-    masks = slot[None] == np.arange(len(NEIGHBOURS))[:, None, None]  # (8, E, N)
-    j = np.argmin(np.where(masks, dist[None], np.inf), axis=2)  # (8, E): the nearest of each slot
+    masks = slot[:, None, :] == _SLOTS[None, :, None]  # (E, 8, N)
+    j = np.argmin(np.where(masks, dist[:, None, :], np.inf), axis=2)  # (E, 8): the nearest of each slot
     # plain fancy indexing, not take_along_axis: that one's Python-level index building cost 25 µs a step
-    each_ego = np.arange(len(ego))[None, :]
-    present = masks[np.arange(len(NEIGHBOURS))[:, None], each_ego, j]
-    gap = gap_of[each_ego, j]  # (8, E)
-    features = np.stack(
-        [
-            present,
-            np.where(present, np.clip(gap, -rng, rng), rng),
-            np.where(present, snap.d[j] - snap.d[ego][None], 0.0),
-            np.where(present, snap.v_lon[j] - snap.v_lon[ego][None], 0.0),
-            np.where(present, snap.v_lat[j] - snap.v_lat[ego][None], 0.0),
-        ],
-        axis=-1,
-    )  # (8, E, 5)
-    out = np.empty((len(ego), OBS_DIM), dtype=np.float64)
-    centre = road.lane_centre(lane[ego])
-    out[:, 0] = snap.v_lon[ego]
-    out[:, 1] = snap.v_lat[ego]
-    out[:, 2] = snap.d[ego] - centre
-    out[:, 3] = road.width - (snap.d[ego] + snap.width[ego] / 2)
-    out[:, 4] = snap.d[ego] - snap.width[ego] / 2
+    each_ego = np.arange(n_ego)[:, None]
+    present = masks[each_ego, _SLOTS[None, :], j]  # (E, 8)
+    out = np.empty((n_ego, OBS_DIM), dtype=np.float64)
+    # the neighbours' features written straight into the observation, (E, 8, 5) in NEIGHBOUR_FEATURES order
+    features = out[:, len(EGO_FEATURES) :].reshape(n_ego, len(NEIGHBOURS), len(NEIGHBOUR_FEATURES))
+    features[:, :, 0] = present
+    gap = gap_of[each_ego, j]  # (E, 8)
+    features[:, :, 1] = np.where(present, np.minimum(np.maximum(gap, -rng, out=gap), rng, out=gap), rng)
+    # d, psi, v_lon, v_lat of each neighbour less the ego's; psi (column 1 here) is not a feature
+    rel = table[j, 1:5] - me[:, None, 1:5]  # (E, 8, 4)
+    rel[~present] = 0.0
+    features[:, :, 2] = rel[:, :, 0]
+    features[:, :, 3:] = rel[:, :, 2:]
+    v = me[:, 1]
+    out[:, 0] = me[:, 3]
+    out[:, 1] = me[:, 4]
+    out[:, 2] = v - road.lane_centre(lane[ego])
+    out[:, 3] = road.width - (v + me[:, 6] / 2)
+    out[:, 4] = v - me[:, 6] / 2
     out[:, 5] = lane[ego]
-    out[:, len(EGO_FEATURES) :] = features.transpose(1, 0, 2).reshape(len(ego), -1)
     low, high = _bounds(rng)
-    return np.clip(out, low, high, out=out)
+    return np.minimum(np.maximum(out, low, out=out), high, out=out)
 
 
 def _snapshot(ids, s, d, v_lon, v_lat, length, width) -> Others:

@@ -124,6 +124,11 @@ class Replay:
             zip(ids, zip(first["length"].tolist(), first["width"].tolist(), strict=True), strict=True)
         )
         self._vtype = dict(zip(ids, first["class"].astype(str).tolist(), strict=True))
+        # the same sizes by id, for :meth:`sizes` (every observation asks for a dozen vehicles')
+        self._size_by_id = np.full((int(max(ids, default=0)) + 1, 2), np.nan)
+        self._size_by_id[ids] = first[["length", "width"]].to_numpy(dtype=float)
+        # the frames' first rows as Python ints (Scenario.frame_slice's bounds, asked every frame)
+        self._offsets: list[int] = scenario.frame_offsets.tolist()
         self.last_rows = np.zeros(0, dtype=np.int64)
         self._window: tuple[np.ndarray, float, float] | None = None
 
@@ -222,8 +227,11 @@ class Replay:
 
     def _rows(self, frame: int) -> np.ndarray:
         """Rows of the trajectories replayed at ``frame`` (its directions, without the excluded ids)."""
-        sl = self.scenario.frame_slice(frame)
-        rows = np.arange(sl.start, sl.stop)
+        # Scenario.frame_slice's rows, from the offsets kept as ints
+        offsets = self._offsets
+        start, stop = (offsets[frame - 1], offsets[frame]) if 0 < frame < len(offsets) else (0, 0)
+        sl = slice(start, stop)
+        rows = np.arange(start, stop)
         if len(self.directions) == 1:
             rows = rows[self.columns["direction"][sl] == self.directions[0]]
         for vid in self.exclude | self.released:
@@ -355,7 +363,9 @@ class Replay:
         """Put a driven vehicle at front bumper (x, y) [m] with heading ``angle`` [navigational deg] and
         ``speed`` [m/s] for the next step; off the road too (``keepRoute=2``)."""
         vehicle = self.sim.api.vehicle
-        vehicle.moveToXY(sid, edge_id(direction), lane, x, y, angle, keepRoute=2)
+        # matched within MATCH_RADIUS, as the replayed vehicles are: SUMO's default 100 m made this call cost
+        # three times theirs (measured); on or near the carriageway a lane lies within it
+        vehicle.moveToXY(sid, edge_id(direction), lane, x, y, angle, keepRoute=2, matchThreshold=MATCH_RADIUS)
         vehicle.setSpeed(sid, speed)
 
     def remove_driven(self, sid: str) -> None:
@@ -398,7 +408,7 @@ class Replay:
 
     def sizes(self, ids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Lengths and widths [m] of recorded vehicles, shape (len(ids),) each."""
-        pairs = np.array([self._size[v] for v in ids.tolist()], dtype=float).reshape(-1, 2)
+        pairs = self._size_by_id[np.asarray(ids, dtype=np.int64)]
         return pairs[:, 0], pairs[:, 1]
 
     def recorded_states(self, frame: int | None = None) -> VehicleStates:
