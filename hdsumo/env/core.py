@@ -187,8 +187,8 @@ class EnvCore:
             others = others.concat(
                 Others.from_sumo(e.road, st.ids, st.x, st.y, st.angle, st.speed, *self.replay.sizes(st.ids))
             )
-        for o in self.active():
-            if o is not e:
+        for o in self.egos:
+            if o is not e and not o.done:
                 others = others.concat(o.as_others())
         return others
 

@@ -227,20 +227,22 @@ class Replay:
 
     def _rows(self, frame: int) -> np.ndarray:
         """Rows of the trajectories replayed at ``frame`` (its directions, without the excluded ids)."""
-        # Scenario.frame_slice's rows, from the offsets kept as ints
+        # Scenario.frame_slice's rows (from the offsets kept as ints), and one mask over them: slices and
+        # in-place ands instead of a fancy index per condition (each costs more than its arithmetic here)
         offsets = self._offsets
         start, stop = (offsets[frame - 1], offsets[frame]) if 0 < frame < len(offsets) else (0, 0)
         sl = slice(start, stop)
-        rows = np.arange(start, stop)
+        keep = np.ones(stop - start, dtype=bool)
         if len(self.directions) == 1:
-            rows = rows[self.columns["direction"][sl] == self.directions[0]]
+            keep &= self.columns["direction"][sl] == self.directions[0]
         for vid in self.exclude | self.released:
-            rows = rows[self.columns["id"][rows] != vid]
+            keep &= self.columns["id"][sl] != vid
         if self._window is not None:
             along, lo, hi = self._window
-            at = along[rows]
-            rows = rows[(at >= lo) & (at <= hi)]
-        return rows
+            at = along[sl]
+            keep &= at >= lo
+            keep &= at <= hi
+        return keep.nonzero()[0] + start
 
     def restrict(self, along: np.ndarray | None, lo: float = -np.inf, hi: float = np.inf) -> None:
         """Replay, from the next step on, only the rows whose coordinate ``along[row]`` lies in [lo, hi].
@@ -365,7 +367,7 @@ class Replay:
         vehicle = self.sim.api.vehicle
         # matched within MATCH_RADIUS, as the replayed vehicles are: SUMO's default 100 m made this call cost
         # three times theirs (measured); on or near the carriageway a lane lies within it
-        vehicle.moveToXY(sid, edge_id(direction), lane, x, y, angle, keepRoute=2, matchThreshold=MATCH_RADIUS)
+        vehicle.moveToXY(sid, edge_id(direction), lane, x, y, angle, 2, MATCH_RADIUS)  # keepRoute=2
         vehicle.setSpeed(sid, speed)
 
     def remove_driven(self, sid: str) -> None:
