@@ -25,7 +25,7 @@ from hdsumo.converters.highd_format import VEHICLE_CLASSES
 from hdsumo.datatypes import dynamics
 from hdsumo.datatypes.scenario import Scenario, load_scenario
 from hdsumo.env.control import ControlConfig, check_frames_per_action, decision_frames
-from hdsumo.env.observation import ObservationConfig, feature_names, observe
+from hdsumo.env.observation import ObservationConfig, feature_names, observe_frames
 
 
 @dataclass(frozen=True)
@@ -180,18 +180,13 @@ def scenario_pairs(
         dt = k * scenario.step_length
         v_lon, v_lat = snap_all.v_lon, snap_all.v_lat
         actions = np.stack(dynamics.inverse(v_lon[rows], v_lat[rows], v_lon[later], v_lat[later], dt), axis=1)
-        # observations frame by frame (sub is sorted by frame): one vectorised call per frame
+        # each deciding row observed among its frame's vehicles (sub is sorted by frame), every frame in one
+        # batched call (a frame's own call cost more in numpy's overhead than in its arithmetic)
         bounds = np.flatnonzero(np.diff(frame)) + 1
         starts = np.concatenate([[0], bounds])
         ends = np.concatenate([bounds, [len(sub)]])
-        obs = np.empty((len(rows), len(feature_names())), dtype=np.float64)
-        pos_of_row = np.full(len(sub), -1, dtype=np.int64)
-        pos_of_row[rows] = np.arange(len(rows))
-        for a, b in zip(starts, ends, strict=True):
-            egos = np.flatnonzero(decide[a:b])
-            if len(egos) == 0:
-                continue
-            obs[pos_of_row[a + egos]] = observe(snap_all.take(slice(a, b)), egos, road, config.observation)
+        of_frame = np.searchsorted(starts, rows, side="right") - 1
+        obs = observe_frames(snap_all, rows, starts[of_frame], ends[of_frame], road, config.observation)
         out["obs"].append(obs)
         out["actions"].append(actions)
         out["episode_starts"].append(frame[rows] == first[rows])

@@ -109,6 +109,46 @@ def observe(snap: Others, ego: np.ndarray, road: Road, config: ObservationConfig
         Array of shape (E, OBS_DIM), float64, clipped to :func:`observation_bounds`.
     """
     ego = np.atleast_1d(np.asarray(ego, dtype=np.int64))
+    return _observe(snap, ego, None, None, road, config)
+
+
+def observe_frames(
+    snap: Others, ego: np.ndarray, begin: np.ndarray, end: np.ndarray, road: Road, config: ObservationConfig
+) -> np.ndarray:
+    """:func:`observe` of many snapshots at once: ego ``snap[ego[i]]`` among the vehicles
+    ``snap[begin[i]:end[i]]`` (its frame's), exactly as ``observe(snap.take(slice(begin[i], end[i])),
+    [ego[i] - begin[i]], ...)`` gives it. One call instead of one per frame: a frame holds a dozen vehicles,
+    and numpy's per-call cost, not the arithmetic, made the expert pairs' time.
+
+    Args:
+        snap: vehicles of one carriageway, each frame's a contiguous block.
+        ego, begin, end: (E,) each: the egos' rows in ``snap`` and the bounds of their frames' blocks.
+    """
+    ego, begin, end = (np.asarray(v, dtype=np.int64).reshape(-1) for v in (ego, begin, end))
+    out = np.empty((len(ego), OBS_DIM), dtype=np.float64)
+    width = int((end - begin).max(initial=1))
+    for a in range(0, len(ego), _FRAMES_CHUNK):  # (E, 8, width) temporaries, bounded
+        b = a + _FRAMES_CHUNK
+        cand = begin[a:b, None] + np.arange(width)[None, :]
+        valid = cand < end[a:b, None]
+        cand[~valid] = begin[a:b, None].repeat(width, axis=1)[~valid]  # padding: any row of the frame
+        out[a:b] = _observe(snap, ego[a:b], cand, valid, road, config)
+    return out
+
+
+_FRAMES_CHUNK = 4096  # egos per batch of observe_frames
+
+
+def _observe(
+    snap: Others,
+    ego: np.ndarray,
+    cand: np.ndarray | None,
+    valid: np.ndarray | None,
+    road: Road,
+    config: ObservationConfig,
+) -> np.ndarray:
+    """The observations of egos ``snap[ego]`` (E,) among candidates ``snap[cand]`` ((E, M), ascending rows,
+    ``valid`` masking the padding); ``cand`` None: every vehicle of ``snap``, for every ego."""
     rng = config.sensing_range
     n_ego, table = len(ego), snap.table
     s, d, length = table[:, 0], table[:, 1], table[:, 5]
@@ -117,22 +157,28 @@ def observe(snap: Others, ego: np.ndarray, road: Road, config: ObservationConfig
     # lane of each vehicle; one off the carriageway counts in the nearest lane
     lane = road.lane_edges.searchsorted(d, side="right") - 1
     lane = np.minimum(np.maximum(lane, 0, out=lane), road.num_lanes - 1, out=lane)
+    if cand is None:  # every vehicle: views, no gathering
+        idx, s_c, length_c, lane_c = np.arange(len(snap))[None, :], s[None, :], length[None, :], lane[None, :]
+    else:
+        idx, s_c, length_c, lane_c = cand, s[cand], length[cand], lane[cand]
     me = table[ego]  # (E, 9): the egos' rows
-    ds = s[None, :] - me[:, :1]  # (E, N)
+    ds = s_c - me[:, :1]  # (E, M)
     dist = np.abs(ds)
-    half = (me[:, 5:6] + length[None, :]) / 2
-    rel_lane = lane[None, :] - lane[ego, None]
+    half = (me[:, 5:6] + length_c) / 2
+    rel_lane = lane_c - lane[ego, None]
     alongside = dist < half
     ahead = ds > 0
-    # The slot of every other vehicle (E, N), in NEIGHBOURS order; -1 outside the three lanes or range:
+    # The slot of every other vehicle (E, M), in NEIGHBOURS order; -1 outside the three lanes or range:
     # own lane 0 ahead / 1 behind; left lane 2 ahead / 3 alongside / 4 behind; right lane 5 / 6 / 7.
     position = np.where(alongside, 1, np.where(ahead, 0, 2))
     slot = np.where(rel_lane == 0, np.where(ahead, 0, 1), np.where(rel_lane == 1, 2, 5) + position)
-    other = np.arange(len(snap))[None, :] != ego[:, None]
-    slot[~(other & (np.abs(rel_lane) <= 1) & (dist <= rng + half))] = -1
+    seen = (idx != ego[:, None]) & (np.abs(rel_lane) <= 1) & (dist <= rng + half)
+    if valid is not None:
+        seen &= valid
+    slot[~seen] = -1
     # Bumper to bumper ahead and behind; the signed centre offset for a vehicle alongside in the next lane.
     gap_of = np.where((rel_lane != 0) & alongside, ds, np.where(ahead, ds - half, -ds - half))
-    masks = slot[:, None, :] == _SLOTS[None, :, None]  # (E, 8, N)
+    masks = slot[:, None, :] == _SLOTS[None, :, None]  # (E, 8, M)
     j = np.argmin(np.where(masks, dist[:, None, :], np.inf), axis=2)  # (E, 8): the nearest of each slot
     # plain fancy indexing, not take_along_axis: that one's Python-level index building cost 25 µs a step
     each_ego = np.arange(n_ego)[:, None]
@@ -144,7 +190,7 @@ def observe(snap: Others, ego: np.ndarray, road: Road, config: ObservationConfig
     gap = gap_of[each_ego, j]  # (E, 8)
     features[:, :, 1] = np.where(present, np.minimum(np.maximum(gap, -rng, out=gap), rng, out=gap), rng)
     # d, psi, v_lon, v_lat of each neighbour less the ego's; psi (column 1 here) is not a feature
-    rel = table[j, 1:5] - me[:, None, 1:5]  # (E, 8, 4)
+    rel = table[j if cand is None else cand[each_ego, j], 1:5] - me[:, None, 1:5]  # (E, 8, 4)
     rel[~present] = 0.0
     features[:, :, 2] = rel[:, :, 0]
     features[:, :, 3:] = rel[:, :, 2:]
