@@ -56,6 +56,12 @@ MAX_ENVS = 256  # environments, one SUMO process each: far more than the cores o
 MAX_N_STEPS = 65_536  # decisions per env per iteration: PPO's buffer holds n_envs x n_steps observations
 MAX_DISC_UPDATES = 10_000  # discriminator steps per PPO iteration (default 10)
 
+TIMED = ("setup", "bc_warmstart", "env", "reward", "policy", "ppo_update", "disc_update", "checkpoint")
+"""Where :attr:`GAILTrainer.seconds` puts a run's wall time: building the expert pairs, the environments and
+PPO; the BC warm start; inside the environments' ``reset``/``step``; the wrapper's normalisation and reward
+per step; the rest of the rollouts (policy inference, SB3's buffer); PPO's update (and its logs); the
+discriminator's update; checkpoints."""
+
 
 @dataclass(frozen=True)
 class GAILConfig:
@@ -145,6 +151,7 @@ class DiscriminatorReward(VecEnvWrapper):
         super().__init__(venv)
         self.trainer = trainer
         self.env_seconds = 0.0
+        self.reward_seconds = 0.0  # in step_wait outside the environments: normalisation, reward, statistics
         self.episodes: list[dict[str, float]] = []
         self._obs = np.zeros((venv.num_envs, venv.observation_space.shape[0]), dtype=np.float32)
         self._actions: np.ndarray | None = None
@@ -168,7 +175,8 @@ class DiscriminatorReward(VecEnvWrapper):
     def step_wait(self):
         t0 = time.perf_counter()
         obs, env_rewards, dones, infos = self.venv.step_wait()
-        self.env_seconds += time.perf_counter() - t0
+        t1 = time.perf_counter()
+        self.env_seconds += t1 - t0
         norm = self.trainer.data.normaliser
         obs = norm(obs)
         for info in infos:
@@ -191,6 +199,7 @@ class DiscriminatorReward(VecEnvWrapper):
             )
             self._ret[i], self._env_ret[i], self._len[i] = 0.0, 0.0, 0
         self._obs = obs
+        self.reward_seconds += time.perf_counter() - t1
         return obs, rewards.astype(np.float32), dones, infos
 
 
@@ -204,8 +213,18 @@ class _IterationCallback(BaseCallback):
         self.t0 = self.saved = time.perf_counter()
         self.env0 = 0.0
 
+        self.mark = 0.0  # [s] perf_counter at the end of the last timed stretch
+
     def _on_training_start(self) -> None:
         self.t0, self.env0 = time.perf_counter(), self.trainer.wrapper.env_seconds
+        self.mark = self.t0
+
+    def _on_rollout_start(self) -> None:
+        self.mark = self.trainer.add_seconds("ppo_update", self.mark)  # since the last rollout's end
+        self.env_rollout0 = self.trainer.wrapper.env_seconds + self.trainer.wrapper.reward_seconds
+
+    def _on_training_end(self) -> None:
+        self.mark = self.trainer.add_seconds("ppo_update", self.mark)
 
     def _on_step(self) -> bool:
         self.trainer.progress = int(self.model.num_timesteps)
@@ -214,7 +233,10 @@ class _IterationCallback(BaseCallback):
     def _on_rollout_end(self) -> None:
         tr = self.trainer
         tr.progress = int(self.model.num_timesteps)
+        inside = tr.wrapper.env_seconds + tr.wrapper.reward_seconds - self.env_rollout0
+        self.mark = tr.add_seconds("policy", self.mark + inside)  # the rollout less the wrapper's share
         metrics = tr.update_discriminator(self.model.rollout_buffer)
+        self.mark = tr.add_seconds("disc_update", self.mark)
         eps, tr.wrapper.episodes = tr.wrapper.episodes, []
         if eps:
             for key in ("return", "env_return", "length", "collision", "off_road"):
@@ -228,6 +250,7 @@ class _IterationCallback(BaseCallback):
             self.checkpoint()
             self.saved = time.perf_counter()
         tr.logger.log(tr.progress, metrics)
+        self.mark = tr.add_seconds("checkpoint", self.mark)
 
 
 class GAILTrainer(Trainer):
@@ -240,6 +263,7 @@ class GAILTrainer(Trainer):
     threads = 1
 
     def __init__(self, config: GAILConfig, data, logger, seed: int = 0) -> None:
+        t0 = time.perf_counter()
         super().__init__(config, data, logger, seed)
         spec = data.action_spec
         expert_acc = spec.from_env(spec.to_env(data.train.actions))  # what the env can execute
@@ -256,6 +280,15 @@ class GAILTrainer(Trainer):
         self.wrapper: DiscriminatorReward | None = None
         self.progress_at_start = 0
         self._ppo_state: dict[str, Any] | None = None  # PPO's saved state, when resuming
+        # [s] of this trainer's wall time, by TIMED's parts (benchmarks/bench_train.py prints them)
+        self.seconds = dict.fromkeys(TIMED, 0.0)
+        self.add_seconds("setup", t0)
+
+    def add_seconds(self, part: str, since: float) -> float:
+        """Count the time from ``since`` (a perf_counter) to now into ``seconds[part]``; returns now."""
+        now = time.perf_counter()
+        self.seconds[part] += now - since
+        return now
 
     # ------------------------------------------------------------------ hooks (AIR-GAIL overrides these)
 
@@ -339,6 +372,7 @@ class GAILTrainer(Trainer):
 
     def fit(self, checkpoint) -> None:
         c = self.config
+        t0 = time.perf_counter()
         self.wrapper = DiscriminatorReward(self.make_venv(), self)
         self.model = PPO(
             "MlpPolicy",
@@ -360,17 +394,22 @@ class GAILTrainer(Trainer):
             self.model.policy.optimizer.load_state_dict(self._ppo_state["optimizer"])
             self.model.num_timesteps = int(self._ppo_state["num_timesteps"])
             self.model._n_updates = int(self._ppo_state["n_updates"])
-        elif c.bc_epochs:
+        t0 = self.add_seconds("setup", t0)
+        if self._ppo_state is None and c.bc_epochs:
             self.behaviour_clone(self.model.policy)
+            self.add_seconds("bc_warmstart", t0)
         self.policy.net = self.model.policy  # the saved policy is PPO's, updated in place, on self.device
         if self.logger.tb_dir is not None:
             self.model.set_logger(Logger(None, [TensorBoardOutputFormat(str(self.logger.tb_dir / "ppo"))]))
         self.progress = self.progress_at_start = int(self.model.num_timesteps)
         remaining = self.budget - self.progress
         if remaining > 0:
+            env0 = self.wrapper.env_seconds
             self.model.learn(
                 remaining, callback=_IterationCallback(self, checkpoint), reset_num_timesteps=False
             )
+            self.seconds["env"] += self.wrapper.env_seconds - env0
+            self.seconds["reward"] += self.wrapper.reward_seconds
         self.policy.net.eval()
 
     # ------------------------------------------------------------------ checkpoints

@@ -13,16 +13,30 @@ on 2 cores, dataset building included; GAIL's time outside env stepping <= 30 %.
 from __future__ import annotations
 
 import argparse
+import functools
 import time
 from pathlib import Path
 
+import numpy as np
 import torch
 
 from hdsumo.agents.common import ActionSpec, Normaliser, RunLogger
-from hdsumo.agents.train import TrainConfig, TrainingData, env_config_for, get_trainer
+from hdsumo.agents.train import (
+    TrainConfig,
+    TrainingData,
+    action_errors,
+    action_spec_for,
+    closed_loop,
+    env_config_for,
+    expert_data,
+    get_trainer,
+)
 from hdsumo.common.paths import SCENARIO_ROOT
 from hdsumo.converters.highd import parse_recording_spec
-from hdsumo.data.dataset import load_expert_data
+from hdsumo.data.dataset import ExpertDataset
+from hdsumo.env.envs import HighDEnv
+from hdsumo.env.vec_env import SumoVecEnv
+from hdsumo.study.protocol import load_protocol
 
 
 def main() -> None:
@@ -34,16 +48,34 @@ def main() -> None:
     parser.add_argument("--skip-offline", action="store_true")
     parser.add_argument("--algos", default="bc,mdn-bc,gan", help="offline learners to time, comma-separated")
     parser.add_argument("--threads", type=int, default=None, help="torch threads (default: the learner's)")
+    parser.add_argument("--gail-algos", default="gail", help="GAIL-family learners to time (gail,air-gail)")
+    parser.add_argument("--gail-envs", default="1,2", help="environment counts to time them on")
+    parser.add_argument("--protocol", default=None, help="a study protocol: its recordings, control, "
+                        "validation and GAIL configs (the budget is --gail-timesteps)")  # fmt: skip
+    parser.add_argument("--expert", type=Path, default=None,
+                        help="a study's expert/ folder (train.npz, val.npz), not built again")  # fmt: skip
     args = parser.parse_args()
-    ids = parse_recording_spec(args.recordings)
+    overrides: dict[str, dict] = {}
+    if args.protocol is not None:
+        protocol = load_protocol(args.protocol)
+        cfg = protocol.train_config(protocol.drivers[0], protocol.seeds[0], str(args.scenario_root))
+        overrides = {d.algo: dict(d.config) for d in protocol.drivers}
+    else:
+        ids = parse_recording_spec(args.recordings)
+        cfg = TrainConfig(
+            algo="bc", train_recordings=ids, val_recordings=(), scenario_root=str(args.scenario_root)
+        )
     t0 = time.perf_counter()
-    ds = load_expert_data(ids, root=args.scenario_root)
+    if args.expert is not None:
+        ds = ExpertDataset.load(args.expert / "train.npz")
+        val = ExpertDataset.load(args.expert / "val.npz") if cfg.val_recordings else None
+    else:
+        ds, val = expert_data(cfg)
     build = time.perf_counter() - t0
-    print(f"dataset: {len(ds)} pairs from {len(ids)} recordings in {build:.1f} s (conversion included)")
-    cfg = TrainConfig(
-        algo="bc", train_recordings=ids, val_recordings=(), scenario_root=str(args.scenario_root)
-    )
-    data = TrainingData(ds, None, Normaliser.from_dataset(ds), ActionSpec(), env_config_for(cfg, ids))
+    print(f"dataset: {len(ds)} pairs from {len(cfg.train_recordings)} recordings in {build:.1f} s "
+          f"(conversion included)")  # fmt: skip
+    ids = cfg.train_recordings
+    data = TrainingData(ds, val, Normaliser.from_dataset(ds), ActionSpec(), env_config_for(cfg, ids))
     if not args.skip_offline:
         print(f"{'algo':>8} {'epochs':>7} {'samples/s':>10} {'train s':>8} {'+ data s':>9}")
         for algo in args.algos.split(","):
@@ -56,21 +88,65 @@ def main() -> None:
             wall = time.perf_counter() - t0
             print(f"{algo:>8} {config.epochs:>7} {len(ds) * config.epochs / wall:>10.0f} {wall:>8.1f} "
                   f"{wall + build:>9.1f}")  # fmt: skip
-    print(f"{'gail':>8} {'workers':>7} {'steps/s':>10} {'wall s':>8} {'outside env':>12}")
-    for n_envs in (1, 2) if args.gail_timesteps else ():
-        cls = get_trainer("gail")
-        torch.set_num_threads(args.threads or cls.threads)
-        metrics: dict[str, float] = {}
-        logger = RunLogger(listener=lambda step, m, into=metrics: into.update(m))
-        trainer = cls(cls.config_class(timesteps=args.gail_timesteps, n_envs=n_envs), data, logger, seed=0)
+    if not args.gail_timesteps:
+        return
+    if args.protocol is not None:  # the study's control (its grid fitted to these pairs), as its runs train
+        data.action_spec = action_spec_for(cfg, ds)
+        data.env_config = env_config_for(cfg, cfg.train_recordings, data.action_spec)
+    for algo in args.gail_algos.split(","):
+        for n_envs in (int(n) for n in args.gail_envs.split(",")):
+            time_gail(algo, n_envs, args, cfg, data, overrides.get(algo, {}))
+
+
+def time_gail(algo: str, n_envs: int, args, cfg: TrainConfig, data: TrainingData, overrides: dict) -> None:
+    """One GAIL-family run's wall time by part (GAILTrainer.seconds, validation), and the env-only bound."""
+    cls = get_trainer(algo)
+    torch.set_num_threads(args.threads or cls.threads)
+    metrics: dict[str, float] = {}
+    logger = RunLogger(listener=lambda step, m, into=metrics: into.update(m))
+    config = cls.config_class(**(overrides | {"timesteps": args.gail_timesteps, "n_envs": n_envs}))
+    t0 = time.perf_counter()
+    trainer = cls(config, data, logger, seed=0)
+    try:
+        trainer.fit(lambda: None)
+    finally:
+        trainer.close()
+    parts = dict(trainer.seconds)
+    t1 = time.perf_counter()
+    if data.val is not None:  # what run_training does after training
+        action_errors(trainer.policy, data.val, data.train.actions.mean(axis=0))
+        if cfg.val_episodes:
+            val_env = env_config_for(cfg, cfg.val_recordings, data.action_spec)
+            closed_loop(trainer.policy, val_env, cfg.val_episodes, cfg.seed)
+    parts["validation"] = time.perf_counter() - t1
+    wall = time.perf_counter() - t0
+    parts["other"] = wall - sum(parts.values())
+    bound = env_only_seconds(data, n_envs, trainer.progress)
+    print(f"\n{algo}, {n_envs} env(s), {trainer.progress} decisions: {wall:.1f} s, "
+          f"{metrics['time/env_steps_per_s']:.0f} env steps/s in PPO's loop")  # fmt: skip
+    for part, seconds in parts.items():
+        print(f"  {part:>13} {seconds:8.1f} s {seconds / wall:6.1%}")
+    outside = wall - parts["env"]
+    print(f"  {'outside env':>13} {outside:8.1f} s {outside / wall:6.1%}  (target <= 33 %)")
+    print(f"  {'env-only bound':>13} {bound:8.1f} s: the same {trainer.progress} env steps, constant action")
+
+
+def env_only_seconds(data: TrainingData, n_envs: int, decisions: int) -> float:
+    """Wall time of ``decisions`` environment steps on the same vector env, acting a constant action (the
+    expert's mean acceleration): the floor that no policy or learner can go below."""
+    spec = data.action_spec
+    action = spec.to_env(data.train.actions.mean(axis=0, keepdims=True))
+    venv = SumoVecEnv([functools.partial(HighDEnv, data.env_config) for _ in range(n_envs)])
+    try:
         t0 = time.perf_counter()
-        try:
-            trainer.fit(lambda: None)
-        finally:
-            trainer.close()
-        wall = time.perf_counter() - t0
-        print(f"{'gail':>8} {n_envs:>7} {metrics['time/env_steps_per_s']:>10.0f} {wall:>8.1f} "
-              f"{metrics['time/outside_env_fraction']:>11.0%}")  # fmt: skip
+        venv.seed(0)
+        venv.reset()
+        actions = np.repeat(action, n_envs, axis=0)
+        for _ in range(-(-decisions // n_envs)):
+            venv.step(actions)
+        return time.perf_counter() - t0
+    finally:
+        venv.close()
 
 
 if __name__ == "__main__":
