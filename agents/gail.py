@@ -23,8 +23,10 @@ statistics. Action variants: both, natively (PPO's Gaussian for continuous, cate
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -39,6 +41,7 @@ from stable_baselines3.common.logger import Logger, TensorBoardOutputFormat
 from stable_baselines3.common.policies import ActorCriticPolicy
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 from torch import nn
+from torch.distributions import Distribution
 
 from hdsumo.agents.common import MAX_BATCH_SIZE, MAX_EPOCHS, WEIGHTS_FILE, TorchPolicy
 from hdsumo.agents.nets import ACTIVATIONS, check_hidden, mlp
@@ -134,6 +137,18 @@ class GAILPolicy(TorchPolicy):
         if self.action_spec.action_type == "continuous":
             return np.asarray(actions, dtype=np.float32).reshape(-1, 2)
         return np.asarray(actions, dtype=np.int64).reshape(-1)
+
+
+@contextlib.contextmanager
+def _unchecked_distributions() -> Iterator[None]:
+    """torch.distributions without their argument checks: they cost 15 % of PPO's batch-of-two forward
+    at every rollout step; they only check (the draws and log-probabilities are the same)."""
+    checked = Distribution._validate_args
+    Distribution.set_default_validate_args(False)
+    try:
+        yield
+    finally:
+        Distribution.set_default_validate_args(checked)
 
 
 def _make_env(env_config: EnvConfig) -> HighDEnv:
@@ -269,6 +284,14 @@ class GAILTrainer(Trainer):
         expert_acc = spec.from_env(spec.to_env(data.train.actions))  # what the env can execute
         self.act_mean = expert_acc.mean(axis=0)
         self.act_std = np.maximum(expert_acc.std(axis=0), 1e-2)
+        # discrete: every grid index's standardised acceleration, looked up by pairs() (the same float32
+        # operations as on the looked-up accelerations, done once instead of at every step)
+        self._act_table = (
+            ((spec.grid().astype(np.float32) - self.act_mean) / self.act_std).astype(np.float32)
+            if spec.action_type == "discrete"
+            else None
+        )
+        self._step_pairs: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None  # see step_pairs
         self.expert = self.policy.tensor(
             self.pairs(data.normaliser(data.train.obs), spec.to_env(data.train.actions))
         )
@@ -294,13 +317,24 @@ class GAILTrainer(Trainer):
 
     def pairs(self, obs_n: np.ndarray, actions: np.ndarray) -> np.ndarray:
         """Discriminator inputs (B, OBS_DIM + 2): normalised obs and standardised executed accelerations."""
-        acc = self.data.action_spec.from_env(actions)
-        return np.concatenate([obs_n, (acc - self.act_mean) / self.act_std], axis=1).astype(np.float32)
+        if self._act_table is not None:
+            acts = self._act_table[np.asarray(actions, dtype=np.int64).reshape(-1)]
+        else:
+            acts = (self.data.action_spec.from_env(actions) - self.act_mean) / self.act_std
+        return np.concatenate([obs_n, acts], axis=1).astype(np.float32, copy=False)
+
+    def step_pairs(self, obs_n: np.ndarray, actions: np.ndarray) -> np.ndarray:
+        """:meth:`pairs` of the vector step being taken, computed once for :meth:`reward` and
+        :meth:`observe_transitions` (the wrapper hands both the same arrays; neither changes them)."""
+        cached = self._step_pairs
+        if cached is None or cached[0] is not obs_n or cached[1] is not actions:
+            cached = self._step_pairs = (obs_n, actions, self.pairs(obs_n, actions))
+        return cached[2]
 
     @torch.no_grad()
     def reward(self, obs_n: np.ndarray, actions: np.ndarray, infos: list[dict]) -> np.ndarray:
         """Per-env reward (n_envs,) of the pairs just taken: ``-log(1 - D) = softplus(logit)``."""
-        logits = self.discriminator(self.policy.tensor(self.pairs(obs_n, actions)))[:, 0]
+        logits = self.discriminator(self.policy.tensor(self.step_pairs(obs_n, actions)))[:, 0]
         return F.softplus(logits).cpu().numpy()
 
     def observe_transitions(
@@ -354,7 +388,9 @@ class GAILTrainer(Trainer):
         for epoch in range(c.bc_epochs):
             total = 0.0
             for idx in np.array_split(self.rng.permutation(len(obs)), max(len(obs) // c.bc_batch_size, 1)):
-                _, log_prob, _ = policy.evaluate_actions(obs[idx], act[idx])
+                # the actor alone: evaluate_actions' values and entropy are not in the loss (the same
+                # gradients and weights, a third less time)
+                log_prob = policy.get_distribution(obs[idx]).log_prob(act[idx])
                 loss = -log_prob.mean()
                 optimizer.zero_grad(set_to_none=True)
                 loss.backward()
@@ -395,6 +431,13 @@ class GAILTrainer(Trainer):
             self.model.num_timesteps = int(self._ppo_state["num_timesteps"])
             self.model._n_updates = int(self._ppo_state["n_updates"])
         t0 = self.add_seconds("setup", t0)
+        with _unchecked_distributions():
+            self._fit(checkpoint, t0)
+        self.policy.net.eval()
+
+    def _fit(self, checkpoint, t0: float) -> None:
+        """:meth:`fit` from the warm start on, PPO built."""
+        c = self.config
         if self._ppo_state is None and c.bc_epochs:
             self.behaviour_clone(self.model.policy)
             self.add_seconds("bc_warmstart", t0)
@@ -410,7 +453,6 @@ class GAILTrainer(Trainer):
             )
             self.seconds["env"] += self.wrapper.env_seconds - env0
             self.seconds["reward"] += self.wrapper.reward_seconds
-        self.policy.net.eval()
 
     # ------------------------------------------------------------------ checkpoints
 
