@@ -2,12 +2,25 @@
 
     python benchmarks/bench_train.py [--recordings 1-15] [--epochs N] [--gail-timesteps N] [--skip-offline]
                                      [--algos bc,mdn-bc,gan] [--scenario-root DIR] [--threads T]
+                                     [--gail-algos gail,air-gail] [--gail-envs 1,2] [--protocol TOML]
+                                     [--expert DIR]
 
 Offline learners (bc, mdn-bc, gan): dataset building seconds, then samples/s and wall time of ``--epochs``
-epochs (default: each algorithm's default budget) on the given built-in recordings. GAIL: env steps/s on 1
-and 2 workers and the share of the PPO loop's time spent outside environment stepping, over
-``--gail-timesteps`` decisions (0: skip GAIL). Targets: mdn-bc's default training on 15 recordings <= 5 min
-on 2 cores, dataset building included; GAIL's time outside env stepping <= 30 %.
+epochs (default: each algorithm's default budget) on the given built-in recordings. GAIL-family learners
+(``--gail-algos``): over ``--gail-timesteps`` decisions (0: skip) on each of ``--gail-envs`` environment
+counts, the run's wall time by part (setup, BC warm start, env steps, the wrapper's reward, policy
+inference, PPO update, discriminator, checkpoints, validation as ``hdsumo train`` runs it), the share
+outside env stepping, and beside it the env-only bound: the same number of env steps acting a constant
+action. ``--protocol`` takes a study's recordings, control, validation and GAIL configs (its budget is
+``--gail-timesteps``); ``--expert`` its ``expert/`` folder instead of building the pairs again. The study's
+figures:
+
+    python benchmarks/bench_train.py --protocol experiments/yildirim2023.toml --skip-offline \
+        --scenario-root /work/pilot/nets --expert /work/pilot/study/expert --gail-algos gail,air-gail \
+        --gail-envs 2 --gail-timesteps 30720
+
+Targets: mdn-bc's default training on 15 recordings <= 5 min on 2 cores, dataset building included; a GAIL
+run's time outside env stepping <= a third (issue 25).
 """
 
 from __future__ import annotations
@@ -121,19 +134,22 @@ def time_gail(algo: str, n_envs: int, args, cfg: TrainConfig, data: TrainingData
     parts["validation"] = time.perf_counter() - t1
     wall = time.perf_counter() - t0
     parts["other"] = wall - sum(parts.values())
-    bound = env_only_seconds(data, n_envs, trainer.progress)
+    bound, episodes = env_only_seconds(data, n_envs, trainer.progress)
     print(f"\n{algo}, {n_envs} env(s), {trainer.progress} decisions: {wall:.1f} s, "
           f"{metrics['time/env_steps_per_s']:.0f} env steps/s in PPO's loop")  # fmt: skip
     for part, seconds in parts.items():
         print(f"  {part:>13} {seconds:8.1f} s {seconds / wall:6.1%}")
     outside = wall - parts["env"]
     print(f"  {'outside env':>13} {outside:8.1f} s {outside / wall:6.1%}  (target <= 33 %)")
-    print(f"  {'env-only bound':>13} {bound:8.1f} s: the same {trainer.progress} env steps, constant action")
+    n = trainer.progress
+    print(f"  {'env-only bound':>13} {bound:8.1f} s: the same {n} env steps, constant action ({n / bound:.0f}"
+          f" steps/s, {episodes} episodes of {n / max(episodes, 1):.0f} steps; the policy's last iteration: "
+          f"{metrics.get('rollout/ep_length', 0):.0f})")  # fmt: skip
 
 
-def env_only_seconds(data: TrainingData, n_envs: int, decisions: int) -> float:
+def env_only_seconds(data: TrainingData, n_envs: int, decisions: int) -> tuple[float, int]:
     """Wall time of ``decisions`` environment steps on the same vector env, acting a constant action (the
-    expert's mean acceleration): the floor that no policy or learner can go below."""
+    expert's mean acceleration): the floor that no policy or learner can go below; and the episodes run."""
     spec = data.action_spec
     action = spec.to_env(data.train.actions.mean(axis=0, keepdims=True))
     venv = SumoVecEnv([functools.partial(HighDEnv, data.env_config) for _ in range(n_envs)])
@@ -142,9 +158,10 @@ def env_only_seconds(data: TrainingData, n_envs: int, decisions: int) -> float:
         venv.seed(0)
         venv.reset()
         actions = np.repeat(action, n_envs, axis=0)
+        episodes = 0
         for _ in range(-(-decisions // n_envs)):
-            venv.step(actions)
-        return time.perf_counter() - t0
+            episodes += int(venv.step(actions)[2].sum())
+        return time.perf_counter() - t0, episodes
     finally:
         venv.close()
 
