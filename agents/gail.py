@@ -23,8 +23,10 @@ statistics. Action variants: both, natively (PPO's Gaussian for continuous, cate
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -39,6 +41,7 @@ from stable_baselines3.common.logger import Logger, TensorBoardOutputFormat
 from stable_baselines3.common.policies import ActorCriticPolicy
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 from torch import nn
+from torch.distributions import Distribution
 
 from hdsumo.agents.common import MAX_BATCH_SIZE, MAX_EPOCHS, WEIGHTS_FILE, TorchPolicy
 from hdsumo.agents.nets import ACTIVATIONS, check_hidden, mlp
@@ -55,6 +58,12 @@ MAX_TIMESTEPS = 100_000_000  # decisions: 300x the default, about two days at th
 MAX_ENVS = 256  # environments, one SUMO process each: far more than the cores of any one machine
 MAX_N_STEPS = 65_536  # decisions per env per iteration: PPO's buffer holds n_envs x n_steps observations
 MAX_DISC_UPDATES = 10_000  # discriminator steps per PPO iteration (default 10)
+
+TIMED = ("setup", "bc_warmstart", "env", "reward", "policy", "ppo_update", "disc_update", "checkpoint")
+"""Where :attr:`GAILTrainer.seconds` puts a run's wall time: building the expert pairs, the environments and
+PPO; the BC warm start; inside the environments' ``reset``/``step``; the wrapper's normalisation and reward
+per step; the rest of the rollouts (policy inference, SB3's buffer); PPO's update (and its logs); the
+discriminator's update; checkpoints."""
 
 
 @dataclass(frozen=True)
@@ -130,6 +139,18 @@ class GAILPolicy(TorchPolicy):
         return np.asarray(actions, dtype=np.int64).reshape(-1)
 
 
+@contextlib.contextmanager
+def _unchecked_distributions() -> Iterator[None]:
+    """torch.distributions without their argument checks: they cost 15 % of PPO's batch-of-two forward
+    at every rollout step; they only check (the draws and log-probabilities are the same)."""
+    checked = Distribution._validate_args
+    Distribution.set_default_validate_args(False)
+    try:
+        yield
+    finally:
+        Distribution.set_default_validate_args(checked)
+
+
 def _make_env(env_config: EnvConfig) -> HighDEnv:
     return HighDEnv(env_config)
 
@@ -145,6 +166,7 @@ class DiscriminatorReward(VecEnvWrapper):
         super().__init__(venv)
         self.trainer = trainer
         self.env_seconds = 0.0
+        self.reward_seconds = 0.0  # in step_wait outside the environments: normalisation, reward, statistics
         self.episodes: list[dict[str, float]] = []
         self._obs = np.zeros((venv.num_envs, venv.observation_space.shape[0]), dtype=np.float32)
         self._actions: np.ndarray | None = None
@@ -168,7 +190,8 @@ class DiscriminatorReward(VecEnvWrapper):
     def step_wait(self):
         t0 = time.perf_counter()
         obs, env_rewards, dones, infos = self.venv.step_wait()
-        self.env_seconds += time.perf_counter() - t0
+        t1 = time.perf_counter()
+        self.env_seconds += t1 - t0
         norm = self.trainer.data.normaliser
         obs = norm(obs)
         for info in infos:
@@ -191,6 +214,7 @@ class DiscriminatorReward(VecEnvWrapper):
             )
             self._ret[i], self._env_ret[i], self._len[i] = 0.0, 0.0, 0
         self._obs = obs
+        self.reward_seconds += time.perf_counter() - t1
         return obs, rewards.astype(np.float32), dones, infos
 
 
@@ -204,8 +228,18 @@ class _IterationCallback(BaseCallback):
         self.t0 = self.saved = time.perf_counter()
         self.env0 = 0.0
 
+        self.mark = 0.0  # [s] perf_counter at the end of the last timed stretch
+
     def _on_training_start(self) -> None:
         self.t0, self.env0 = time.perf_counter(), self.trainer.wrapper.env_seconds
+        self.mark = self.t0
+
+    def _on_rollout_start(self) -> None:
+        self.mark = self.trainer.add_seconds("ppo_update", self.mark)  # since the last rollout's end
+        self.env_rollout0 = self.trainer.wrapper.env_seconds + self.trainer.wrapper.reward_seconds
+
+    def _on_training_end(self) -> None:
+        self.mark = self.trainer.add_seconds("ppo_update", self.mark)
 
     def _on_step(self) -> bool:
         self.trainer.progress = int(self.model.num_timesteps)
@@ -214,7 +248,10 @@ class _IterationCallback(BaseCallback):
     def _on_rollout_end(self) -> None:
         tr = self.trainer
         tr.progress = int(self.model.num_timesteps)
+        inside = tr.wrapper.env_seconds + tr.wrapper.reward_seconds - self.env_rollout0
+        self.mark = tr.add_seconds("policy", self.mark + inside)  # the rollout less the wrapper's share
         metrics = tr.update_discriminator(self.model.rollout_buffer)
+        self.mark = tr.add_seconds("disc_update", self.mark)
         eps, tr.wrapper.episodes = tr.wrapper.episodes, []
         if eps:
             for key in ("return", "env_return", "length", "collision", "off_road"):
@@ -228,6 +265,7 @@ class _IterationCallback(BaseCallback):
             self.checkpoint()
             self.saved = time.perf_counter()
         tr.logger.log(tr.progress, metrics)
+        self.mark = tr.add_seconds("checkpoint", self.mark)
 
 
 class GAILTrainer(Trainer):
@@ -240,11 +278,20 @@ class GAILTrainer(Trainer):
     threads = 1
 
     def __init__(self, config: GAILConfig, data, logger, seed: int = 0) -> None:
+        t0 = time.perf_counter()
         super().__init__(config, data, logger, seed)
         spec = data.action_spec
         expert_acc = spec.from_env(spec.to_env(data.train.actions))  # what the env can execute
         self.act_mean = expert_acc.mean(axis=0)
         self.act_std = np.maximum(expert_acc.std(axis=0), 1e-2)
+        # discrete: every grid index's standardised acceleration, looked up by pairs() (the same float32
+        # operations as on the looked-up accelerations, done once instead of at every step)
+        self._act_table = (
+            ((spec.grid().astype(np.float32) - self.act_mean) / self.act_std).astype(np.float32)
+            if spec.action_type == "discrete"
+            else None
+        )
+        self._step_pairs: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None  # see step_pairs
         self.expert = self.policy.tensor(
             self.pairs(data.normaliser(data.train.obs), spec.to_env(data.train.actions))
         )
@@ -256,18 +303,38 @@ class GAILTrainer(Trainer):
         self.wrapper: DiscriminatorReward | None = None
         self.progress_at_start = 0
         self._ppo_state: dict[str, Any] | None = None  # PPO's saved state, when resuming
+        # [s] of this trainer's wall time, by TIMED's parts (benchmarks/bench_train.py prints them)
+        self.seconds = dict.fromkeys(TIMED, 0.0)
+        self.add_seconds("setup", t0)
+
+    def add_seconds(self, part: str, since: float) -> float:
+        """Count the time from ``since`` (a perf_counter) to now into ``seconds[part]``; returns now."""
+        now = time.perf_counter()
+        self.seconds[part] += now - since
+        return now
 
     # ------------------------------------------------------------------ hooks (AIR-GAIL overrides these)
 
     def pairs(self, obs_n: np.ndarray, actions: np.ndarray) -> np.ndarray:
         """Discriminator inputs (B, OBS_DIM + 2): normalised obs and standardised executed accelerations."""
-        acc = self.data.action_spec.from_env(actions)
-        return np.concatenate([obs_n, (acc - self.act_mean) / self.act_std], axis=1).astype(np.float32)
+        if self._act_table is not None:
+            acts = self._act_table[np.asarray(actions, dtype=np.int64).reshape(-1)]
+        else:
+            acts = (self.data.action_spec.from_env(actions) - self.act_mean) / self.act_std
+        return np.concatenate([obs_n, acts], axis=1).astype(np.float32, copy=False)
+
+    def step_pairs(self, obs_n: np.ndarray, actions: np.ndarray) -> np.ndarray:
+        """:meth:`pairs` of the vector step being taken, computed once for :meth:`reward` and
+        :meth:`observe_transitions` (the wrapper hands both the same arrays; neither changes them)."""
+        cached = self._step_pairs
+        if cached is None or cached[0] is not obs_n or cached[1] is not actions:
+            cached = self._step_pairs = (obs_n, actions, self.pairs(obs_n, actions))
+        return cached[2]
 
     @torch.no_grad()
     def reward(self, obs_n: np.ndarray, actions: np.ndarray, infos: list[dict]) -> np.ndarray:
         """Per-env reward (n_envs,) of the pairs just taken: ``-log(1 - D) = softplus(logit)``."""
-        logits = self.discriminator(self.policy.tensor(self.pairs(obs_n, actions)))[:, 0]
+        logits = self.discriminator(self.policy.tensor(self.step_pairs(obs_n, actions)))[:, 0]
         return F.softplus(logits).cpu().numpy()
 
     def observe_transitions(
@@ -321,7 +388,9 @@ class GAILTrainer(Trainer):
         for epoch in range(c.bc_epochs):
             total = 0.0
             for idx in np.array_split(self.rng.permutation(len(obs)), max(len(obs) // c.bc_batch_size, 1)):
-                _, log_prob, _ = policy.evaluate_actions(obs[idx], act[idx])
+                # the actor alone: evaluate_actions' values and entropy are not in the loss (the same
+                # gradients and weights, a third less time)
+                log_prob = policy.get_distribution(obs[idx]).log_prob(act[idx])
                 loss = -log_prob.mean()
                 optimizer.zero_grad(set_to_none=True)
                 loss.backward()
@@ -339,6 +408,7 @@ class GAILTrainer(Trainer):
 
     def fit(self, checkpoint) -> None:
         c = self.config
+        t0 = time.perf_counter()
         self.wrapper = DiscriminatorReward(self.make_venv(), self)
         self.model = PPO(
             "MlpPolicy",
@@ -360,18 +430,29 @@ class GAILTrainer(Trainer):
             self.model.policy.optimizer.load_state_dict(self._ppo_state["optimizer"])
             self.model.num_timesteps = int(self._ppo_state["num_timesteps"])
             self.model._n_updates = int(self._ppo_state["n_updates"])
-        elif c.bc_epochs:
+        t0 = self.add_seconds("setup", t0)
+        with _unchecked_distributions():
+            self._fit(checkpoint, t0)
+        self.policy.net.eval()
+
+    def _fit(self, checkpoint, t0: float) -> None:
+        """:meth:`fit` from the warm start on, PPO built."""
+        c = self.config
+        if self._ppo_state is None and c.bc_epochs:
             self.behaviour_clone(self.model.policy)
+            self.add_seconds("bc_warmstart", t0)
         self.policy.net = self.model.policy  # the saved policy is PPO's, updated in place, on self.device
         if self.logger.tb_dir is not None:
             self.model.set_logger(Logger(None, [TensorBoardOutputFormat(str(self.logger.tb_dir / "ppo"))]))
         self.progress = self.progress_at_start = int(self.model.num_timesteps)
         remaining = self.budget - self.progress
         if remaining > 0:
+            env0 = self.wrapper.env_seconds
             self.model.learn(
                 remaining, callback=_IterationCallback(self, checkpoint), reset_num_timesteps=False
             )
-        self.policy.net.eval()
+            self.seconds["env"] += self.wrapper.env_seconds - env0
+            self.seconds["reward"] += self.wrapper.reward_seconds
 
     # ------------------------------------------------------------------ checkpoints
 
