@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
@@ -66,3 +67,9 @@ def fingerprint(folder: Path, names: Iterable[str]) -> dict[str, str]:
                     digest.update(chunk)
             out[name] = digest.hexdigest()
     return out
+
+
+def cache_root() -> Path:
+    """hdsumo's cache folder: ``$HDSUMO_CACHE_DIR``, default ``~/.cache/hdsumo`` (the built-in recordings,
+    and the files a Ray node receives)."""
+    return Path(os.environ.get("HDSUMO_CACHE_DIR") or Path.home() / ".cache" / "hdsumo").expanduser()

@@ -186,7 +186,7 @@ def local_pool(workers: int) -> Iterator[Mapper]:
 # ------------------------------------------------------------------------------------------ inputs on Ray
 
 INPUTS_CACHE = "ray-inputs"
-"""Folder of the node-local cache (under :func:`hdsumo.data.builtin.cache_root`) of files shipped through
+"""Folder of the node-local cache (under :func:`hdsumo.common.paths.cache_root`) of files shipped through
 Ray."""
 
 
@@ -219,8 +219,7 @@ def ship(ray: Any, folder: Path, files: dict[str, str]) -> Files:
 def materialise(shipped: Files) -> Path:
     """The shipped folder in this node's cache: written on first use (into a temporary folder renamed into
     place, so that a folder there is complete), found there by later tasks of any worker of the node."""
-    from hdsumo.common.paths import file_inside
-    from hdsumo.data.builtin import cache_root
+    from hdsumo.common.paths import cache_root, file_inside
 
     base = cache_root() / INPUTS_CACHE / shipped.key
     if not base.is_dir():

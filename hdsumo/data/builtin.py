@@ -15,7 +15,7 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 
-from hdsumo.common.paths import SCENARIO_ROOT, finite_json
+from hdsumo.common.paths import SCENARIO_ROOT, cache_root, finite_json
 from hdsumo.converters.highd import (
     ENV_HIGHD_DIR,
     generator_file,
@@ -30,10 +30,6 @@ from hdsumo.datatypes.scenario import SCENARIO_FILE, Scenario, load_scenario, sc
 
 BUILTIN_DURATION = 300.0
 """Length of a built-in recording [s]: short enough to generate in seconds, long enough to train on."""
-
-
-def cache_root() -> Path:
-    return Path(os.environ.get("HDSUMO_CACHE_DIR") or Path.home() / ".cache" / "hdsumo").expanduser()
 
 
 def builtin_duration() -> float:
