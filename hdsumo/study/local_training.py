@@ -24,7 +24,7 @@ from pathlib import Path
 from typing import Any
 
 from hdsumo.data.dataset import ExpertDataset
-from hdsumo.study.ray_training import TrainJob
+from hdsumo.study.ray_training import TrainJob, environments
 
 
 @dataclass(frozen=True)
@@ -82,14 +82,6 @@ def train_on_pool(
             if isinstance(result, tuple):  # not a progress tick
                 label, summary, seconds = result
                 yield by_label[label], summary, seconds
-
-
-def environments(job: TrainJob) -> int:
-    """The environments a job drives at once: its algorithm's ``n_envs`` (GAIL's), else 1."""
-    from hdsumo.agents.train import get_trainer, make_config
-
-    algo = make_config(get_trainer(job.cfg.algo).config_class, job.overrides)
-    return int(getattr(algo, "n_envs", 1))
 
 
 def split_jobs(jobs: list[tuple[str, TrainJob]], workers: int) -> tuple[list, list]:

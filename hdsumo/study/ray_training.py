@@ -55,6 +55,14 @@ class TrainJob:
         return sorted({*self.cfg.train_recordings, *self.cfg.val_recordings})
 
 
+def environments(job: TrainJob) -> int:
+    """The environments a job drives at once: its algorithm's ``n_envs`` (GAIL's), else 1."""
+    from hdsumo.agents.train import get_trainer, make_config
+
+    algo = make_config(get_trainer(job.cfg.algo).config_class, job.overrides)
+    return int(getattr(algo, "n_envs", 1))
+
+
 def folder_files(folder: Path) -> dict[str, bytes]:
     """Every file under ``folder`` by its relative path (a run folder: config, policy, checkpoint, logs)."""
     return {
@@ -149,7 +157,6 @@ def _cpus(job: TrainJob, largest_node: float) -> float:
     """The CPUs a job reserves: its torch threads, or its environment workers if it has more (GAIL's
     ``n_envs``), at most the largest node's (a job runs on one node)."""
     from hdsumo.agents.train import get_trainer
-    from hdsumo.study.local_training import environments
 
     want = max(job.cfg.threads or get_trainer(job.cfg.algo).threads, environments(job))
     return float(min(want, max(largest_node, 1.0)))
