@@ -305,7 +305,7 @@ def _stages(
             val_file = files["val"] if val is not None else None
             for job, summary, seconds in train_on_pool([j for _, j in pooled], files["train"], val_file, n):
                 status(_trained_line(heads[job.label], seconds, summary))
-            algos = ", ".join(dict.fromkeys(job.cfg.algo for _, job in pooled))
+            algos = " + ".join(dict.fromkeys(job.cfg.algo for _, job in pooled))  # no comma: a CSV field
             times.add(f"train {algos} ({n} workers)", len(pooled), time.perf_counter() - t0)
         per_algo: dict[str, list[float]] = {}
         for head, job in alone:
