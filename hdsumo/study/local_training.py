@@ -1,12 +1,12 @@
 """A study's training jobs on this machine: the runs that train on one core side by side, the runs that
 drive environments of their own one at a time.
 
-An offline learner (BC, MDN-BC, GAN, CAT-K: minibatches of hundreds of pairs) keeps one core busy; run one
-after another with two torch threads each, the training stage left a core idle much of the time, and two
-threads on a machine with anything else running slowed a run four to eight times (benchmarks/README.md,
-"The study's stages"). Here those runs go to a pool of ``workers`` processes with one torch thread each.
-torch gives the same weights on one thread as on two (``tests/test_experiment.py``), so each run's policy is
-the one a lone ``hdsumo train`` writes.
+An offline learner (BC, MDN-BC, GAN, CAT-K: minibatches of hundreds of pairs) trained with two torch
+threads slows four to eight times when anything else uses the two cores (benchmarks/README.md, "Today's
+figures"); on a quiet machine two one-thread processes side by side train about as fast as one after
+another on two threads (measured: the stage 921 s against 936 s). Here those runs go to a pool of
+``workers`` processes with one torch thread each. torch gives the same weights on one thread as on two
+(``tests/test_experiment.py``), so each run's policy is the one a lone ``hdsumo train`` writes.
 
 A run that drives several environments at once (GAIL's ``n_envs`` worker processes, which spin on a shared
 counter while they wait for each other) needs the cores to itself: those run in this process, after the
