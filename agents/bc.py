@@ -53,6 +53,7 @@ class BCTrainer(OfflineTrainer):
     algo = "bc"
     config_class = BCConfig
     policy_class = BCPolicy
+    budget_cost = 1.0  # the unit
 
     def targets(self, acc: np.ndarray) -> np.ndarray:
         if self.data.action_spec.action_type == "discrete":

@@ -142,6 +142,7 @@ class CATKTrainer(BCTrainer):
     config_class = CATKConfig
     policy_class = CATKPolicy
     action_types = ("discrete",)  # the pick ranks grid cells by the policy's softmax
+    budget_cost = None  # a round is closed-loop rollouts plus fine-tuning: not BC's epoch, not measured
 
     def __init__(self, config: CATKConfig, data, logger, seed: int = 0) -> None:
         super().__init__(config, data, logger, seed)

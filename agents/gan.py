@@ -147,6 +147,7 @@ class GANTrainer(OfflineTrainer):
     algo = "gan"
     config_class = GANConfig
     policy_class = GANPolicy
+    budget_cost = 3.8  # an epoch 28 s against BC's 7.4 s in the study of 2026-12-21: two networks
 
     def __init__(self, config: GANConfig, data, logger, seed: int = 0) -> None:
         super().__init__(config, data, logger, seed)

@@ -114,6 +114,7 @@ class MDNTrainer(OfflineTrainer):
     algo = "mdn-bc"
     config_class = MDNConfig
     policy_class = MDNPolicy
+    budget_cost = 1.16  # an epoch 8.6 s against BC's 7.4 s in the study of 2026-12-21
 
     def update(self, obs: torch.Tensor, target: torch.Tensor) -> dict[str, float]:
         loss = mixture_nll(*self.policy.mixture(obs), target).mean()

@@ -145,6 +145,8 @@ class Trainer(ABC):
             or ``timesteps`` (environment decisions: ``--timesteps``); protocols' ``[quick]`` sets it.
         action_types: the env action variants the algorithm trains for.
         threads: torch intra-op threads it trains with by default.
+        budget_cost: seconds of one budget unit relative to a BC epoch on the same pairs (measured; None:
+            not known), so that a study starts its longest runs first (``hdsumo.study.local_training``).
         progress: budget spent so far (epochs or environment steps); :meth:`fit` stops at :attr:`budget`.
         device: the torch device it trains on (``data.device``); the policy is moved there.
     """
@@ -155,6 +157,7 @@ class Trainer(ABC):
     budget_field: ClassVar[str] = "epochs"
     action_types: ClassVar[tuple[str, ...]] = ("continuous", "discrete")
     threads: ClassVar[int] = 2  # minibatches of hundreds of pairs: both cores of the target machine help
+    budget_cost: ClassVar[float | None] = None
 
     def __init__(self, config: Any, data: TrainingData, logger: RunLogger, seed: int = 0) -> None:
         if data.action_spec.action_type not in self.action_types:

@@ -117,6 +117,24 @@ def test_runs_trained_side_by_side_equal_runs_trained_in_turn(highd_dir: Path, t
         assert untimed[0] == untimed[1] and "progress" in untimed[0], run
 
 
+def test_the_pool_takes_the_longest_runs_first(tmp_path: Path) -> None:
+    """Pooled runs go longest first (budget_cost x budget, in BC epochs); a learner that states no cost
+    goes before all, and equal costs keep the protocol's order."""
+    from hdsumo.agents.train import TrainConfig
+    from hdsumo.study.local_training import expected_cost, pool_order
+    from hdsumo.study.ray_training import TrainJob
+
+    def job(algo: str, label: str, **overrides: int) -> TrainJob:
+        return TrainJob(TrainConfig(algo=algo), overrides, tmp_path / label)
+
+    jobs = [job("bc", "BC-s0"), job("mdn-bc", "MDN-s0"), job("gan", "GAN-s0"), job("bc", "BC-s1"),
+            job("catk-bc", "CATK-s0"), job("gan", "GAN-short", epochs=1)]  # fmt: skip
+    assert expected_cost(jobs[0]) == 20.0  # BC's 20 epochs
+    assert expected_cost(jobs[2]) == pytest.approx(38.0)  # GAN's 10 epochs at 3.8 BC epochs each
+    order = [j.label for j in pool_order(jobs)]
+    assert order == ["CATK-s0", "GAN-s0", "BC-s0", "BC-s1", "MDN-s0", "GAN-short"]
+
+
 def test_study_runs_resumes_and_refuses_a_changed_protocol(highd_dir: Path, tmp_path: Path) -> None:
     test = first_recording_with(2)
     protocol = load_protocol(write_protocol(tmp_path, tiny_protocol(test)))

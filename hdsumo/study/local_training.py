@@ -8,6 +8,10 @@ another on two threads (measured: the stage 921 s against 936 s). Here those run
 ``workers`` processes with one torch thread each. torch gives the same weights on one thread as on two
 (``tests/test_experiment.py``), so each run's policy is the one a lone ``hdsumo train`` writes.
 
+The pool takes the runs longest first (each learner's ``budget_cost`` times its budget; runs of unknown
+cost first of all), so that the stage does not end on one long run alone: in the study of 2026-12-21, in
+the protocol's order, the last GAN trained alone for its last 250 s.
+
 A run that drives several environments at once (GAIL's ``n_envs`` worker processes, which spin on a shared
 counter while they wait for each other) needs the cores to itself: those run in this process, after the
 pool, one after another.
@@ -76,12 +80,30 @@ def train_on_pool(
 
     by_label = {job.label: job for job in jobs}
     val = str(val_file) if val_file else None
-    items = [_PoolJob(job, str(train_file), val, registered_here(), tuple(sys.path)) for job in jobs]
+    modules, path = registered_here(), tuple(sys.path)
+    items = [_PoolJob(job, str(train_file), val, modules, path) for job in pool_order(jobs)]
     with local_pool(min(workers, len(items))) as map_:
         for result in map_(_train_pooled, items):
             if isinstance(result, tuple):  # not a progress tick
                 label, summary, seconds = result
                 yield by_label[label], summary, seconds
+
+
+def expected_cost(job: TrainJob) -> float:
+    """A job's training time in BC epochs on the same pairs (``budget_cost`` x its budget); infinity when its
+    learner does not say, so that such runs start first."""
+    from hdsumo.agents.train import get_trainer, make_config
+
+    trainer = get_trainer(job.cfg.algo)
+    if trainer.budget_cost is None:
+        return float("inf")
+    algo = make_config(trainer.config_class, job.overrides)
+    return trainer.budget_cost * float(getattr(algo, trainer.budget_field))
+
+
+def pool_order(jobs: list[TrainJob]) -> list[TrainJob]:
+    """The order the pool starts ``jobs`` in: longest :func:`expected_cost` first; ties keep their order."""
+    return sorted(jobs, key=expected_cost, reverse=True)
 
 
 def split_jobs(jobs: list[tuple[str, TrainJob]], workers: int) -> tuple[list, list]:
