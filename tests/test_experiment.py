@@ -117,6 +117,19 @@ def test_runs_trained_side_by_side_equal_runs_trained_in_turn(highd_dir: Path, t
         assert untimed[0] == untimed[1] and "progress" in untimed[0], run
 
 
+def test_stage_times_csv_reads_back_a_stage_named_with_a_comma() -> None:
+    import io
+
+    from hdsumo.study.experiment import StageTimes
+
+    times = StageTimes()
+    times.add("scenarios", 32, 114.8)
+    times.add("train a, b", 3, 10.0)
+    table = pd.read_csv(io.StringIO(times.csv()))
+    assert table["stage"].tolist() == ["scenarios", "train a, b"]
+    assert table["seconds"].tolist() == [114.8, 10.0]
+
+
 def test_the_pool_takes_the_longest_runs_first(tmp_path: Path) -> None:
     """Pooled runs go longest first (budget_cost x budget, in BC epochs); a learner that states no cost
     goes before all, and equal costs keep the protocol's order."""

@@ -19,6 +19,8 @@ checkpoint.
 
 from __future__ import annotations
 
+import csv
+import io
 import json
 import time
 from collections.abc import Callable
@@ -213,8 +215,11 @@ class StageTimes:
 
     def csv(self) -> str:
         total = sum(s for _, _, s in self.rows) or 1.0
-        rows = [f"{stage},{runs},{s:.3f},{s / total:.4f}" for stage, runs, s in self.rows]
-        return "\n".join(["stage,runs,seconds,share", *rows]) + "\n"
+        out = io.StringIO()
+        writer = csv.writer(out, lineterminator="\n")  # quotes a stage name holding a comma
+        writer.writerow(["stage", "runs", "seconds", "share"])
+        writer.writerows([stage, runs, f"{s:.3f}", f"{s / total:.4f}"] for stage, runs, s in self.rows)
+        return out.getvalue()
 
 
 def _stages(
