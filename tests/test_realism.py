@@ -5,6 +5,7 @@ above one that always brakes, stochastic drivers run R times (resumably), determ
 
 from __future__ import annotations
 
+import json
 import math
 from pathlib import Path
 
@@ -36,6 +37,7 @@ from hdsumo.eval.realism import (
     score_table,
 )
 from hdsumo.eval.results import load_episodes
+from hdsumo.study.pairwise import PAIRWISE_FILE
 from hdsumo.study.report import write_report
 
 EGOS = 3
@@ -208,6 +210,18 @@ def test_following_the_logs_scores_above_braking_and_the_brackets_hold(rollouts,
     assert csv.loc["noisy", "rollouts"] == ROLLOUTS + 1 and csv.loc["brake", "rollouts"] == 1
     comparison = pd.read_csv(tmp_path / "report" / "comparison.csv", index_col="metric")
     assert comparison.loc["episodes", "noisy"] == EGOS
+    # each driver against the others: the same realism figures, their differences, collisions at fault
+    assert "## Each driver against the others" in text
+    compared = json.loads((tmp_path / "report" / PAIRWISE_FILE).read_text())
+    scores = compared["realism"]
+    assert scores["drivers"]["noisy"][0] == pytest.approx(realism["noisy"])
+    diff, low, high = scores["differences"]["replay - brake"]
+    assert diff == pytest.approx(realism["replay"] - realism["brake"]) and low <= diff <= high and low > 0
+    first = episodes[episodes["rollout"] == 0]
+    for driver, (value, low, high) in compared["collisions at fault per episode"]["drivers"].items():
+        mine = first[first["policy"] == driver]
+        assert value == pytest.approx((mine["collision_at_fault"] == True).mean()), driver  # noqa: E712
+        assert low <= value <= high
 
 
 def test_cli_rollouts_and_the_constant_velocity_reference(nets: Path, policies, tmp_path: Path) -> None:  # noqa: F811

@@ -286,16 +286,18 @@ def log_self_scores(log_rows: pd.DataFrame) -> dict[str, float]:
     return recording_scores(log_rows, log_rows)
 
 
-def driver_table(episodes: pd.DataFrame, order: list[str]) -> pd.DataFrame:
+def driver_table(
+    episodes: pd.DataFrame, order: list[str], per_rec: pd.DataFrame | None = None
+) -> pd.DataFrame:
     """Per driver (policies ``NAME-sK`` are seed K of driver NAME, as in :mod:`hdsumo.study.paper_table`;
     Human first: the logs against themselves, the upper bound): the meta-metric, the mean over recordings of
     each seed's score and then over seeds, with its 95 % bootstrap interval over seeds and test recordings
     (:func:`hdsumo.common.stats.bootstrap`), and each feature's likelihood averaged the same way. Empty
-    without ``realism_*`` lists."""
+    without ``realism_*`` lists. ``per_rec``: :func:`score_table` of ``episodes``, where computed already."""
     from hdsumo.common.stats import bootstrap, mean_over_recordings, point
     from hdsumo.eval.results import drivers_of
 
-    per_rec = score_table(episodes)
+    per_rec = score_table(episodes) if per_rec is None else per_rec
     names = [REALISM, *(f.name for f in FEATURES)]
     cols = ["driver", "seeds", "recordings", "rollouts", REALISM, "low", "high", *names[1:]]
     recordings = sorted(per_rec["recording"].unique())

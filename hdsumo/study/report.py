@@ -28,8 +28,9 @@ from hdsumo.common.deprecation import moved_attributes
 from hdsumo.common.errors import ResultsError
 from hdsumo.common.paths import finite_json
 from hdsumo.eval.metrics import AGGREGATES, HUMAN, TABLE_ROWS, summary_table
-from hdsumo.eval.realism import FEATURES, REALISM, driver_table
+from hdsumo.eval.realism import FEATURES, REALISM, driver_table, score_table
 from hdsumo.eval.results import MANIFEST, MANIFEST_DEFAULTS, load_episodes, read_manifest
+from hdsumo.study.pairwise import PAIRWISE_FILE, pairwise, pairwise_json, pairwise_lines
 from hdsumo.study.paper_table import HUMAN_ALL, escape_markdown, paper_table
 from hdsumo.study.paper_table import figure as paper_figure
 from hdsumo.study.paper_table import markdown as paper_markdown
@@ -212,11 +213,14 @@ def first_rollouts(episodes: pd.DataFrame) -> pd.DataFrame:
     return episodes[episodes["rollout"] == 0].reset_index(drop=True) if "rollout" in episodes else episodes
 
 
-def realism_lines(episodes: pd.DataFrame, order: list[str]) -> tuple[list[str], pd.DataFrame]:
-    """The realism section of the report (Markdown lines) and its table; none without ``realism_*``."""
+def realism_lines(
+    episodes: pd.DataFrame, order: list[str], per_rec: pd.DataFrame | None = None
+) -> tuple[list[str], pd.DataFrame]:
+    """The realism section of the report (Markdown lines) and its table; none without ``realism_*``.
+    ``per_rec``: :func:`hdsumo.eval.realism.score_table` of ``episodes``, where computed already."""
     from hdsumo.agents.constant import LABEL as FLOOR
 
-    table = driver_table(episodes, order)
+    table = driver_table(episodes, order, per_rec)
     if not len(table):
         return [], table
     names = [f.name for f in FEATURES]
@@ -341,9 +345,12 @@ def write_report(
     # written last, as the mark of a whole report: until then the folder holds none (not the last one's,
     # which the files rewritten before it would no longer match)
     (out / "report.md").unlink(missing_ok=True)
-    realism, realism_table = realism_lines(every, order)
+    per_rec = score_table(every)  # the realism score per (policy, recording): the costly part, once
+    realism, realism_table = realism_lines(every, order, per_rec)
     with replacing(out / "realism.csv") as tmp:
         realism_table.to_csv(tmp, index=False)
+    compared = pairwise(episodes, per_rec, order)
+    write_text(out / PAIRWISE_FILE, json.dumps(pairwise_json(compared), indent=2))
     table = comparison_table(episodes, order)
     with replacing(out / "comparison.csv") as tmp:
         table.to_csv(tmp)
@@ -386,6 +393,7 @@ def write_report(
         *(line for f in flags for line in (f"**Warning:** {escape_markdown(f.message)}", "")),
         *paper_lines,
         *realism,
+        *pairwise_lines(compared, escape_markdown),
         "## Every metric",
         "",
         "Pooled over every episode of a column (a driver's seeds are separate columns here).",
@@ -407,6 +415,7 @@ def write_report(
         out / "comparison.json",
         out / "table3.json",
         out / "realism.csv",
+        out / PAIRWISE_FILE,
         out / "per_recording.csv",
         *paper_pngs,
         *pngs,
