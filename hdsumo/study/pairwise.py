@@ -34,6 +34,7 @@ from hdsumo.common.stats import (
 from hdsumo.eval.metrics import HUMAN
 from hdsumo.eval.realism import REALISM
 from hdsumo.eval.results import drivers_of
+from hdsumo.study.paper_table import HUMAN_ALL
 
 PAIRWISE_FILE = "pairwise.json"  # in the report folder: every figure and difference of :func:`pairwise`
 AT_FAULT: Statistic = ratio("at_fault", "episodes")
@@ -102,7 +103,7 @@ def pairwise(
     recordings = sorted(str(r) for r in tested["recording"].unique()) or sorted(
         str(r) for r in rollouts_0["recording"].unique()
     )
-    models = drivers_of([p for p in order if not str(p).startswith(HUMAN)])
+    models = drivers_of([p for p in order if p not in (HUMAN, HUMAN_ALL)])
     out = []
     scored = {d: ls for d, ls in models.items() if per_recording["policy"].isin(ls).any()}
     if len(scored) > 1:
