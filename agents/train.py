@@ -147,6 +147,7 @@ class Trainer(ABC):
         threads: torch intra-op threads it trains with by default.
         budget_cost: seconds of one budget unit relative to a BC epoch on the same pairs (measured; None:
             not known), so that a study starts its longest runs first (``hdsumo.study.local_training``).
+            Read from the class itself: a subclass that does not set it counts as unknown.
         progress: budget spent so far (epochs or environment steps); :meth:`fit` stops at :attr:`budget`.
         device: the torch device it trains on (``data.device``); the policy is moved there.
     """

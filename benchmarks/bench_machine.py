@@ -3,7 +3,7 @@
     python benchmarks/bench_machine.py [--rounds 3]
 
 The project's "standard box" is not one machine: sessions have run on 2-vCPU VMs with Intel Xeon and AMD
-EPYC processors, whose speed differs by 1.5-2.2x on the same code and data (benchmarks/README.md, "Today's
+EPYC processors, whose speed differs by 1.5-2.5x on the same code and data (benchmarks/README.md, "Today's
 figures"), and a box's speed drifts by a third within a session. Print this beside a timing that is to be
 compared with another session's. It measures, best and worst of ``--rounds``:
 

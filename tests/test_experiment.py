@@ -147,6 +147,15 @@ def test_the_pool_takes_the_longest_runs_first(tmp_path: Path) -> None:
     order = [j.label for j in pool_order(jobs)]
     assert order == ["CATK-s0", "GAN-s0", "BC-s0", "BC-s1", "MDN-s0", "GAN-short"]
 
+    from hdsumo.agents.bc import BCTrainer
+    from hdsumo.study.local_training import training_cost
+
+    class Variant(BCTrainer):  # a plugin's learner built on BC's, doing other work per epoch
+        pass
+
+    assert training_cost(BCTrainer, {"epochs": 3}) == 3.0
+    assert training_cost(Variant, {}) == float("inf")  # BC's cost is not inherited
+
 
 def test_study_runs_resumes_and_refuses_a_changed_protocol(highd_dir: Path, tmp_path: Path) -> None:
     test = first_recording_with(2)

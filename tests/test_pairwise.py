@@ -34,8 +34,16 @@ def test_collisions_at_fault_and_their_paired_difference() -> None:
     assert fault.drivers["B"].value == pytest.approx((3 / 30 + 6 / 30) / 2)
     diff = fault.differences[("A", "B")]
     assert diff.value == pytest.approx(-0.15) and diff.high < 0 and diff.excludes(0.0)
-    lines = "\n".join(pairwise_lines([fault]))
-    assert "| B | 0.150 [" in lines and "0.150 [" in lines.split("| B |")[1] and " *" in lines
+    table = [
+        line.removesuffix(" |").split(" | ")
+        for line in pairwise_lines([fault])
+        if line.startswith("| A |") or line.startswith("| B |")
+    ]
+    (a_row,) = [r for r in table if r[0] == "| A"]
+    (b_row,) = [r for r in table if r[0] == "| B"]
+    # columns: driver, figure, A, B; row − column, the lower triangle mirrored
+    assert b_row[1].startswith("0.150 [") and b_row[2].startswith("0.150 [") and b_row[2].endswith(" *")
+    assert a_row[3].startswith("-0.150 [") and a_row[3].endswith(" *") and a_row[2] == ""
 
 
 def test_realism_differences_are_paired_over_recordings() -> None:
@@ -58,3 +66,17 @@ def test_realism_differences_are_paired_over_recordings() -> None:
         and diff.high == pytest.approx(-0.1)
     )
     assert realism.drivers["A"].high - realism.drivers["A"].low > 0.3
+
+
+def test_rollout_encoding_and_a_renamed_human() -> None:
+    """The episodes' at-fault column as rollouts write it (1.0 / 0.0 / NaN); a Human column that a report
+    over two folders named by its settings is the recorded drivers, not a driver; one driver: no section."""
+    eps = episodes({"A-s0": [2, 0, 1], "B-s0": [0, 0, 0]})
+    eps["collision_at_fault"] = eps["collision_at_fault"].map({True: 1.0, False: 0.0, None: np.nan})
+    renamed = eps[eps["policy"] == HUMAN].assign(policy=f"{HUMAN} (human_frames_per_action=5)")
+    eps = pd.concat([eps, renamed], ignore_index=True)
+    no_scores = pd.DataFrame(columns=["policy", "recording", "realism"])
+    (fault,) = pairwise(eps, no_scores, list(eps["policy"].unique()))
+    assert list(fault.drivers) == ["A", "B"]
+    assert fault.drivers["A"].value == pytest.approx(3 / 30)
+    assert pairwise(eps[eps["policy"] != "B-s0"], no_scores, [HUMAN, "A-s0"]) == []

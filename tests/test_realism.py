@@ -216,12 +216,14 @@ def test_following_the_logs_scores_above_braking_and_the_brackets_hold(rollouts,
     scores = compared["realism"]
     assert scores["drivers"]["noisy"][0] == pytest.approx(realism["noisy"])
     diff, low, high = scores["differences"]["replay - brake"]
-    assert diff == pytest.approx(realism["replay"] - realism["brake"]) and low <= diff <= high and low > 0
+    assert diff == pytest.approx(realism["replay"] - realism["brake"])
+    # one recording and one seed: nothing to resample, so no interval (not a [v, v] that claims certainty)
+    assert low is None and high is None
     first = episodes[episodes["rollout"] == 0]
     for driver, (value, low, high) in compared["collisions at fault per episode"]["drivers"].items():
         mine = first[first["policy"] == driver]
-        assert value == pytest.approx((mine["collision_at_fault"] == True).mean()), driver  # noqa: E712
-        assert low <= value <= high
+        assert value == pytest.approx((mine["collision_at_fault"] == 1.0).mean()), driver
+        assert low is None and high is None
 
 
 def test_cli_rollouts_and_the_constant_velocity_reference(nets: Path, policies, tmp_path: Path) -> None:  # noqa: F811

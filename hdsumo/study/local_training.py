@@ -10,7 +10,7 @@ another on two threads (measured: the stage 921 s against 936 s). Here those run
 
 The pool takes the runs longest first (each learner's ``budget_cost`` times its budget; runs of unknown
 cost first of all), so that the stage does not end on one long run alone: in the study of 2026-12-21, in
-the protocol's order, the last GAN trained alone for its last 250 s.
+the protocol's order, the last GAN trained alone for about its last 210 s.
 
 A run that drives several environments at once (GAIL's ``n_envs`` worker processes, which spin on a shared
 counter while they wait for each other) needs the cores to itself: those run in this process, after the
@@ -20,6 +20,7 @@ pool, one after another.
 from __future__ import annotations
 
 import functools
+import math
 import sys
 import time
 from collections.abc import Iterator
@@ -90,15 +91,23 @@ def train_on_pool(
 
 
 def expected_cost(job: TrainJob) -> float:
-    """A job's training time in BC epochs on the same pairs (``budget_cost`` x its budget); infinity when its
-    learner does not say, so that such runs start first."""
-    from hdsumo.agents.train import get_trainer, make_config
+    """A job's training time in BC epochs on the same pairs: :func:`training_cost` of its learner."""
+    from hdsumo.agents.train import get_trainer
 
-    trainer = get_trainer(job.cfg.algo)
-    if trainer.budget_cost is None:
+    return training_cost(get_trainer(job.cfg.algo), job.overrides)
+
+
+def training_cost(trainer: type, overrides: dict[str, Any]) -> float:
+    """The learner's own ``budget_cost`` (not one inherited: a subclass may do other work per unit) x the
+    budget its config gets from ``overrides``; infinity when either is unknown, so that such runs start
+    first."""
+    from hdsumo.agents.train import make_config
+
+    cost = vars(trainer).get("budget_cost")
+    budget = getattr(make_config(trainer.config_class, overrides), trainer.budget_field, None)
+    if cost is None or not isinstance(budget, int | float) or not math.isfinite(budget):
         return float("inf")
-    algo = make_config(trainer.config_class, job.overrides)
-    return trainer.budget_cost * float(getattr(algo, trainer.budget_field))
+    return float(cost) * float(budget)
 
 
 def pool_order(jobs: list[TrainJob]) -> list[TrainJob]:

@@ -50,6 +50,12 @@ class Pairwise:
     differences: dict[tuple[str, str], Interval]
 
 
+def _recorded(label: str) -> bool:
+    """Whether a column is the recorded drivers: Human, every vehicle's Human, or a Human that a report
+    over several folders labelled by its settings (``Human (human_frames_per_action=5)``)."""
+    return label in (HUMAN, HUMAN_ALL) or label.startswith(f"{HUMAN} (")
+
+
 def realism_cells(per_recording: pd.DataFrame, labels: Sequence[str], recordings: Sequence[str]) -> Cells:
     """A driver's realism cells (S seeds, R recordings) from :func:`hdsumo.eval.realism.score_table`'s rows;
     NaN where a seed has no score on a recording."""
@@ -74,19 +80,38 @@ def fault_cells(episodes: pd.DataFrame, labels: Sequence[str], recordings: Seque
     return cells
 
 
+def _shape(cells: Cells) -> tuple[int, int]:
+    return next(iter(cells.values())).shape
+
+
+def _point_only(x: Interval) -> Interval:
+    """The figure without bounds: with one recording and one seed a resample is the sample itself, and
+    its [v, v] would claim a certainty nothing measured."""
+    return Interval(x.value, float("nan"), float("nan"))
+
+
 def compare(
     name: str, cells: Mapping[str, Cells], statistic: Statistic, samples: int = BOOTSTRAP_SAMPLES
 ) -> Pairwise:
-    """Every driver's figure and every pair's paired difference (drivers in the order of ``cells``)."""
+    """Every driver's figure and every pair's paired difference (drivers in the order of ``cells``); no
+    bounds where there is nothing to resample (one recording, one seed)."""
     names = list(cells)
+
+    def alone(*ds: str) -> bool:
+        return all(_shape(cells[d])[0] < 2 for d in ds) and _shape(cells[ds[0]])[1] < 2
+
+    def figure(d: str) -> Interval:
+        x = bootstrap(statistic, cells[d], samples)
+        return _point_only(x) if alone(d) else x
+
+    def difference(a: str, b: str) -> Interval:
+        x = paired_difference(statistic, cells[a], cells[b], samples)
+        return _point_only(x) if alone(a, b) else x
+
     return Pairwise(
         name,
-        {d: bootstrap(statistic, cells[d], samples) for d in names},
-        {
-            (a, b): paired_difference(statistic, cells[a], cells[b], samples)
-            for i, a in enumerate(names)
-            for b in names[i + 1 :]
-        },
+        {d: figure(d) for d in names},
+        {(a, b): difference(a, b) for i, a in enumerate(names) for b in names[i + 1 :]},
     )
 
 
@@ -103,9 +128,11 @@ def pairwise(
     recordings = sorted(str(r) for r in tested["recording"].unique()) or sorted(
         str(r) for r in rollouts_0["recording"].unique()
     )
-    models = drivers_of([p for p in order if p not in (HUMAN, HUMAN_ALL)])
+    models = drivers_of([p for p in order if not _recorded(str(p))])
     out = []
-    scored = {d: ls for d, ls in models.items() if per_recording["policy"].isin(ls).any()}
+    have = set(per_recording["policy"])
+    scored = {d: [p for p in ls if p in have] for d, ls in models.items()}  # seeds without a score: out,
+    scored = {d: ls for d, ls in scored.items() if ls}  # as in hdsumo.eval.realism.driver_table
     if len(scored) > 1:
         cells = {d: realism_cells(per_recording, ls, recordings) for d, ls in scored.items()}
         out.append(compare("realism", cells, SCORE, samples))
@@ -134,6 +161,8 @@ def pairwise_json(tables: Sequence[Pairwise]) -> dict[str, dict]:
 def _fmt(x: Interval) -> str:
     if not np.isfinite(x.value):
         return "–"
+    if not (np.isfinite(x.low) and np.isfinite(x.high)):
+        return f"{x.value:.3f}"  # nothing to resample: no interval
     return f"{x.value:.3f} [{x.low:.3f}, {x.high:.3f}]"
 
 
@@ -146,7 +175,8 @@ def pairwise_lines(tables: Sequence[Pairwise], escape=str) -> list[str]:
         "",
         "Each figure with its 95 % bootstrap interval (seeds and test recordings resampled); each difference "
         "row − column with its 95 % paired-bootstrap interval (the same resampled recordings for both "
-        "drivers, each driver's seeds resampled on their own). Realism: the meta-metric above, mean over "
+        "drivers, each driver's seeds resampled on their own); no interval where there is nothing to "
+        "resample (one recording, one seed). Realism: the meta-metric of the realism section, mean over "
         "recordings then seeds. Collisions at fault: episodes ending in a collision the environment puts "
         "on the ego, over episodes (one per ego), pooled over a seed's recordings, then mean over seeds.",
         "",

@@ -4,8 +4,9 @@ paper, speed / acceleration / jerk / headway distributions, collision rate per r
 
 Written into the report folder: ``report.md``, ``comparison.csv``, ``comparison.json``, ``table3.json``
 (the seed paper's Table 3 of each results folder, with intervals: :mod:`hdsumo.study.paper_table`),
-``realism.csv`` (the realism score per driver: :mod:`hdsumo.eval.realism`), ``per_recording.csv`` and
-``*.png`` (:mod:`hdsumo.study.report_figures`).
+``realism.csv`` (the realism score per driver: :mod:`hdsumo.eval.realism`), ``pairwise.json`` (each driver
+against the others: :mod:`hdsumo.study.pairwise`), ``per_recording.csv`` and ``*.png``
+(:mod:`hdsumo.study.report_figures`).
 
 Every table but the realism score counts one episode per (policy, ego): rollout 0 (``--rollouts`` adds
 episodes of the same egos for the realism score's distributions, which would otherwise be counted R times).
@@ -345,11 +346,11 @@ def write_report(
     # written last, as the mark of a whole report: until then the folder holds none (not the last one's,
     # which the files rewritten before it would no longer match)
     (out / "report.md").unlink(missing_ok=True)
-    per_rec = score_table(every)  # the realism score per (policy, recording): the costly part, once
-    realism, realism_table = realism_lines(every, order, per_rec)
+    scores = score_table(every)  # the realism score per (policy, recording): the costly part, once
+    realism, realism_table = realism_lines(every, order, scores)
     with replacing(out / "realism.csv") as tmp:
         realism_table.to_csv(tmp, index=False)
-    compared = pairwise(episodes, per_rec, order)
+    compared = pairwise(episodes, scores, order)
     write_text(out / PAIRWISE_FILE, json.dumps(pairwise_json(compared), indent=2))
     table = comparison_table(episodes, order)
     with replacing(out / "comparison.csv") as tmp:
