@@ -34,7 +34,7 @@ from hdsumo.common.stats import (
 from hdsumo.eval.metrics import HUMAN
 from hdsumo.eval.realism import REALISM
 from hdsumo.eval.results import drivers_of
-from hdsumo.study.paper_table import HUMAN_ALL
+from hdsumo.study.paper_table import HUMAN_ALL, cell_arrays
 
 PAIRWISE_FILE = "pairwise.json"  # in the report folder: every figure and difference of :func:`pairwise`
 AT_FAULT: Statistic = ratio("at_fault", "episodes")
@@ -59,25 +59,26 @@ def _recorded(label: str) -> bool:
 def realism_cells(per_recording: pd.DataFrame, labels: Sequence[str], recordings: Sequence[str]) -> Cells:
     """A driver's realism cells (S seeds, R recordings) from :func:`hdsumo.eval.realism.score_table`'s rows;
     NaN where a seed has no score on a recording."""
-    grid = per_recording[per_recording["policy"].isin(labels)].set_index(["policy", "recording"])[REALISM]
-    return {REALISM: np.array([[grid.get((p, r), np.nan) for r in recordings] for p in labels], np.float64)}
+    return cell_arrays(per_recording, labels, recordings, (REALISM,))
 
 
 def fault_cells(episodes: pd.DataFrame, labels: Sequence[str], recordings: Sequence[str]) -> Cells:
-    """A driver's (S seeds, R recordings) counts of episodes and of collisions at fault."""
-    fault = episodes["collision_at_fault"].map(lambda v: v is True or v == 1.0).astype(np.float64)
+    """A driver's (S seeds, R recordings) counts of episodes and of collisions at fault; NaN where a seed has
+    no episode on a recording (the ratio's sums skip it, as a count of zero)."""
     sums = (
-        pd.DataFrame({"policy": episodes["policy"], "recording": episodes["recording"], "at_fault": fault})
-        .groupby(["policy", "recording"])["at_fault"]
-        .agg(["sum", "size"])
+        pd.DataFrame(
+            {
+                "policy": episodes["policy"].astype(str),
+                "recording": episodes["recording"].astype(str),
+                "at_fault": episodes["collision_at_fault"].map(lambda v: v is True or v == 1.0).astype(float),
+                "episodes": 1.0,
+            }
+        )
+        .groupby(["policy", "recording"], sort=True)
+        .sum()
+        .reset_index()
     )
-    shape = (len(labels), len(recordings))
-    cells = {"at_fault": np.zeros(shape), "episodes": np.zeros(shape)}
-    for i, p in enumerate(labels):
-        for j, r in enumerate(recordings):
-            if (p, r) in sums.index:
-                cells["at_fault"][i, j], cells["episodes"][i, j] = sums.loc[(p, r)]
-    return cells
+    return cell_arrays(sums, labels, recordings, ("at_fault", "episodes"))
 
 
 def _shape(cells: Cells) -> tuple[int, int]:

@@ -116,13 +116,17 @@ def episode_cells(episodes: pd.DataFrame) -> pd.DataFrame:
 
 
 def cell_arrays(
-    cells: pd.DataFrame, labels: Sequence[str], recordings: Sequence[str]
+    cells: pd.DataFrame,
+    labels: Sequence[str],
+    recordings: Sequence[str],
+    fields: Sequence[str] = CELL_FIELDS,
 ) -> dict[str, np.ndarray]:
-    """One driver's cells as arrays (S seeds, R recordings), NaN where a seed has no episode there."""
+    """One driver's cells as arrays (S seeds, R recordings), NaN where a seed has no episode there:
+    ``fields`` of a table with a row per (policy, recording)."""
     sub = cells[cells["policy"].isin(labels)].set_index(["policy", "recording"])
     index = pd.MultiIndex.from_product([list(labels), list(recordings)], names=["policy", "recording"])
     full = sub.reindex(index)
-    return {f: full[f].to_numpy(dtype=np.float64).reshape(len(labels), len(recordings)) for f in CELL_FIELDS}
+    return {f: full[f].to_numpy(dtype=np.float64).reshape(len(labels), len(recordings)) for f in fields}
 
 
 @dataclass(frozen=True)
