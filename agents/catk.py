@@ -9,11 +9,12 @@ RL, no discriminator. Here:
 2. **Rounds** (the budget, ``epochs``), each:
 
    a. *Closed-loop rollouts* of ``egos_per_round`` training egos in log-replayed traffic. At every
-      decision the policy's ``top_k`` most likely grid cells are each looked one decision ahead with the
-      environment's own point mass (:func:`hdsumo.datatypes.dynamics.integrate`, from
+      decision the policy's ``top_k`` most likely grid cells are each held for ``horizon`` decisions (1 by
+      default) with the environment's own point mass (:func:`hdsumo.datatypes.dynamics.integrate`, from
       :meth:`HighDEnv.ego_state <hdsumo.env.HighDEnv.ego_state>`); the cell whose predicted state is
-      closest to the log's at the next decision (:meth:`~hdsumo.env.HighDEnv.log_state`; distance
-      :func:`log_distance`) is executed. The observation's label is that cell (``label="executed"``, the
+      closest to the log's then (:meth:`~hdsumo.env.HighDEnv.log_state`; distance :func:`log_distance`)
+      is executed (``rollout="top_k"``; ``"sample"`` executes a draw from the policy's softmax instead, as
+      the stochastic evaluation drives). The observation's label is that cell (``label="executed"``, the
       default: the rollout as the demonstration, as in RoaD) or the cell of the whole grid nearest the log
       from the same state (``label="closest"``: CAT-K's target, the action that leads back towards the
       log). An ego's rollout stops when its log has no next decision (or it crashes or leaves the road).
@@ -47,6 +48,8 @@ from hdsumo.env.envs import HighDEnv
 MAX_TOP_K = MAX_GRID_LEVELS**2  # the largest grid's cells
 MAX_EGOS_PER_ROUND = 100_000  # closed-loop episodes per round (default 32): hours of SUMO already
 LABELS = ("executed", "closest")  # CATKConfig.label
+ROLLOUTS = ("top_k", "sample")  # CATKConfig.rollout
+MAX_HORIZON = 50  # decisions looked ahead (default 1): 10 s at 5 frames of 25 Hz, beyond any useful plan
 
 
 @dataclass(frozen=True)
@@ -70,12 +73,20 @@ class CATKConfig(OfflineConfig):
     # or "closest", the cell of the whole grid whose look-ahead is nearest the log (CAT-K's target: the
     # action that leads back towards the log, from where the rollout is)
     label: str = "executed"
+    # decisions each candidate cell is held for in the look-ahead, compared with the log at the last one
+    # (shorter near the log's end): at 1 (0.2 s) a cell moves the ego at most 8 cm, so the speed term picks;
+    # over a few decisions the position error the rollout has gathered counts too
+    horizon: int = 1
+    # the executed cell: "top_k", the closest among the top K (CAT-K); or "sample", a draw from the policy's
+    # softmax, as the stochastic evaluation drives (DAgger's on-policy states), labelled "closest"
+    rollout: str = "top_k"
 
     def __post_init__(self) -> None:
         super().__post_init__()
         for name, low, high in (
             ("bc_epochs", 0, MAX_EPOCHS), ("top_k", 1, MAX_TOP_K),
             ("egos_per_round", 1, MAX_EGOS_PER_ROUND), ("fine_tune_epochs", 1, MAX_EPOCHS),
+            ("horizon", 1, MAX_HORIZON),
         ):  # fmt: skip
             object.__setattr__(self, name, check_count(name, getattr(self, name), low, high))
         if not check_number("fine_tune_lr", self.fine_tune_lr) > 0:
@@ -86,6 +97,12 @@ class CATKConfig(OfflineConfig):
             )
         if self.label not in LABELS:
             raise ValueError(f"label must be one of {', '.join(LABELS)}, got {self.label!r}")
+        if self.rollout not in ROLLOUTS:
+            raise ValueError(f"rollout must be one of {', '.join(ROLLOUTS)}, got {self.rollout!r}")
+        if self.rollout == "sample" and self.label != "closest":
+            raise ValueError(
+                'rollout "sample" needs label "closest" ("executed" would teach the policy its own draws)'
+            )
         check_number("position_weight", self.position_weight, 0.0)
         check_number("speed_weight", self.speed_weight, 0.0)
         if self.position_weight == 0 and self.speed_weight == 0:
@@ -132,11 +149,16 @@ def closest_among_top_k(
 
 
 def pick(
-    probs: np.ndarray, predict: Callable[[np.ndarray], np.ndarray], target: np.ndarray, config: CATKConfig
+    probs: np.ndarray,
+    predict: Callable[[np.ndarray], np.ndarray],
+    target: np.ndarray,
+    config: CATKConfig,
+    rng: np.random.Generator | None = None,
 ) -> tuple[int, int]:
     """One decision of a CAT-K rollout: (the cell to execute, the visited state's label). The cell is
-    :func:`closest_among_top_k` with ``config.top_k``; the label is that cell (``label="executed"``) or the
-    whole grid's closest from the same state (``"closest"``: K = N)."""
+    :func:`closest_among_top_k` with ``config.top_k`` (``rollout="top_k"``) or a draw from ``probs`` with
+    ``rng`` (``"sample"``); the label is that cell (``label="executed"``) or the whole grid's closest from
+    the same state (``"closest"``: K = N)."""
     weights = config.position_weight, config.speed_weight
     if config.label == "executed":
         cell = closest_among_top_k(probs, config.top_k, predict, target, *weights)
@@ -146,7 +168,13 @@ def pick(
     def known(cells: np.ndarray) -> np.ndarray:
         return ahead[cells]
 
-    cell = closest_among_top_k(probs, config.top_k, known, target, *weights)
+    if config.rollout == "sample":
+        if rng is None:
+            raise ValueError('rollout "sample" draws its cells: give pick() an rng')
+        p = np.asarray(probs, dtype=np.float64)
+        cell = int(rng.choice(len(p), p=p / p.sum()))
+    else:
+        cell = closest_among_top_k(probs, config.top_k, known, target, *weights)
     return cell, closest_among_top_k(probs, len(probs), known, target, *weights)
 
 
@@ -257,15 +285,15 @@ class CATKTrainer(BCTrainer):
         frames, dt = env.config.control.frames_per_action, env.frame_dt
         visited, cells, errors = [], [], []
         while True:
-            target = env.log_state(int(info["frame"]) + frames)
+            target, held = self.log_target(env, int(info["frame"]), frames)
             if target is None:
                 return visited, cells, errors, "log"
             state, probs = env.ego_state(), self.probabilities(obs)
 
-            def ahead(top: np.ndarray, state: np.ndarray = state) -> np.ndarray:
-                return lookahead(state, self.grid[top], dt, frames)
+            def ahead(top: np.ndarray, state: np.ndarray = state, held: int = held) -> np.ndarray:
+                return lookahead(state, self.grid[top], dt, held)
 
-            cell, label = pick(probs, ahead, target, c)
+            cell, label = pick(probs, ahead, target, c, self.rng)
             visited.append(obs)
             cells.append(label)
             obs, _, terminated, truncated, info = env.step(cell)
@@ -275,6 +303,15 @@ class CATKTrainer(BCTrainer):
             if terminated or truncated:
                 end = "collision" if info["collision"] else "off_road" if info["off_road"] else "end"
                 return visited, cells, errors, end
+
+    def log_target(self, env: HighDEnv, frame: int, frames: int) -> tuple[np.ndarray | None, int]:
+        """The log's state ``config.horizon`` decisions after ``frame`` (fewer where the log ends sooner) and
+        the frames to it; (None, 0) where the log has no next decision."""
+        for h in range(self.config.horizon, 0, -1):
+            logged = env.log_state(frame + h * frames)
+            if logged is not None:
+                return logged, h * frames
+        return None, 0
 
     def fine_tune(self, obs: np.ndarray, cells: np.ndarray) -> dict[str, float]:
         """``fine_tune_epochs`` passes over the visited pairs, mixed with expert pairs (module docstring)."""

@@ -77,6 +77,18 @@ def test_the_pick_is_the_closest_to_the_log_among_the_top_k() -> None:  # a pure
     assert pick(probs, predict, target, CATKConfig(top_k=2, label="closest")) == (2, 0)
     assert pick(probs, predict, target, CATKConfig(top_k=1, label="closest")) == (1, 0)
 
+    # rollout "sample": the executed cell is a draw from the softmax, whatever K; the label the closest
+    sample = CATKConfig(rollout="sample", label="closest", top_k=1)
+    rng = np.random.default_rng(0)
+    draws = np.array([pick(probs, predict, target, sample, rng) for _ in range(4000)])
+    assert (draws[:, 1] == 0).all()
+    freq = np.bincount(draws[:, 0], minlength=len(probs)) / len(draws)
+    np.testing.assert_allclose(freq, probs, atol=0.025)  # 4000 draws: a standard error below 0.008
+    one_hot = np.array([0.0, 0.0, 0.0, 1.0, 0.0], dtype=np.float32)
+    assert pick(one_hot, predict, target, sample, rng) == (3, 0)
+    with pytest.raises(ValueError, match="rng"):
+        pick(probs, predict, target, sample)
+
 
 def test_lookahead_is_the_point_mass_frame_by_frame() -> None:
     accs = np.array([[0.0, 0.0], [1.0, -0.5], [-100.0, 0.0]])
@@ -99,6 +111,10 @@ def test_config_refuses_bad_values_by_name(expert: ExpertDataset, nets: Path) ->
         ({"label": "nearest"}, "label must be one of executed, closest, got 'nearest'"),
         ({"label": ["closest"]}, "label must be one of"),
         ({"label": None}, "label must be one of"),
+        ({"horizon": 0}, "horizon must be a whole number"),
+        ({"horizon": 51}, "horizon must be a whole number"),
+        ({"rollout": "greedy", "label": "closest"}, "rollout must be one of top_k, sample, got 'greedy'"),
+        ({"rollout": "sample"}, 'rollout "sample" needs label "closest"'),
     ]:
         with pytest.raises(ValueError, match=pattern):
             CATKConfig(**fields)
@@ -212,3 +228,37 @@ def test_closest_labels_lead_back_to_the_log_from_where_the_rollout_is(expert: E
     np.testing.assert_array_equal(obs_e, obs_c)
     np.testing.assert_array_equal(executed, argmax)
     assert 0.05 < np.mean(closest != executed) < 1.0, np.mean(closest != executed)
+
+
+def test_the_horizon_compares_with_the_log_that_many_decisions_ahead(expert: ExpertDataset, nets: Path):
+    data = _data(expert, nets)
+    trainer = _trainer(
+        data, epochs=1, bc_epochs=1, egos_per_round=2, horizon=4, rollout="sample", label="closest"
+    )
+    try:
+        env = trainer.environment()
+        name, ego = trainer.egos()[0]
+        _, info = env.reset(options={"recording": name, "ego_id": ego})
+        frame, frames = int(info["frame"]), env.config.control.frames_per_action
+        target, held = trainer.log_target(env, frame, frames)
+        assert held == 4 * frames
+        np.testing.assert_array_equal(target, env.log_state(frame + 4 * frames))
+        last = frame
+        while env.log_state(last + 1) is not None:
+            last += 1
+        for before_end, expected in ((4 * frames, 4), (2 * frames + 1, 2), (frames, 1), (frames - 1, 0)):
+            target, held = trainer.log_target(env, last - before_end, frames)
+            assert held == expected * frames, (before_end, held)
+            if expected:
+                np.testing.assert_array_equal(target, env.log_state(last - before_end + held))
+            else:
+                assert target is None
+
+        # a round with the horizon and sampled cells: its labels are the grid's closest, it fine-tunes
+        trainer.fit(lambda: None)
+        assert trainer.progress == 1
+        obs, labels, metrics = trainer.collect()
+        assert len(obs) == len(labels) > 0 and metrics["rollout/decisions"] == len(labels)
+        assert labels.max() < data.action_spec.n_discrete and np.isfinite(metrics["rollout/log_error_m"])
+    finally:
+        trainer.close()
