@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import functools
 import os
+import signal
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -102,6 +103,15 @@ def _fail(message: str) -> typer.Exit:
     return typer.Exit(code=2)
 
 
+def _interrupted() -> typer.Exit:
+    """Exit 130 after a Ctrl-C, the work already stopped and said so. Further SIGINTs are ignored from here:
+    one more Ctrl-C while the process winds down would otherwise raise a second KeyboardInterrupt wherever
+    Python then is, and print its traceback. (Once Python's shutdown has restored the signal's default
+    action, one still ends the process by SIGINT, which a shell reports as 130 as well.)"""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    return typer.Exit(code=130)
+
+
 P = ParamSpec("P")
 R = TypeVar("R")
 
@@ -155,6 +165,12 @@ def main(
     ] = False,
 ) -> None:
     """highD drone recordings as SUMO scenarios, for human-like highway driving research."""
+    # Ctrl-C is Python's alone: pyarrow swaps in a SIGINT handler of its own for each CSV read and re-sends
+    # the signal when the read ends, one more place where a Ctrl-C can be lost or arrive twice. Our reads
+    # take under a second, so an interrupt now waits for the read.
+    import pyarrow
+
+    pyarrow.enable_signal_handlers(False)
     if os.environ.get("HDSUMO_BUILTIN_DURATION"):  # read deep inside a command, once at work: checked first
         from hdsumo.data.builtin import builtin_duration
 
@@ -573,7 +589,7 @@ def experiment(
         progress.stop()
         again = resume_command(protocol_file, out_dir, root, highd_dir, quick)
         err.print(f"interrupted; rerun the same command to resume: {again}", markup=False)
-        raise typer.Exit(code=130) from None
+        raise _interrupted() from None
     except (ProtocolError, EvaluationError, ScenarioError, HighDFormatError, SumoError, ValueError) as e:
         progress.stop()
         raise _fail(str(e)) from None
@@ -687,7 +703,7 @@ def train(
         )  # fmt: skip
     except KeyboardInterrupt:
         err.print(interrupted_line(algo, out_dir))
-        raise typer.Exit(code=130) from None
+        raise _interrupted() from None
     except (FileExistsError, FileNotFoundError, ValueError, HighDFormatError) as e:
         raise _fail(str(e)) from None
     line = summary_line(algo, summary, unit, time.perf_counter() - t0, out_dir)
