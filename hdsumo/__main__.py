@@ -1,6 +1,6 @@
 """``python -m hdsumo``: the ``hdsumo`` command."""
 
-from hdsumo.cli import app
+from hdsumo.cli import program
 
 if __name__ == "__main__":
-    app(prog_name="hdsumo")
+    program()

@@ -103,13 +103,28 @@ def _fail(message: str) -> typer.Exit:
     return typer.Exit(code=2)
 
 
-def _interrupted() -> typer.Exit:
-    """Exit 130 after a Ctrl-C, the work already stopped and said so. Further SIGINTs are ignored from here:
-    one more Ctrl-C while the process winds down would otherwise raise a second KeyboardInterrupt wherever
-    Python then is, and print its traceback. (Once Python's shutdown has restored the signal's default
-    action, one still ends the process by SIGINT, which a shell reports as 130 as well.)"""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    return typer.Exit(code=130)
+def program() -> None:
+    """The ``hdsumo`` program (the console script and ``python -m hdsumo``): :data:`app` as a process of its
+    own. What it changes is the process's, so it is done here rather than in :data:`app`, which a caller
+    may run inside a process of its own (typer's ``CliRunner``, a notebook):
+
+    - Ctrl-C is Python's alone: pyarrow swaps in a SIGINT handler of its own for each CSV read and re-sends
+      the signal when the read ends, one more place where a Ctrl-C can be lost or arrive twice. Our reads
+      take under a second, so an interrupt waits for the read.
+    - After a Ctrl-C (exit 130, the work already stopped and said so), further SIGINTs are ignored: one
+      more Ctrl-C while the process winds down would otherwise raise a second KeyboardInterrupt wherever
+      Python then is, and print its traceback. (One that comes after Python's shutdown has restored the
+      signal's default action still ends the process by SIGINT, which a shell reports as 130 as well.)
+    """
+    import pyarrow
+
+    pyarrow.enable_signal_handlers(False)
+    try:
+        app(prog_name="hdsumo")
+    except SystemExit as e:
+        if e.code == 130:
+            signal.signal(signal.SIGINT, signal.SIG_IGN)
+        raise
 
 
 P = ParamSpec("P")
@@ -165,12 +180,6 @@ def main(
     ] = False,
 ) -> None:
     """highD drone recordings as SUMO scenarios, for human-like highway driving research."""
-    # Ctrl-C is Python's alone: pyarrow swaps in a SIGINT handler of its own for each CSV read and re-sends
-    # the signal when the read ends, one more place where a Ctrl-C can be lost or arrive twice. Our reads
-    # take under a second, so an interrupt now waits for the read.
-    import pyarrow
-
-    pyarrow.enable_signal_handlers(False)
     if os.environ.get("HDSUMO_BUILTIN_DURATION"):  # read deep inside a command, once at work: checked first
         from hdsumo.data.builtin import builtin_duration
 
@@ -589,7 +598,7 @@ def experiment(
         progress.stop()
         again = resume_command(protocol_file, out_dir, root, highd_dir, quick)
         err.print(f"interrupted; rerun the same command to resume: {again}", markup=False)
-        raise _interrupted() from None
+        raise typer.Exit(code=130) from None
     except (ProtocolError, EvaluationError, ScenarioError, HighDFormatError, SumoError, ValueError) as e:
         progress.stop()
         raise _fail(str(e)) from None
@@ -703,7 +712,7 @@ def train(
         )  # fmt: skip
     except KeyboardInterrupt:
         err.print(interrupted_line(algo, out_dir))
-        raise _interrupted() from None
+        raise typer.Exit(code=130) from None
     except (FileExistsError, FileNotFoundError, ValueError, HighDFormatError) as e:
         raise _fail(str(e)) from None
     line = summary_line(algo, summary, unit, time.perf_counter() - t0, out_dir)

@@ -39,9 +39,9 @@ class _Touch:
 
 
 # How an interrupted command may end: exit 130, or killed by SIGINT, which a shell reports as 130 too (128+2;
-# the convention Python itself follows for an unhandled Ctrl-C). The second is rare, about 1 interrupt in 30:
-# a SIGINT (a second Ctrl-C, or a late one whose source was not pinned down) once Python's shutdown has
-# restored the signal's default action.
+# the convention Python itself follows for an unhandled Ctrl-C). The second is rare, 3 of 58 interrupts
+# measured: a late SIGINT, whose source was not pinned down, once Python's shutdown has restored the
+# signal's default action.
 INTERRUPTED = (130, -signal.SIGINT)
 
 
@@ -139,7 +139,7 @@ def test_gail_two_workers(highd_dir: Path, root: Path, tmp_path: Path) -> None:
 def test_more_ctrl_c_while_it_exits_change_nothing(highd_dir: Path, root: Path, tmp_path: Path) -> None:
     # an impatient user presses Ctrl-C again while the command winds down: still exit 130, no traceback
     cmd = _train(highd_dir, root, tmp_path / "bc", "--algo", "bc", "--epochs", "1")
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = _start(cmd)
     try:
         assert "building expert data" in proc.stderr.readline()
         proc.send_signal(signal.SIGINT)
@@ -159,10 +159,23 @@ def test_more_ctrl_c_while_it_exits_change_nothing(highd_dir: Path, root: Path, 
     assert "Traceback" not in stderr and "KeyboardInterrupt" not in stderr, stderr
 
 
+def _start(cmd: list[str]) -> subprocess.Popen:
+    """``cmd`` started as from a terminal, SIGINT at its default action: a suite run as a background job of a
+    shell script inherits SIGINT ignored (POSIX), and so would the command, which then rightly ignores Ctrl-C
+    (the Ctrl-C tests' failures of earlier sessions, whose suites ran in the background)."""
+
+    def default_sigint() -> None:
+        signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+    return subprocess.Popen(
+        cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=default_sigint
+    )
+
+
 def _interrupt(cmd: list[str], wait: Callable[[subprocess.Popen], None]) -> str:
     """Start ``cmd``, ``wait(proc)`` for the moment, send SIGINT (Ctrl-C); its stderr, once it ended as
     interrupted (:data:`INTERRUPTED`)."""
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = _start(cmd)
     try:
         wait(proc)
         proc.send_signal(signal.SIGINT)
