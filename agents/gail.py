@@ -132,11 +132,27 @@ class GAILPolicy(TorchPolicy):
 
     @torch.no_grad()
     def _act(self, obs: np.ndarray, deterministic: bool) -> np.ndarray:
-        # SB3's predict moves numpy observations to the network's device and its actions back to numpy
-        actions, _ = self.net.predict(obs, deterministic=deterministic)
+        # SB3's predict() would sample with torch's global generator, which seed() does not reach (a sampled
+        # evaluation did not repeat), and switch the network to eval mode at every call (a walk over its 16
+        # modules, 0.17 ms: a sixth of an evaluation decision). Its network has no dropout or batch norm, so
+        # the mode changes no output: it is switched only when it is not eval.
+        net = self.net
+        if net.training:
+            net.set_training_mode(False)
+        dist = net.get_distribution(self.tensor(obs))
+        if deterministic:
+            actions = dist.mode().cpu()
+        elif self.action_spec.action_type == "discrete":  # drawn on the CPU with the policy's generator
+            probs = dist.distribution.probs.cpu()
+            actions = torch.multinomial(probs, 1, True, generator=self.generator)[:, 0]
+        else:
+            normal = dist.distribution
+            actions = torch.normal(normal.loc.cpu(), normal.scale.cpu(), generator=self.generator)
         if self.action_spec.action_type == "continuous":
-            return np.asarray(actions, dtype=np.float32).reshape(-1, 2)
-        return np.asarray(actions, dtype=np.int64).reshape(-1)
+            # predict()'s last step for an unsquashed Gaussian: the action clipped to the action space
+            space = net.action_space
+            return np.clip(actions.numpy().reshape(-1, 2), space.low, space.high).astype(np.float32)
+        return actions.numpy().astype(np.int64).reshape(-1)
 
 
 @contextlib.contextmanager

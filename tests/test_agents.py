@@ -67,6 +67,32 @@ def test_registries_hold_the_six_algorithms() -> None:
         get_trainer("dagger")
 
 
+@pytest.mark.parametrize("action_type", ["continuous", "discrete"])
+@pytest.mark.parametrize("algo", sorted(ALGOS))
+def test_sampled_actions_are_the_policys_own_seeded_draws(algo: str, action_type: str) -> None:
+    """A sampling policy draws from its own generator (``seed``), not torch's global one: the same seed gives
+    the same actions whatever torch's global state (SB3's sample() draws from that one, and GAIL's sampled
+    evaluations did not repeat), another seed other actions."""
+    from hdsumo.env.observation import OBS_DIM
+
+    config = asdict(TRAINERS[algo].config_class()) | {
+        "obs_dim": OBS_DIM, "seed": 0, "action_mean": [0.0, 0.0], "action_std": [1.0, 1.0]  # GAN's scaling
+    }  # fmt: skip
+    norm = Normaliser(np.zeros(OBS_DIM, np.float32), np.ones(OBS_DIM, np.float32))
+    policy = POLICIES[algo](config, norm, ActionSpec(action_type))
+    obs = np.random.default_rng(0).normal(size=(64, OBS_DIM)).astype(np.float32)
+    draws = []
+    for seed, global_seed in ((5, 0), (5, 1), (6, 1)):
+        policy.seed(seed)
+        torch.manual_seed(global_seed)
+        draws.append(policy.act(obs, deterministic=False))
+    assert np.array_equal(draws[0], draws[1])
+    # BC and CAT-K regress continuous actions (they sample only on the discrete grid)
+    samples = action_type == "discrete" or algo not in ("bc", "catk-bc")
+    assert np.array_equal(draws[1], draws[2]) != samples
+    assert draws[0].shape == ((64,) if action_type == "discrete" else (64, 2))
+
+
 def test_the_registry_table_names_each_class_by_its_algo() -> None:
     from hdsumo.agents.common import register_policy
     from hdsumo.agents.registry import BUILTIN
