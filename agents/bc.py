@@ -44,9 +44,7 @@ class BCPolicy(TorchPolicy):
             return out.clamp(-1.0, 1.0).numpy().astype(np.float32)
         if deterministic:
             return out.argmax(dim=1).numpy().astype(np.int64)
-        return (
-            torch.multinomial(out.softmax(dim=1), 1, generator=self.generator)[:, 0].numpy().astype(np.int64)
-        )
+        return self.draw(out.softmax(dim=1)).numpy().astype(np.int64)
 
 
 class BCTrainer(OfflineTrainer):

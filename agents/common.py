@@ -289,6 +289,10 @@ class TorchPolicy(Policy):
     def seed(self, seed: int) -> None:
         self.generator.manual_seed(int(seed))
 
+    def draw(self, probs: torch.Tensor) -> torch.Tensor:
+        """One index per row of ``probs`` (B, N), drawn on the CPU with the policy's generator: (B,) int64."""
+        return torch.multinomial(probs.cpu(), 1, generator=self.generator)[:, 0]
+
     def saved_files(self, directory: Path) -> list[str]:
         return [POLICY_FILE, WEIGHTS_FILE]
 

@@ -134,18 +134,17 @@ class GAILPolicy(TorchPolicy):
     def _act(self, obs: np.ndarray, deterministic: bool) -> np.ndarray:
         # SB3's predict() would sample with torch's global generator, which seed() does not reach (a sampled
         # evaluation did not repeat), and switch the network to eval mode at every call (a walk over its 16
-        # modules, 0.17 ms: a sixth of an evaluation decision). Its network has no dropout or batch norm, so
-        # the mode changes no output: it is switched only when it is not eval.
+        # modules: about 0.1 ms, a tenth of an evaluation decision). Its network has no dropout or batch
+        # norm, so the mode changes no output: it is switched only when it is not eval.
         net = self.net
         if net.training:
             net.set_training_mode(False)
         dist = net.get_distribution(self.tensor(obs))
         if deterministic:
             actions = dist.mode().cpu()
-        elif self.action_spec.action_type == "discrete":  # drawn on the CPU with the policy's generator
-            probs = dist.distribution.probs.cpu()
-            actions = torch.multinomial(probs, 1, True, generator=self.generator)[:, 0]
-        else:
+        elif self.action_spec.action_type == "discrete":
+            actions = self.draw(dist.distribution.probs)
+        else:  # drawn on the CPU with the policy's generator, as draw() does
             normal = dist.distribution
             actions = torch.normal(normal.loc.cpu(), normal.scale.cpu(), generator=self.generator)
         if self.action_spec.action_type == "continuous":

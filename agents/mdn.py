@@ -103,7 +103,7 @@ class MDNPolicy(TorchPolicy):
             k = log_w.argmax(dim=1)
             y = mu[rows, k]
         else:
-            k = torch.multinomial(log_w.exp(), 1, generator=self.generator)[:, 0]
+            k = self.draw(log_w.exp())
             noise = torch.randn(mu[rows, k].shape, generator=self.generator)
             scale = 1.0 if mode == "sample" else self.config["low_noise_scale"]
             y = mu[rows, k] + scale * sigma[rows, k] * noise
