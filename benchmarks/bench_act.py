@@ -41,6 +41,9 @@ def main() -> None:
     parser.add_argument("--calls", type=int, default=500)
     parser.add_argument("--rounds", type=int, default=5)
     args = parser.parse_args()
+    for name, value, high in (("--calls", args.calls, 1_000_000), ("--rounds", args.rounds, 1_000)):
+        if not 1 <= value <= high:
+            parser.error(f"{name} must be 1 to {high:,}, got {value}")
     torch.set_num_threads(1)
     for folder in args.policies:
         policy = load_policy(folder)
