@@ -111,20 +111,25 @@ def program() -> None:
     - Ctrl-C is Python's alone: pyarrow swaps in a SIGINT handler of its own for each CSV read and re-sends
       the signal when the read ends, one more place where a Ctrl-C can be lost or arrive twice. Our reads
       take under a second, so an interrupt waits for the read.
-    - After a Ctrl-C (exit 130, the work already stopped and said so), further SIGINTs are ignored: one
-      more Ctrl-C while the process winds down would otherwise raise a second KeyboardInterrupt wherever
-      Python then is, and print its traceback. (One that comes after Python's shutdown has restored the
-      signal's default action still ends the process by SIGINT, which a shell reports as 130 as well.)
+    - The first Ctrl-C raises KeyboardInterrupt, as Python's own handler does; further ones are ignored
+      (:func:`_interrupt_once`). One more Ctrl-C while the command stops (a training run saving its
+      checkpoint, the line that says how to resume, Python's exit) would otherwise raise a second
+      KeyboardInterrupt wherever Python then is, and print its traceback. A process started with SIGINT
+      ignored (``nohup``, a background job) keeps it ignored.
     """
     import pyarrow
 
     pyarrow.enable_signal_handlers(False)
-    try:
-        app(prog_name="hdsumo")
-    except SystemExit as e:
-        if e.code == 130:
-            signal.signal(signal.SIGINT, signal.SIG_IGN)
-        raise
+    if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+        signal.signal(signal.SIGINT, _interrupt_once)
+    app(prog_name="hdsumo")
+
+
+def _interrupt_once(signum: int, frame: object) -> None:
+    """The program's SIGINT handler: ignore SIGINT from now on, then raise KeyboardInterrupt. Ignoring comes
+    first, inside the handler, so no later Ctrl-C finds a moment where it would still raise."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    raise KeyboardInterrupt
 
 
 P = ParamSpec("P")
