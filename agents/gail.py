@@ -5,7 +5,9 @@ the expert pairs; PPO maximises the reward ``-log(1 - D(s, a)) = softplus(logit)
 
 1. ``n_envs`` environments (one libsumo per worker process; one env runs in this process) drive
    ``n_steps`` decisions each; :class:`DiscriminatorReward` replaces the env reward with D's, computed with
-   the discriminator of the previous iteration.
+   the discriminator of the previous iteration. D's rewards and PPO's critic values are computed at the
+   rollout's end, step after step (:meth:`GAILTrainer.complete_rollout`): the same values as at each step,
+   at a third of the time (measured: benchmarks/README.md).
 2. D takes ``disc_updates`` minibatch steps: expert pairs labelled 1, the rollout's pairs labelled 0.
 3. PPO updates the policy on the rollout.
 
@@ -26,7 +28,7 @@ from __future__ import annotations
 import contextlib
 import functools
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -36,6 +38,7 @@ import torch
 import torch.nn.functional as F
 from gymnasium import spaces
 from stable_baselines3 import PPO
+from stable_baselines3.common.buffers import RolloutBuffer
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.logger import Logger, TensorBoardOutputFormat
 from stable_baselines3.common.policies import ActorCriticPolicy
@@ -171,7 +174,8 @@ def _make_env(env_config: EnvConfig) -> HighDEnv:
 
 
 class DiscriminatorReward(VecEnvWrapper):
-    """Normalises observations with the expert statistics and replaces rewards by the trainer's.
+    """Normalises observations with the expert statistics and replaces rewards by the trainer's, which
+    :meth:`rollout_rewards` computes for a whole rollout at its end (``step`` returns zeros).
 
     Also keeps episode statistics (discriminator return, env return, collisions, off-road) and the wall
     time spent inside the wrapped environments' ``reset``/``step``.
@@ -185,6 +189,9 @@ class DiscriminatorReward(VecEnvWrapper):
         self.episodes: list[dict[str, float]] = []
         self._obs = np.zeros((venv.num_envs, venv.observation_space.shape[0]), dtype=np.float32)
         self._actions: np.ndarray | None = None
+        # the steps whose rewards rollout_rewards() has still to compute: (obs_n, actions, env rewards,
+        # dones, infos), the arrays the reward would have seen at the step itself
+        self._steps: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, list[dict]]] = []
         self._ret = np.zeros(venv.num_envs)
         self._env_ret = np.zeros(venv.num_envs)
         self._len = np.zeros(venv.num_envs, dtype=np.int64)
@@ -194,6 +201,7 @@ class DiscriminatorReward(VecEnvWrapper):
         obs = self.venv.reset()
         self.env_seconds += time.perf_counter() - t0
         self._obs = self.trainer.data.normaliser(obs)
+        self._steps = []  # an interrupted rollout's steps: PPO never asks for their rewards
         return self._obs
 
     def step_async(self, actions: np.ndarray) -> None:
@@ -212,25 +220,99 @@ class DiscriminatorReward(VecEnvWrapper):
         for info in infos:
             if info.get("terminal_observation") is not None:
                 info["terminal_observation"] = norm(info["terminal_observation"])
-        rewards = self.trainer.reward(self._obs, self._actions, infos)
         self.trainer.observe_transitions(self._obs, self._actions, dones, infos)
-        self._ret += rewards
-        self._env_ret += env_rewards
-        self._len += 1
-        for i in np.flatnonzero(dones):
-            self.episodes.append(
-                {
-                    "return": float(self._ret[i]),
-                    "env_return": float(self._env_ret[i]),
-                    "length": float(self._len[i]),
-                    "collision": float(bool(infos[i].get("collision"))),
-                    "off_road": float(bool(infos[i].get("off_road"))),
-                }
-            )
-            self._ret[i], self._env_ret[i], self._len[i] = 0.0, 0.0, 0
+        self._steps.append((self._obs, self._actions, env_rewards, dones, infos))
         self._obs = obs
         self.reward_seconds += time.perf_counter() - t1
-        return obs, rewards.astype(np.float32), dones, infos
+        # the discriminator's reward comes at the rollout's end (rollout_rewards): PPO reads no reward
+        # before its returns, and SB3 only adds the bootstrap of truncated episodes to the zero
+        return obs, np.zeros(self.num_envs, dtype=np.float32), dones, infos
+
+    def rollout_rewards(self) -> np.ndarray:
+        """The rewards (steps, n_envs) float32 of the steps taken since the last call, computed now.
+
+        Each step's reward is the trainer's :meth:`~GAILTrainer.reward` of that step's arrays, in step
+        order, so the values are those a reward computed at the step itself would have (the same calls
+        on the same arrays); computed one after another, the discriminator's calls find its weights and
+        torch's code in the caches, where between two SUMO steps they did not (measured: a third of the
+        time; benchmarks/README.md). Also closes the episodes that ended since the last call.
+        """
+        t0 = time.perf_counter()
+        steps, self._steps = self._steps, []
+        rewards = np.zeros((len(steps), self.num_envs), dtype=np.float32)
+        for t, (obs_n, actions, env_rewards, dones, infos) in enumerate(steps):
+            reward = self.trainer.reward(obs_n, actions, infos)
+            rewards[t] = reward
+            self._ret += reward
+            self._env_ret += env_rewards
+            self._len += 1
+            for i in np.flatnonzero(dones):
+                self.episodes.append(
+                    {
+                        "return": float(self._ret[i]),
+                        "env_return": float(self._env_ret[i]),
+                        "length": float(self._len[i]),
+                        "collision": float(bool(infos[i].get("collision"))),
+                        "off_road": float(bool(infos[i].get("off_road"))),
+                    }
+                )
+                self._ret[i], self._env_ret[i], self._len[i] = 0.0, 0.0, 0
+        self.reward_seconds += time.perf_counter() - t0
+        return rewards
+
+
+class _ActorFirst(ActorCriticPolicy):
+    """PPO's actor-critic whose rollout steps leave the critic to the rollout's end.
+
+    Between :meth:`begin_rollout` and :meth:`rollout_values`, :meth:`forward` runs the actor alone and
+    keeps its features; :meth:`rollout_values` then runs the critic on each step's features, in step
+    order: the same calls on the same tensors as SB3's forward (the critic draws no random numbers and
+    the weights do not change within a rollout), so the same values, computed one after another where
+    torch's code and the critic's weights stay in the caches (between two SUMO steps they did not).
+    The same parameters and state dict as :class:`ActorCriticPolicy`, which loads its weights.
+    """
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self._critic_inputs: list[torch.Tensor] | None = None  # None: forward runs the critic too
+
+    def begin_rollout(self) -> None:
+        self._critic_inputs = [] if self.share_features_extractor else None
+
+    def forward(self, obs: torch.Tensor, deterministic: bool = False):
+        if self._critic_inputs is None:
+            return super().forward(obs, deterministic)
+        features = self.extract_features(obs)  # SB3's forward, less its critic
+        distribution = self._get_action_dist_from_latent(self.mlp_extractor.forward_actor(features))
+        actions = distribution.get_actions(deterministic=deterministic)
+        log_prob = distribution.log_prob(actions)
+        self._critic_inputs.append(features)
+        values = torch.zeros(len(obs), 1, device=obs.device)  # rollout_values() fills in the buffer's
+        return actions.reshape((-1, *self.action_space.shape)), values, log_prob
+
+    @torch.no_grad()
+    def rollout_values(self) -> np.ndarray | None:
+        """The critic's values (steps, n_envs) of the rollout's steps since :meth:`begin_rollout`; None when
+        forward ran the critic itself. Ends the rollout."""
+        inputs, self._critic_inputs = self._critic_inputs, None
+        if inputs is None:
+            return None
+        critic = self.mlp_extractor.forward_critic
+        values = [self.value_net(critic(f)).cpu().numpy().flatten() for f in inputs]
+        return np.stack(values) if values else np.zeros((0, 0), dtype=np.float32)
+
+
+class _CompletedAtRolloutEnd(RolloutBuffer):
+    """SB3's rollout buffer that lets the trainer complete a rollout's values and rewards (left to the
+    rollout's end, :meth:`GAILTrainer.complete_rollout`) before it computes returns."""
+
+    def __init__(self, *args: Any, complete: Callable[[RolloutBuffer], None], **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self.complete = complete
+
+    def compute_returns_and_advantage(self, last_values: torch.Tensor, dones: np.ndarray) -> None:
+        self.complete(self)
+        super().compute_returns_and_advantage(last_values, dones)
 
 
 class _IterationCallback(BaseCallback):
@@ -251,6 +333,7 @@ class _IterationCallback(BaseCallback):
 
     def _on_rollout_start(self) -> None:
         self.mark = self.trainer.add_seconds("ppo_update", self.mark)  # since the last rollout's end
+        self.model.policy.begin_rollout()
         self.env_rollout0 = self.trainer.wrapper.env_seconds + self.trainer.wrapper.reward_seconds
 
     def _on_training_end(self) -> None:
@@ -393,6 +476,20 @@ class GAILTrainer(Trainer):
             }
         return metrics
 
+    def complete_rollout(self, buffer: RolloutBuffer) -> None:
+        """Fill in what the rollout's steps left to its end: the critic's values (:class:`_ActorFirst`) and
+        the rewards (:meth:`DiscriminatorReward.rollout_rewards`), added to the buffer's, which hold SB3's
+        bootstrap of truncated episodes (float32, the sum SB3 makes at each step, in the other order)."""
+        values = self.model.policy.rollout_values()
+        if values is not None:
+            if values.shape != buffer.values.shape:
+                raise RuntimeError(f"rollout values of shape {values.shape}, buffer {buffer.values.shape}")
+            buffer.values[:] = values
+        rewards = self.wrapper.rollout_rewards()
+        if rewards.shape != buffer.rewards.shape:
+            raise RuntimeError(f"rollout rewards of shape {rewards.shape}, buffer {buffer.rewards.shape}")
+        buffer.rewards += rewards
+
     def behaviour_clone(self, policy: ActorCriticPolicy) -> None:
         """Warm start: ``bc_epochs`` of maximum likelihood of the expert actions under PPO's policy."""
         c = self.config
@@ -426,7 +523,7 @@ class GAILTrainer(Trainer):
         t0 = time.perf_counter()
         self.wrapper = DiscriminatorReward(self.make_venv(), self)
         self.model = PPO(
-            "MlpPolicy",
+            _ActorFirst,
             self.wrapper,
             n_steps=c.n_steps,
             batch_size=c.batch_size,
@@ -437,6 +534,8 @@ class GAILTrainer(Trainer):
             clip_range=c.clip_range,
             ent_coef=c.ent_coef,
             policy_kwargs=ppo_policy_kwargs(self.policy.config),
+            rollout_buffer_class=_CompletedAtRolloutEnd,
+            rollout_buffer_kwargs={"complete": self.complete_rollout},
             seed=self.seed,
             device=self.device,  # PPO's actor-critic and its batches; the rollout buffer stays numpy
         )
