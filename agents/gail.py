@@ -5,9 +5,9 @@ the expert pairs; PPO maximises the reward ``-log(1 - D(s, a)) = softplus(logit)
 
 1. ``n_envs`` environments (one libsumo per worker process; one env runs in this process) drive
    ``n_steps`` decisions each; :class:`DiscriminatorReward` replaces the env reward with D's, computed with
-   the discriminator of the previous iteration. D's rewards and PPO's critic values are computed at the
-   rollout's end, step after step (:meth:`GAILTrainer.complete_rollout`): the same values as at each step,
-   at a third of the time (measured: benchmarks/README.md).
+   the discriminator of the previous iteration. D's rewards are computed at the rollout's end, step after
+   step (:meth:`GAILTrainer.complete_rollout`): the same values as at each step, in 40 % of the time
+   (measured: benchmarks/README.md).
 2. D takes ``disc_updates`` minibatch steps: expert pairs labelled 1, the rollout's pairs labelled 0.
 3. PPO updates the policy on the rollout.
 
@@ -234,7 +234,7 @@ class DiscriminatorReward(VecEnvWrapper):
         Each step's reward is the trainer's :meth:`~GAILTrainer.reward` of that step's arrays, in step
         order, so the values are those a reward computed at the step itself would have (the same calls
         on the same arrays); computed one after another, the discriminator's calls find its weights and
-        torch's code in the caches, where between two SUMO steps they did not (measured: a third of the
+        torch's code in the caches, where between two SUMO steps they did not (measured: 40 % of the
         time; benchmarks/README.md). Also closes the episodes that ended since the last call.
         """
         t0 = time.perf_counter()
@@ -261,50 +261,9 @@ class DiscriminatorReward(VecEnvWrapper):
         return rewards
 
 
-class _ActorFirst(ActorCriticPolicy):
-    """PPO's actor-critic whose rollout steps leave the critic to the rollout's end.
-
-    Between :meth:`begin_rollout` and :meth:`rollout_values`, :meth:`forward` runs the actor alone and
-    keeps its features; :meth:`rollout_values` then runs the critic on each step's features, in step
-    order: the same calls on the same tensors as SB3's forward (the critic draws no random numbers and
-    the weights do not change within a rollout), so the same values, computed one after another where
-    torch's code and the critic's weights stay in the caches (between two SUMO steps they did not).
-    The same parameters and state dict as :class:`ActorCriticPolicy`, which loads its weights.
-    """
-
-    def __init__(self, *args: Any, **kwargs: Any) -> None:
-        super().__init__(*args, **kwargs)
-        self._critic_inputs: list[torch.Tensor] | None = None  # None: forward runs the critic too
-
-    def begin_rollout(self) -> None:
-        self._critic_inputs = [] if self.share_features_extractor else None
-
-    def forward(self, obs: torch.Tensor, deterministic: bool = False):
-        if self._critic_inputs is None:
-            return super().forward(obs, deterministic)
-        features = self.extract_features(obs)  # SB3's forward, less its critic
-        distribution = self._get_action_dist_from_latent(self.mlp_extractor.forward_actor(features))
-        actions = distribution.get_actions(deterministic=deterministic)
-        log_prob = distribution.log_prob(actions)
-        self._critic_inputs.append(features)
-        values = torch.zeros(len(obs), 1, device=obs.device)  # rollout_values() fills in the buffer's
-        return actions.reshape((-1, *self.action_space.shape)), values, log_prob
-
-    @torch.no_grad()
-    def rollout_values(self) -> np.ndarray | None:
-        """The critic's values (steps, n_envs) of the rollout's steps since :meth:`begin_rollout`; None when
-        forward ran the critic itself. Ends the rollout."""
-        inputs, self._critic_inputs = self._critic_inputs, None
-        if inputs is None:
-            return None
-        critic = self.mlp_extractor.forward_critic
-        values = [self.value_net(critic(f)).cpu().numpy().flatten() for f in inputs]
-        return np.stack(values) if values else np.zeros((0, 0), dtype=np.float32)
-
-
 class _CompletedAtRolloutEnd(RolloutBuffer):
-    """SB3's rollout buffer that lets the trainer complete a rollout's values and rewards (left to the
-    rollout's end, :meth:`GAILTrainer.complete_rollout`) before it computes returns."""
+    """SB3's rollout buffer that lets the trainer complete a rollout's rewards (left to the rollout's end,
+    :meth:`GAILTrainer.complete_rollout`) before it computes returns."""
 
     def __init__(self, *args: Any, complete: Callable[[RolloutBuffer], None], **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
@@ -333,7 +292,6 @@ class _IterationCallback(BaseCallback):
 
     def _on_rollout_start(self) -> None:
         self.mark = self.trainer.add_seconds("ppo_update", self.mark)  # since the last rollout's end
-        self.model.policy.begin_rollout()
         self.env_rollout0 = self.trainer.wrapper.env_seconds + self.trainer.wrapper.reward_seconds
 
     def _on_training_end(self) -> None:
@@ -477,14 +435,9 @@ class GAILTrainer(Trainer):
         return metrics
 
     def complete_rollout(self, buffer: RolloutBuffer) -> None:
-        """Fill in what the rollout's steps left to its end: the critic's values (:class:`_ActorFirst`) and
-        the rewards (:meth:`DiscriminatorReward.rollout_rewards`), added to the buffer's, which hold SB3's
-        bootstrap of truncated episodes (float32, the sum SB3 makes at each step, in the other order)."""
-        values = self.model.policy.rollout_values()
-        if values is not None:
-            if values.shape != buffer.values.shape:
-                raise RuntimeError(f"rollout values of shape {values.shape}, buffer {buffer.values.shape}")
-            buffer.values[:] = values
+        """Add the rollout's rewards (:meth:`DiscriminatorReward.rollout_rewards`, left to its end) to the
+        buffer's, which hold SB3's bootstrap of truncated episodes: float32, the sum SB3 makes at each step
+        (reward plus bootstrap), in the other order."""
         rewards = self.wrapper.rollout_rewards()
         if rewards.shape != buffer.rewards.shape:
             raise RuntimeError(f"rollout rewards of shape {rewards.shape}, buffer {buffer.rewards.shape}")
@@ -523,7 +476,7 @@ class GAILTrainer(Trainer):
         t0 = time.perf_counter()
         self.wrapper = DiscriminatorReward(self.make_venv(), self)
         self.model = PPO(
-            _ActorFirst,
+            "MlpPolicy",
             self.wrapper,
             n_steps=c.n_steps,
             batch_size=c.batch_size,

@@ -380,27 +380,24 @@ def test_air_gail_adds_collision_negatives(expert: ExpertDataset, nets: Path) ->
     assert len(again.collision_pairs) == len(trainer.collision_pairs)
 
 
-def test_gail_rollouts_complete_each_steps_value_and_reward(expert: ExpertDataset, nets: Path) -> None:
-    """The critic's values and the discriminator's rewards, left to a rollout's end, are those of each step's
-    observation and action, in the buffer's (step, env) cell, added to SB3's bootstrap of truncations."""
+def test_gail_rollouts_complete_each_steps_reward(expert: ExpertDataset, nets: Path) -> None:
+    """The discriminator's rewards, left to a rollout's end, are those of each step's observation and
+    action, in the buffer's (step, env) cell, added to SB3's bootstrap of truncations."""
     tiny = GAIL_TINY | {"n_envs": 2, "n_steps": 64, "timesteps": 256, "bc_epochs": 0, "log_std_init": 0.5}
     trainer = _trainer("gail", _data(expert, nets), **tiny)
     complete, rollouts = trainer.complete_rollout, []
 
     @torch.no_grad()
-    def checked(buffer) -> None:  # with the rollout's networks, before PPO and D update them
+    def checked(buffer) -> None:  # with the rollout's discriminator, before it is updated
         before = buffer.rewards.copy()
         complete(buffer)
-        obs = torch.from_numpy(buffer.observations)  # (steps, envs, obs)
         space = trainer.model.action_space  # the env saw the actions clipped, the buffer keeps them raw
         pairs = np.stack([trainer.pairs(o, np.clip(a, space.low, space.high))
                           for o, a in zip(buffer.observations, buffer.actions, strict=True)])  # fmt: skip
-        values = trainer.model.policy.predict_values(obs.reshape(-1, obs.shape[-1])).numpy()
         logits = trainer.discriminator(torch.from_numpy(pairs.reshape(-1, pairs.shape[-1]))).numpy()
-        np.testing.assert_allclose(buffer.values, values.reshape(64, 2), rtol=1e-5, atol=1e-6)
         added = buffer.rewards - before
         np.testing.assert_allclose(added, np.logaddexp(0.0, logits).reshape(64, 2), rtol=1e-5, atol=1e-6)
-        assert buffer.values.std() > 0 and added.std() > 0  # not one value everywhere
+        assert added.std() > 0  # not one value everywhere
         rollouts.append(buffer.episode_starts[1:].any())
 
     trainer.complete_rollout = checked
