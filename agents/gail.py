@@ -40,8 +40,10 @@ from gymnasium import spaces
 from stable_baselines3 import PPO
 from stable_baselines3.common.buffers import RolloutBuffer
 from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.distributions import CategoricalDistribution
 from stable_baselines3.common.logger import Logger, TensorBoardOutputFormat
 from stable_baselines3.common.policies import ActorCriticPolicy
+from stable_baselines3.common.torch_layers import FlattenExtractor, MlpExtractor
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 from torch import nn
 from torch.distributions import Distribution
@@ -261,6 +263,51 @@ class DiscriminatorReward(VecEnvWrapper):
         return rewards
 
 
+def _through(layers: nn.Sequential, x: torch.Tensor) -> torch.Tensor:
+    """``layers(x)`` with each linear layer as the one function call its forward makes."""
+    for layer in layers:
+        x = F.linear(x, layer.weight, layer.bias) if type(layer) is nn.Linear else layer(x)
+    return x
+
+
+class _RolloutPolicy(ActorCriticPolicy):
+    """SB3's actor-critic with a shorter :meth:`forward` for a discrete action drawn at a rollout step.
+
+    PPO calls ``forward`` once a step, between two SUMO steps, where every torch call finds its code out of
+    the caches; SB3's path through its feature extractor, modules and ``torch.distributions.Categorical``
+    makes about twice the Python calls around the same kernels. Here the same kernels run on the same
+    tensors in the same order (one draw from torch's generator), so actions, values and log-probabilities
+    are SB3's bit for bit (``tests/test_agents.py``); measured: benchmarks/README.md. Anything but the
+    plain case (flattened Box observations, MLP extractor, categorical actions, sampled) is SB3's own
+    forward. The same parameters and state dict as :class:`ActorCriticPolicy`, which loads its weights.
+    """
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self._plain = (
+            isinstance(self.action_dist, CategoricalDistribution)
+            and isinstance(self.observation_space, spaces.Box)
+            and self.share_features_extractor
+            and type(self.features_extractor) is FlattenExtractor
+            and type(self.mlp_extractor) is MlpExtractor
+        )
+
+    def forward(self, obs: torch.Tensor, deterministic: bool = False):
+        if deterministic or not self._plain:
+            return super().forward(obs, deterministic)
+        x = obs.float().flatten(1)  # preprocess_obs of a Box, then FlattenExtractor
+        latent_pi, latent_vf = (
+            _through(self.mlp_extractor.policy_net, x),
+            _through(self.mlp_extractor.value_net, x),
+        )
+        values = F.linear(latent_vf, self.value_net.weight, self.value_net.bias)
+        logits = F.linear(latent_pi, self.action_net.weight, self.action_net.bias)
+        logits = logits - logits.logsumexp(dim=-1, keepdim=True)  # Categorical(logits=...) normalises
+        actions = torch.multinomial(F.softmax(logits, dim=-1), 1, True).T.reshape(-1)  # its sample()
+        log_prob = logits.gather(-1, actions.unsqueeze(-1)).squeeze(-1)  # its log_prob()
+        return actions, values, log_prob
+
+
 class _CompletedAtRolloutEnd(RolloutBuffer):
     """SB3's rollout buffer that lets the trainer complete a rollout's rewards (left to the rollout's end,
     :meth:`GAILTrainer.complete_rollout`) before it computes returns."""
@@ -476,7 +523,7 @@ class GAILTrainer(Trainer):
         t0 = time.perf_counter()
         self.wrapper = DiscriminatorReward(self.make_venv(), self)
         self.model = PPO(
-            "MlpPolicy",
+            _RolloutPolicy,
             self.wrapper,
             n_steps=c.n_steps,
             batch_size=c.batch_size,

@@ -380,6 +380,38 @@ def test_air_gail_adds_collision_negatives(expert: ExpertDataset, nets: Path) ->
     assert len(again.collision_pairs) == len(trainer.collision_pairs)
 
 
+@pytest.mark.parametrize("action_type", ["discrete", "continuous"])
+def test_gail_rollout_forward_is_sb3s_bit_for_bit(action_type: str) -> None:
+    """PPO's rollout forward (the short path for sampled discrete actions) gives SB3's actions, values and
+    log-probabilities exactly, with the same draws from torch's generator; the same weights load into both."""
+    from gymnasium import spaces
+    from stable_baselines3.common.policies import ActorCriticPolicy
+
+    from hdsumo.agents.gail import _RolloutPolicy, ppo_policy_kwargs
+
+    obs_space = spaces.Box(-np.inf, np.inf, shape=(46,), dtype=np.float32)
+    act_space = spaces.Discrete(40) if action_type == "discrete" else ActionSpec("continuous").action_space()
+    kwargs = ppo_policy_kwargs({"hidden": (128, 128), "activation": "tanh", "log_std_init": -1.0})
+    ours = _RolloutPolicy(obs_space, act_space, lambda _: 0.0, **kwargs)
+    sb3 = ActorCriticPolicy(obs_space, act_space, lambda _: 0.0, **kwargs)
+    sb3.load_state_dict(ours.state_dict())
+    assert ours._plain == (action_type == "discrete")
+    obs = torch.from_numpy(np.random.default_rng(0).normal(0, 2, size=(50, 2, 46)).astype(np.float32))
+    out = {}
+    with torch.no_grad():
+        for deterministic in (False, True):
+            for net in (ours, sb3):  # each over the same 50 steps from the same generator state
+                torch.manual_seed(7)
+                out[net is ours, deterministic] = [net(o, deterministic) for o in obs]
+            for a, b in zip(out[True, deterministic], out[False, deterministic], strict=True):
+                for x, y in zip(a, b, strict=True):
+                    assert x.shape == y.shape and x.dtype == y.dtype and torch.equal(x, y)
+    drawn = torch.stack([a for a, _, _ in out[True, False]])
+    assert len(torch.unique(drawn)) > 1 and not torch.equal(
+        drawn, torch.stack([a for a, _, _ in out[True, True]])
+    )
+
+
 def test_gail_rollouts_complete_each_steps_reward(expert: ExpertDataset, nets: Path) -> None:
     """The discriminator's rewards, left to a rollout's end, are those of each step's observation and
     action, in the buffer's (step, env) cell, added to SB3's bootstrap of truncations."""
