@@ -270,7 +270,7 @@ def _through(layers: nn.Sequential, x: torch.Tensor) -> torch.Tensor:
     return x
 
 
-class _RolloutPolicy(ActorCriticPolicy):
+class RolloutPolicy(ActorCriticPolicy):
     """SB3's actor-critic with a shorter :meth:`forward` for a discrete action drawn at a rollout step.
 
     PPO calls ``forward`` once a step, between two SUMO steps, where every torch call finds its code out of
@@ -523,7 +523,7 @@ class GAILTrainer(Trainer):
         t0 = time.perf_counter()
         self.wrapper = DiscriminatorReward(self.make_venv(), self)
         self.model = PPO(
-            _RolloutPolicy,
+            RolloutPolicy,
             self.wrapper,
             n_steps=c.n_steps,
             batch_size=c.batch_size,

@@ -3,17 +3,19 @@
     python benchmarks/bench_train.py [--recordings 1-15] [--epochs N] [--gail-timesteps N] [--skip-offline]
                                      [--algos bc,mdn-bc,gan] [--scenario-root DIR] [--threads T]
                                      [--gail-algos gail,air-gail] [--gail-envs 1,2] [--protocol TOML]
-                                     [--expert DIR]
+                                     [--expert DIR] [--bc-epochs N] [--no-env-bound]
 
 Offline learners (bc, mdn-bc, gan): dataset building seconds, then samples/s and wall time of ``--epochs``
 epochs (default: each algorithm's default budget) on the given built-in recordings. GAIL-family learners
 (``--gail-algos``): over ``--gail-timesteps`` decisions (0: skip) on each of ``--gail-envs`` environment
 counts, the run's wall time by part (setup, BC warm start, env steps, the wrapper's reward, policy
 inference, PPO update, discriminator, checkpoints, validation as ``hdsumo train`` runs it), the share
-outside env stepping, and beside it the env-only bound: the same number of env steps acting a constant
-action. ``--protocol`` takes a study's recordings, control, validation and GAIL configs (its budget is
-``--gail-timesteps``); ``--expert`` its ``expert/`` folder instead of building the pairs again. The study's
-figures:
+outside env stepping of the run and of PPO's loop alone, the sha256 of the policy and the discriminator
+(two versions of the code that change no result print the same), and beside it the env-only bound: the
+same number of env steps acting a constant action (``--no-env-bound``: not). ``--bc-epochs`` overrides
+the warm start's epochs. ``--protocol`` takes a study's recordings, control, validation and GAIL configs
+(its budget is ``--gail-timesteps``); ``--expert`` its ``expert/`` folder instead of building the pairs
+again. The study's figures:
 
     python benchmarks/bench_train.py --protocol experiments/yildirim2023.toml --skip-offline \
         --scenario-root /work/pilot/nets --expert /work/pilot/study/expert --gail-algos gail,air-gail \
@@ -27,6 +29,8 @@ from __future__ import annotations
 
 import argparse
 import functools
+import hashlib
+import io
 import time
 from pathlib import Path
 
@@ -63,6 +67,9 @@ def main() -> None:
     parser.add_argument("--threads", type=int, default=None, help="torch threads (default: the learner's)")
     parser.add_argument("--gail-algos", default="gail", help="GAIL-family learners to time (gail,air-gail)")
     parser.add_argument("--gail-envs", default="1,2", help="environment counts to time them on")
+    parser.add_argument("--bc-epochs", type=int, default=None,
+                        help="the GAIL-family warm start's epochs (default: the config's)")  # fmt: skip
+    parser.add_argument("--no-env-bound", action="store_true", help="skip the env-only bound after each run")
     parser.add_argument("--protocol", default=None, help="a study protocol: its recordings, control, "
                         "validation and GAIL configs (the budget is --gail-timesteps)")  # fmt: skip
     parser.add_argument("--expert", type=Path, default=None,
@@ -117,7 +124,10 @@ def time_gail(algo: str, n_envs: int, args, cfg: TrainConfig, data: TrainingData
     torch.set_num_threads(args.threads or cls.threads)
     metrics: dict[str, float] = {}
     logger = RunLogger(listener=lambda step, m, into=metrics: into.update(m))
-    config = cls.config_class(**(overrides | {"timesteps": args.gail_timesteps, "n_envs": n_envs}))
+    fields = overrides | {"timesteps": args.gail_timesteps, "n_envs": n_envs}
+    if args.bc_epochs is not None:
+        fields["bc_epochs"] = args.bc_epochs
+    config = cls.config_class(**fields)
     t0 = time.perf_counter()
     trainer = cls(config, data, logger, seed=0)
     try:
@@ -141,10 +151,25 @@ def time_gail(algo: str, n_envs: int, args, cfg: TrainConfig, data: TrainingData
         print(f"  {part:>13} {seconds:8.1f} s {seconds / wall:6.1%}")
     outside = wall - parts["env"]
     print(f"  {'outside env':>13} {outside:8.1f} s {outside / wall:6.1%}  (target <= 33 %)")
+    loop = ("env", "reward", "policy", "ppo_update", "disc_update", "checkpoint")
+    in_loop = sum(parts[p] for p in loop)
+    print(f"  {'of PPO loop':>13} {in_loop - parts['env']:8.1f} s {1 - parts['env'] / in_loop:6.1%}  "
+          f"(the loop alone: no setup, warm start, validation)")  # fmt: skip
+    # the same seed gives the same networks: compare these across versions of the code
+    print(f"  sha256 policy {_digest(trainer.policy.net.state_dict())}, "
+          f"discriminator {_digest(trainer.discriminator.state_dict())}")  # fmt: skip
+    if args.no_env_bound:
+        return
     n = trainer.progress
     print(f"  {'env-only bound':>13} {bound:8.1f} s: the same {n} env steps, constant action ({n / bound:.0f}"
           f" steps/s, {episodes} episodes of {n / max(episodes, 1):.0f} steps; the policy's last iteration: "
           f"{metrics.get('rollout/ep_length', 0):.0f})")  # fmt: skip
+
+
+def _digest(state: dict) -> str:
+    buffer = io.BytesIO()
+    torch.save(state, buffer)
+    return hashlib.sha256(buffer.getvalue()).hexdigest()[:16]
 
 
 def env_only_seconds(data: TrainingData, n_envs: int, decisions: int) -> tuple[float, int]:

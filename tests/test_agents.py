@@ -387,12 +387,12 @@ def test_gail_rollout_forward_is_sb3s_bit_for_bit(action_type: str) -> None:
     from gymnasium import spaces
     from stable_baselines3.common.policies import ActorCriticPolicy
 
-    from hdsumo.agents.gail import _RolloutPolicy, ppo_policy_kwargs
+    from hdsumo.agents.gail import RolloutPolicy, ppo_policy_kwargs
 
     obs_space = spaces.Box(-np.inf, np.inf, shape=(46,), dtype=np.float32)
     act_space = spaces.Discrete(40) if action_type == "discrete" else ActionSpec("continuous").action_space()
     kwargs = ppo_policy_kwargs({"hidden": (128, 128), "activation": "tanh", "log_std_init": -1.0})
-    ours = _RolloutPolicy(obs_space, act_space, lambda _: 0.0, **kwargs)
+    ours = RolloutPolicy(obs_space, act_space, lambda _: 0.0, **kwargs)
     sb3 = ActorCriticPolicy(obs_space, act_space, lambda _: 0.0, **kwargs)
     sb3.load_state_dict(ours.state_dict())
     assert ours._plain == (action_type == "discrete")

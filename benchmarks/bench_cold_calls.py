@@ -1,0 +1,98 @@
+"""What a small torch call costs right after a SUMO step, against the same call made back to back.
+
+    python benchmarks/bench_cold_calls.py [--calls N] [--rounds R]
+
+Between two rollout steps of GAIL, SUMO and the environment run and push torch's code and the networks'
+weights out of the caches. Here a 32 MB pass over memory stands in for them before each call ("cold"), and
+the same calls then run one after another ("warm"), for:
+- the discriminator's reward of one vector step (2 pairs, GAIL's default 128-128 network);
+- PPO's rollout forward of 2 observations through SB3's ``ActorCriticPolicy`` and through
+  ``agents.gail.RolloutPolicy`` (the same kernels without SB3's layers; the outputs are checked equal).
+Prints microseconds per call, the median of ``--rounds`` interleaved rounds.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+from collections.abc import Callable
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+from gymnasium import spaces
+from stable_baselines3.common.policies import ActorCriticPolicy
+from torch.distributions import Distribution
+
+from hdsumo.agents.gail import RolloutPolicy, ppo_policy_kwargs
+from hdsumo.agents.nets import mlp
+
+MAX_CALLS = 100_000
+MAX_ROUNDS = 100
+
+
+def cold_and_warm_us(
+    call: Callable[[torch.Tensor], object], inputs: list[torch.Tensor]
+) -> tuple[float, float]:
+    """Microseconds per call: each after a 32 MB pass over memory, then all back to back."""
+    junk = np.zeros(8 << 20, dtype=np.float32)
+    cold = 0.0
+    for x in inputs:
+        junk += 1.0
+        t0 = time.perf_counter()
+        call(x)
+        cold += time.perf_counter() - t0
+    t0 = time.perf_counter()
+    for x in inputs:
+        call(x)
+    warm = time.perf_counter() - t0
+    return cold / len(inputs) * 1e6, warm / len(inputs) * 1e6
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--calls", type=int, default=400)
+    parser.add_argument("--rounds", type=int, default=5)
+    args = parser.parse_args()
+    for name, value, high in (("--calls", args.calls, MAX_CALLS), ("--rounds", args.rounds, MAX_ROUNDS)):
+        if not 1 <= value <= high:
+            parser.error(f"{name} must be 1 to {high}, got {value}")
+    torch.set_num_threads(1)  # as GAIL trains
+    Distribution.set_default_validate_args(False)  # as GAIL's rollouts run
+    rng = np.random.default_rng(0)
+    disc = mlp(48, (128, 128), 1, "tanh")
+    pairs = [torch.from_numpy(rng.normal(size=(2, 48)).astype(np.float32)) for _ in range(args.calls)]
+    obs = [torch.from_numpy(rng.normal(size=(2, 46)).astype(np.float32)) for _ in range(args.calls)]
+    obs_space = spaces.Box(-np.inf, np.inf, shape=(46,), dtype=np.float32)
+    kwargs = ppo_policy_kwargs({"hidden": (128, 128), "activation": "tanh", "log_std_init": -1.0})
+    ours = RolloutPolicy(obs_space, spaces.Discrete(40), lambda _: 0.0, **kwargs)
+    sb3 = ActorCriticPolicy(obs_space, spaces.Discrete(40), lambda _: 0.0, **kwargs)
+    sb3.load_state_dict(ours.state_dict())
+    ours.set_training_mode(False)
+    sb3.set_training_mode(False)
+    with torch.no_grad():
+        outputs = []
+        for net in (ours, sb3):  # the same draws from the same generator state
+            torch.manual_seed(0)
+            outputs.append([torch.cat([t.float().reshape(-1) for t in net(o)]) for o in obs[:50]])
+        assert all(torch.equal(a, b) for a, b in zip(*outputs, strict=True)), "not SB3's outputs"
+        calls = {
+            "discriminator reward, 2 pairs": lambda x: F.softplus(disc(x)[:, 0]).numpy(),
+            "PPO forward, SB3's": lambda x: sb3(x),
+            "PPO forward, RolloutPolicy": lambda x: ours(x),
+        }
+        rounds: dict[str, list[tuple[float, float]]] = {name: [] for name in calls}
+        for _ in range(args.rounds):  # interleaved: the box's speed drifts
+            for name, call in calls.items():
+                inputs = pairs if name.startswith("discriminator") else obs
+                rounds[name].append(cold_and_warm_us(call, inputs))
+        for name, measured in rounds.items():
+            cold = statistics.median(r[0] for r in measured)
+            warm = statistics.median(r[1] for r in measured)
+            print(f"{name:>32}: cold {cold:6.0f} us, warm {warm:6.0f} us a call "
+                  f"(median of {args.rounds} interleaved rounds of {args.calls})")  # fmt: skip
+
+
+if __name__ == "__main__":
+    main()
