@@ -82,7 +82,7 @@ class AIRGAILTrainer(GAILTrainer):
     ) -> None:
         if self.config.augment_horizon == 0:
             return
-        pairs = self.step_pairs(obs_n, actions)
+        pairs = self.pairs(obs_n, actions)
         for i, pair in enumerate(pairs):
             recent = self._recent.setdefault(i, deque(maxlen=self.config.augment_horizon))
             recent.append(pair)

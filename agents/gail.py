@@ -7,7 +7,7 @@ the expert pairs; PPO maximises the reward ``-log(1 - D(s, a)) = softplus(logit)
    ``n_steps`` decisions each; :class:`DiscriminatorReward` replaces the env reward with D's, computed with
    the discriminator of the previous iteration. D's rewards are computed at the rollout's end, step after
    step (:meth:`GAILTrainer.complete_rollout`): the same values as at each step, in 40 % of the time
-   (measured: benchmarks/README.md).
+   (about half of the saving reappears in the policy's next call after SUMO; benchmarks/README.md).
 2. D takes ``disc_updates`` minibatch steps: expert pairs labelled 1, the rollout's pairs labelled 0.
 3. PPO updates the policy on the rollout.
 
@@ -394,7 +394,6 @@ class GAILTrainer(Trainer):
             if spec.action_type == "discrete"
             else None
         )
-        self._step_pairs: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None  # see step_pairs
         self.expert = self.policy.tensor(
             self.pairs(data.normaliser(data.train.obs), spec.to_env(data.train.actions))
         )
@@ -426,18 +425,10 @@ class GAILTrainer(Trainer):
             acts = (self.data.action_spec.from_env(actions) - self.act_mean) / self.act_std
         return np.concatenate([obs_n, acts], axis=1).astype(np.float32, copy=False)
 
-    def step_pairs(self, obs_n: np.ndarray, actions: np.ndarray) -> np.ndarray:
-        """:meth:`pairs` of the vector step being taken, computed once for :meth:`reward` and
-        :meth:`observe_transitions` (the wrapper hands both the same arrays; neither changes them)."""
-        cached = self._step_pairs
-        if cached is None or cached[0] is not obs_n or cached[1] is not actions:
-            cached = self._step_pairs = (obs_n, actions, self.pairs(obs_n, actions))
-        return cached[2]
-
     @torch.no_grad()
     def reward(self, obs_n: np.ndarray, actions: np.ndarray, infos: list[dict]) -> np.ndarray:
         """Per-env reward (n_envs,) of the pairs just taken: ``-log(1 - D) = softplus(logit)``."""
-        logits = self.discriminator(self.policy.tensor(self.step_pairs(obs_n, actions)))[:, 0]
+        logits = self.discriminator(self.policy.tensor(self.pairs(obs_n, actions)))[:, 0]
         return F.softplus(logits).cpu().numpy()
 
     def observe_transitions(

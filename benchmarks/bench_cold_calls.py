@@ -77,15 +77,14 @@ def main() -> None:
             torch.manual_seed(0)
             outputs.append([torch.cat([t.float().reshape(-1) for t in net(o)]) for o in obs[:50]])
         assert all(torch.equal(a, b) for a, b in zip(*outputs, strict=True)), "not SB3's outputs"
-        calls = {
-            "discriminator reward, 2 pairs": lambda x: F.softplus(disc(x)[:, 0]).numpy(),
-            "PPO forward, SB3's": lambda x: sb3(x),
-            "PPO forward, RolloutPolicy": lambda x: ours(x),
+        calls = {  # name: (call, its inputs)
+            "discriminator reward, 2 pairs": (lambda x: F.softplus(disc(x)[:, 0]).numpy(), pairs),
+            "PPO forward, SB3's": (sb3, obs),
+            "PPO forward, RolloutPolicy": (ours, obs),
         }
         rounds: dict[str, list[tuple[float, float]]] = {name: [] for name in calls}
         for _ in range(args.rounds):  # interleaved: the box's speed drifts
-            for name, call in calls.items():
-                inputs = pairs if name.startswith("discriminator") else obs
+            for name, (call, inputs) in calls.items():
                 rounds[name].append(cold_and_warm_us(call, inputs))
         for name, measured in rounds.items():
             cold = statistics.median(r[0] for r in measured)
