@@ -40,7 +40,7 @@ from gymnasium import spaces
 from stable_baselines3 import PPO
 from stable_baselines3.common.buffers import RolloutBuffer
 from stable_baselines3.common.callbacks import BaseCallback
-from stable_baselines3.common.distributions import CategoricalDistribution
+from stable_baselines3.common.distributions import CategoricalDistribution, DiagGaussianDistribution
 from stable_baselines3.common.logger import Logger, TensorBoardOutputFormat
 from stable_baselines3.common.policies import ActorCriticPolicy
 from stable_baselines3.common.torch_layers import FlattenExtractor, MlpExtractor
@@ -133,7 +133,7 @@ class GAILPolicy(TorchPolicy):
     def build_net(self) -> nn.Module:
         obs_space = spaces.Box(-np.inf, np.inf, shape=(self.config["obs_dim"],), dtype=np.float32)
         act_space = self.action_spec.action_space()
-        return ActorCriticPolicy(obs_space, act_space, lambda _: 0.0, **ppo_policy_kwargs(self.config))
+        return RolloutPolicy(obs_space, act_space, lambda _: 0.0, **ppo_policy_kwargs(self.config))
 
     @torch.no_grad()
     def _act(self, obs: np.ndarray, deterministic: bool) -> np.ndarray:
@@ -144,15 +144,31 @@ class GAILPolicy(TorchPolicy):
         net = self.net
         if net.training:
             net.set_training_mode(False)
-        dist = net.get_distribution(self.tensor(obs))
-        if deterministic:
-            actions = dist.mode().cpu()
-        elif self.action_spec.action_type == "discrete":
-            actions = self.draw(dist.distribution.probs)
-        else:  # drawn on the CPU with the policy's generator, as draw() does
-            normal = dist.distribution
-            actions = torch.normal(normal.loc.cpu(), normal.scale.cpu(), generator=self.generator)
-        if self.action_spec.action_type == "continuous":
+        discrete = self.action_spec.action_type == "discrete"
+        x = self.tensor(obs)
+        if isinstance(net, RolloutPolicy) and net.plain_actor:
+            # SB3's distribution's numbers from the same kernels (RolloutPolicy.actor), without its layers
+            out = net.actor(x)
+            if out.isnan().any():  # what torch.distributions' argument checks refuse on SB3's path
+                raise ValueError(f"the policy's action distribution has NaN parameters: {out.tolist()}")
+            if discrete:  # Categorical(logits=out): normalised logits, then their softmax
+                probs = F.softmax(out - out.logsumexp(dim=-1, keepdim=True), dim=-1)
+                actions = torch.argmax(probs, dim=1).cpu() if deterministic else self.draw(probs)
+            elif deterministic:  # the Gaussian's mode: its mean
+                actions = out.cpu()
+            else:  # DiagGaussianDistribution's scale: ones_like(mean) * exp(log_std)
+                scale = torch.ones_like(out) * net.log_std.exp()
+                actions = torch.normal(out.cpu(), scale.cpu(), generator=self.generator)
+        else:
+            dist = net.get_distribution(x)
+            if deterministic:
+                actions = dist.mode().cpu()
+            elif discrete:
+                actions = self.draw(dist.distribution.probs)
+            else:  # drawn on the CPU with the policy's generator, as draw() does
+                normal = dist.distribution
+                actions = torch.normal(normal.loc.cpu(), normal.scale.cpu(), generator=self.generator)
+        if not discrete:
             # predict()'s last step for an unsquashed Gaussian: the action clipped to the action space
             space = net.action_space
             return np.clip(actions.numpy().reshape(-1, 2), space.low, space.high).astype(np.float32)
@@ -284,13 +300,21 @@ class RolloutPolicy(ActorCriticPolicy):
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
-        self._plain = (
-            isinstance(self.action_dist, CategoricalDistribution)
+        #: whether :meth:`actor` is SB3's actor path (flattened Box observations through an MLP extractor)
+        self.plain_actor = (
+            isinstance(self.action_dist, (CategoricalDistribution, DiagGaussianDistribution))
             and isinstance(self.observation_space, spaces.Box)
             and self.share_features_extractor
             and type(self.features_extractor) is FlattenExtractor
             and type(self.mlp_extractor) is MlpExtractor
         )
+        self._plain = self.plain_actor and isinstance(self.action_dist, CategoricalDistribution)
+
+    def actor(self, obs: torch.Tensor) -> torch.Tensor:
+        """The action net's output for observations (B, OBS_DIM): logits (B, N) or Gaussian means (B, 2), as
+        ``get_distribution`` computes them (only where :attr:`plain_actor`)."""
+        latent_pi = _through(self.mlp_extractor.policy_net, obs.float().flatten(1))
+        return F.linear(latent_pi, self.action_net.weight, self.action_net.bias)
 
     def forward(self, obs: torch.Tensor, deterministic: bool = False):
         if deterministic or not self._plain:

@@ -412,6 +412,44 @@ def test_gail_rollout_forward_is_sb3s_bit_for_bit(action_type: str) -> None:
     )
 
 
+@pytest.mark.parametrize("action_type", ["discrete", "continuous"])
+def test_gail_act_is_sb3s_distribution_bit_for_bit(action_type: str) -> None:
+    """A GAIL policy's ``act`` through RolloutPolicy's actor gives the actions SB3's ``get_distribution``
+    gives (its mode, and the same draws from the policy's generator), and refuses NaN parameters as SB3's
+    distributions do."""
+    from stable_baselines3.common.policies import ActorCriticPolicy
+
+    from hdsumo.agents.gail import GAILPolicy, RolloutPolicy, ppo_policy_kwargs
+    from hdsumo.env.observation import OBS_DIM
+
+    config = {"obs_dim": OBS_DIM, "hidden": [32, 32], "activation": "tanh", "log_std_init": -0.5}
+    norm = Normaliser(np.zeros(OBS_DIM, np.float32), np.ones(OBS_DIM, np.float32))
+    spec = ActionSpec(action_type)
+    policy = GAILPolicy(config, norm, spec)
+    ours = policy.net
+    assert isinstance(ours, RolloutPolicy) and ours.plain_actor
+    kwargs = ppo_policy_kwargs(config)
+    sb3 = ActorCriticPolicy(ours.observation_space, ours.action_space, lambda _: 0.0, **kwargs)
+    sb3.load_state_dict(ours.state_dict())
+    sb3.eval()
+    obs = np.random.default_rng(1).normal(0, 3, size=(200, OBS_DIM)).astype(np.float32)
+    acted = {}
+    for net in (ours, sb3):
+        policy.net = net
+        for deterministic in (True, False):
+            policy.seed(11)
+            acted[net is ours, deterministic] = np.stack([policy.act(o, deterministic) for o in obs])
+    for deterministic in (True, False):
+        a, b = acted[True, deterministic], acted[False, deterministic]
+        assert a.dtype == b.dtype and np.array_equal(a, b)
+    assert not np.array_equal(acted[True, True], acted[True, False])
+    for net in (ours, sb3):
+        policy.net = net
+        for deterministic in (True, False):
+            with pytest.raises(ValueError):
+                policy.act(np.full(OBS_DIM, np.nan, np.float32), deterministic)
+
+
 def test_gail_rollouts_complete_each_steps_reward(expert: ExpertDataset, nets: Path) -> None:
     """The discriminator's rewards, left to a rollout's end, are those of each step's observation and
     action, in the buffer's (step, env) cell, added to SB3's bootstrap of truncations."""
