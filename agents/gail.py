@@ -149,16 +149,21 @@ class GAILPolicy(TorchPolicy):
         if isinstance(net, RolloutPolicy) and net.plain_actor:
             # SB3's distribution's numbers from the same kernels (RolloutPolicy.actor), without its layers
             out = net.actor(x)
-            if out.isnan().any():  # what torch.distributions' argument checks refuse on SB3's path
-                raise ValueError(f"the policy's action distribution has NaN parameters: {out.tolist()}")
+            # the parameters torch.distributions' argument checks refuse on SB3's path: NaN normalised
+            # logits (NaN, +inf or all -inf ones), a NaN mean, a scale not positive (NaN, or exp underflowing)
             if discrete:  # Categorical(logits=out): normalised logits, then their softmax
-                probs = F.softmax(out - out.logsumexp(dim=-1, keepdim=True), dim=-1)
+                logits = out - out.logsumexp(dim=-1, keepdim=True)
+                _refuse_if(logits.isnan().any(), "logits", logits)
+                probs = F.softmax(logits, dim=-1)
                 actions = torch.argmax(probs, dim=1).cpu() if deterministic else self.draw(probs)
-            elif deterministic:  # the Gaussian's mode: its mean
-                actions = out.cpu()
-            else:  # DiagGaussianDistribution's scale: ones_like(mean) * exp(log_std)
+            else:  # DiagGaussianDistribution: mean out, scale ones_like(mean) * exp(log_std)
                 scale = torch.ones_like(out) * net.log_std.exp()
-                actions = torch.normal(out.cpu(), scale.cpu(), generator=self.generator)
+                _refuse_if(out.isnan().any(), "mean", out)
+                _refuse_if(~(scale > 0).all(), "scale", scale)
+                if deterministic:  # the Gaussian's mode: its mean
+                    actions = out.cpu()
+                else:
+                    actions = torch.normal(out.cpu(), scale.cpu(), generator=self.generator)
         else:
             dist = net.get_distribution(x)
             if deterministic:
@@ -277,6 +282,12 @@ class DiscriminatorReward(VecEnvWrapper):
                 self._ret[i], self._env_ret[i], self._len[i] = 0.0, 0.0, 0
         self.reward_seconds += time.perf_counter() - t0
         return rewards
+
+
+def _refuse_if(invalid: torch.Tensor, name: str, values: torch.Tensor) -> None:
+    """Raise ValueError, as torch.distributions' argument checks do, when ``invalid`` (a bool) holds."""
+    if bool(invalid):
+        raise ValueError(f"the policy's action distribution has an invalid {name}: {values[:4].tolist()}")
 
 
 def _through(layers: nn.Sequential, x: torch.Tensor) -> torch.Tensor:

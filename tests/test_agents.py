@@ -443,11 +443,32 @@ def test_gail_act_is_sb3s_distribution_bit_for_bit(action_type: str) -> None:
         a, b = acted[True, deterministic], acted[False, deterministic]
         assert a.dtype == b.dtype and np.array_equal(a, b)
     assert not np.array_equal(acted[True, True], acted[True, False])
-    for net in (ours, sb3):
-        policy.net = net
-        for deterministic in (True, False):
-            with pytest.raises(ValueError):
-                policy.act(np.full(OBS_DIM, np.nan, np.float32), deterministic)
+    # what SB3's distributions refuse, refused on both paths: NaN parameters; +inf logits (NaN once
+    # normalised; a network without hidden layers passes an infinite observation through); a NaN or
+    # underflowing Gaussian scale
+    nan, inf = np.full(OBS_DIM, np.nan, np.float32), np.zeros(OBS_DIM, np.float32)
+    inf[0] = np.inf
+    bare = GAILPolicy(config | {"hidden": []}, norm, spec)
+    bare_sb3 = ActorCriticPolicy(ours.observation_space, ours.action_space, lambda _: 0.0, **kwargs | {
+        "net_arch": {"pi": [], "vf": []}})  # fmt: skip
+    bare_sb3.load_state_dict(bare.net.state_dict())
+    cases = [(policy, ours, sb3, nan)]
+    if action_type == "discrete":  # (an infinite Gaussian mean is no invalid parameter)
+        cases.append((bare, bare.net, bare_sb3, inf))
+    else:
+        for log_std in (np.nan, -200.0):
+            nets = [RolloutPolicy(ours.observation_space, ours.action_space, lambda _: 0.0, **kwargs)]
+            nets.append(ActorCriticPolicy(ours.observation_space, ours.action_space, lambda _: 0.0, **kwargs))
+            for net in nets:
+                with torch.no_grad():
+                    net.log_std.fill_(log_std)
+            cases.append((policy, *nets, np.zeros(OBS_DIM, np.float32)))
+    for owner, a, b, o in cases:
+        for net in (a, b):
+            owner.net = net.eval()
+            for deterministic in (True, False):
+                with pytest.raises(ValueError):
+                    owner.act(o, deterministic)
 
 
 def test_gail_rollouts_complete_each_steps_reward(expert: ExpertDataset, nets: Path) -> None:
