@@ -152,7 +152,7 @@ class GAILPolicy(TorchPolicy):
             # the parameters torch.distributions' argument checks refuse on SB3's path: NaN normalised
             # logits (NaN, +inf or all -inf ones), a NaN mean, a scale not positive (NaN, or exp underflowing)
             if discrete:  # Categorical(logits=out): normalised logits, then their softmax
-                logits = out - out.logsumexp(dim=-1, keepdim=True)
+                logits = _normalised(out)
                 _refuse_if(logits.isnan().any(), "logits", logits)
                 probs = F.softmax(logits, dim=-1)
                 actions = torch.argmax(probs, dim=1).cpu() if deterministic else self.draw(probs)
@@ -290,6 +290,11 @@ def _refuse_if(invalid: torch.Tensor, name: str, values: torch.Tensor) -> None:
         raise ValueError(f"the policy's action distribution has an invalid {name}: {values[:4].tolist()}")
 
 
+def _normalised(logits: torch.Tensor) -> torch.Tensor:
+    """The log-probabilities ``Categorical(logits=...)`` keeps: the logits less their logsumexp."""
+    return logits - logits.logsumexp(dim=-1, keepdim=True)
+
+
 def _through(layers: nn.Sequential, x: torch.Tensor) -> torch.Tensor:
     """``layers(x)`` with each linear layer as the one function call its forward makes."""
     for layer in layers:
@@ -324,20 +329,15 @@ class RolloutPolicy(ActorCriticPolicy):
     def actor(self, obs: torch.Tensor) -> torch.Tensor:
         """The action net's output for observations (B, OBS_DIM): logits (B, N) or Gaussian means (B, 2), as
         ``get_distribution`` computes them (only where :attr:`plain_actor`)."""
-        latent_pi = _through(self.mlp_extractor.policy_net, obs.float().flatten(1))
+        latent_pi = _through(self.mlp_extractor.policy_net, obs.float().flatten(1))  # preprocess, flatten
         return F.linear(latent_pi, self.action_net.weight, self.action_net.bias)
 
     def forward(self, obs: torch.Tensor, deterministic: bool = False):
         if deterministic or not self._plain:
             return super().forward(obs, deterministic)
-        x = obs.float().flatten(1)  # preprocess_obs of a Box, then FlattenExtractor
-        latent_pi, latent_vf = (
-            _through(self.mlp_extractor.policy_net, x),
-            _through(self.mlp_extractor.value_net, x),
-        )
+        logits = _normalised(self.actor(obs))
+        latent_vf = _through(self.mlp_extractor.value_net, obs.float().flatten(1))
         values = F.linear(latent_vf, self.value_net.weight, self.value_net.bias)
-        logits = F.linear(latent_pi, self.action_net.weight, self.action_net.bias)
-        logits = logits - logits.logsumexp(dim=-1, keepdim=True)  # Categorical(logits=...) normalises
         actions = torch.multinomial(F.softmax(logits, dim=-1), 1, True).T.reshape(-1)  # its sample()
         log_prob = logits.gather(-1, actions.unsqueeze(-1)).squeeze(-1)  # its log_prob()
         return actions, values, log_prob

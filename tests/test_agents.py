@@ -448,12 +448,12 @@ def test_gail_act_is_sb3s_distribution_bit_for_bit(action_type: str) -> None:
     # underflowing Gaussian scale
     nan, inf = np.full(OBS_DIM, np.nan, np.float32), np.zeros(OBS_DIM, np.float32)
     inf[0] = np.inf
-    bare = GAILPolicy(config | {"hidden": []}, norm, spec)
-    bare_sb3 = ActorCriticPolicy(ours.observation_space, ours.action_space, lambda _: 0.0, **kwargs | {
-        "net_arch": {"pi": [], "vf": []}})  # fmt: skip
-    bare_sb3.load_state_dict(bare.net.state_dict())
     cases = [(policy, ours, sb3, nan)]
     if action_type == "discrete":  # (an infinite Gaussian mean is no invalid parameter)
+        bare = GAILPolicy(config | {"hidden": []}, norm, spec)
+        bare_sb3 = ActorCriticPolicy(ours.observation_space, ours.action_space, lambda _: 0.0, **kwargs | {
+            "net_arch": {"pi": [], "vf": []}})  # fmt: skip
+        bare_sb3.load_state_dict(bare.net.state_dict())
         cases.append((bare, bare.net, bare_sb3, inf))
     else:
         for log_std in (np.nan, -200.0):
