@@ -27,6 +27,8 @@ from __future__ import annotations
 
 import contextlib
 import functools
+import hashlib
+import json
 import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
@@ -49,9 +51,10 @@ from torch import nn
 from torch.distributions import Distribution
 
 from hdsumo.agents.common import MAX_BATCH_SIZE, MAX_EPOCHS, WEIGHTS_FILE, TorchPolicy
-from hdsumo.agents.nets import ACTIVATIONS, check_hidden, mlp
+from hdsumo.agents.nets import ACTIVATIONS, check_hidden, load_torch, mlp, save_torch
 from hdsumo.agents.train import Trainer
 from hdsumo.common.checks import check_count, check_number
+from hdsumo.common.paths import cache_root
 from hdsumo.env.envs import EnvConfig, HighDEnv
 from hdsumo.env.vec_env import SumoVecEnv
 
@@ -122,6 +125,61 @@ def ppo_policy_kwargs(config: dict[str, Any]) -> dict[str, Any]:
         "activation_fn": ACTIVATIONS[config["activation"]],
         "log_std_init": config["log_std_init"],
     }
+
+
+WARM_START_FOLDER = "gail-warm-starts"  # under hdsumo's cache root
+MAX_WARM_STARTS = 32  # kept in the cache, newest first (about 0.2 MB each at the default sizes)
+
+
+def warm_start_dir() -> Path:
+    """Where the GAIL family's behaviour-cloning warm starts are cached."""
+    return cache_root() / WARM_START_FOLDER
+
+
+def warm_start_key(
+    policy: nn.Module,
+    obs: torch.Tensor,
+    act: torch.Tensor,
+    rng: np.random.Generator,
+    config: GAILConfig,
+    policy_config: dict[str, Any],
+) -> str:
+    """sha256 of everything a warm start's outcome depends on: this module's code, the versions of the
+    libraries it runs on (and torch's threads and CPU kernels), the warm start's settings and the policy's
+    architecture, the policy's initial weights, the expert pairs (normalised observations, executed
+    actions) and the generator's state."""
+    import stable_baselines3
+
+    import hdsumo
+
+    digest = hashlib.sha256(Path(__file__).read_bytes())
+    context = {
+        "versions": [hdsumo.__version__, torch.__version__, stable_baselines3.__version__, np.__version__],
+        "torch": [torch.get_num_threads(), torch.backends.cpu.get_cpu_capability(), str(obs.device)],
+        "settings": [config.bc_epochs, config.bc_lr, config.bc_batch_size],
+        "policy": {k: policy_config.get(k) for k in ("hidden", "activation", "log_std_init", "action_type")},
+        "rng": rng.bit_generator.state,
+    }
+    digest.update(json.dumps(context, sort_keys=True, default=str).encode())
+    for name, tensor in [*policy.state_dict().items(), ("obs", obs), ("act", act)]:
+        t = tensor.detach().cpu().contiguous()
+        digest.update(f"{name}:{t.dtype}:{tuple(t.shape)}".encode())
+        digest.update(t.numpy())  # its buffer, not a copy
+    return digest.hexdigest()
+
+
+def _store_warm_start(path: Path, policy: nn.Module, rng: np.random.Generator, losses: list[float]) -> None:
+    """Cache a warm start (tensors, the generator state, the losses); keeps the newest MAX_WARM_STARTS.
+    A cache that cannot be written only costs the next run the warm start."""
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        weights = {k: v.detach().cpu().clone() for k, v in policy.state_dict().items()}
+        save_torch({"weights": weights, "rng": rng.bit_generator.state, "nll": losses}, path)
+        entries = sorted(path.parent.glob("*.pt"), key=lambda p: p.stat().st_mtime, reverse=True)
+        for old in entries[MAX_WARM_STARTS:]:
+            old.unlink(missing_ok=True)
+    except OSError:
+        pass
 
 
 class GAILPolicy(TorchPolicy):
@@ -295,6 +353,15 @@ def _normalised(logits: torch.Tensor) -> torch.Tensor:
     return logits - logits.logsumexp(dim=-1, keepdim=True)
 
 
+def _sample(probs: torch.Tensor) -> torch.Tensor:
+    """One index per row of ``probs`` (B, N), ``torch.multinomial(probs, 1)``'s draw from torch's generator:
+    for one sample torch divides the probabilities by Exp(1) noise and takes the argmax. Here that alone,
+    without its argument checks (three reductions and two synchronisations: 20 us of a rollout step's 40);
+    :meth:`_CompletedAtRolloutEnd.compute_returns_and_advantage` refuses a rollout with NaN log-probabilities
+    instead, which is what invalid probabilities give."""
+    return (probs / torch.empty_like(probs).exponential_(1)).argmax(dim=-1)
+
+
 def _through(layers: nn.Sequential, x: torch.Tensor) -> torch.Tensor:
     """``layers(x)`` with each linear layer as the one function call its forward makes."""
     for layer in layers:
@@ -338,7 +405,7 @@ class RolloutPolicy(ActorCriticPolicy):
         logits = _normalised(self.actor(obs))
         latent_vf = _through(self.mlp_extractor.value_net, obs.float().flatten(1))
         values = F.linear(latent_vf, self.value_net.weight, self.value_net.bias)
-        actions = torch.multinomial(F.softmax(logits, dim=-1), 1, True).T.reshape(-1)  # its sample()
+        actions = _sample(F.softmax(logits, dim=-1))  # its sample()
         log_prob = logits.gather(-1, actions.unsqueeze(-1)).squeeze(-1)  # its log_prob()
         return actions, values, log_prob
 
@@ -352,6 +419,10 @@ class _CompletedAtRolloutEnd(RolloutBuffer):
         self.complete = complete
 
     def compute_returns_and_advantage(self, last_values: torch.Tensor, dones: np.ndarray) -> None:
+        if np.isnan(self.log_probs).any():  # what torch.multinomial refuses at the step (see _sample)
+            raise ValueError(
+                "the policy's action distribution became invalid (NaN probabilities) during the rollout"
+            )
         self.complete(self)
         super().compute_returns_and_advantage(last_values, dones)
 
@@ -437,6 +508,7 @@ class GAILTrainer(Trainer):
         self.disc_optimizer = torch.optim.Adam(self.discriminator.parameters(), lr=config.disc_lr)
         self.rng = np.random.default_rng(seed)
         self.model: PPO | None = None
+        self.warm_start_loaded = False  # whether the last warm start came from the cache
         self.wrapper: DiscriminatorReward | None = None
         self.progress_at_start = 0
         self._ppo_state: dict[str, Any] | None = None  # PPO's saved state, when resuming
@@ -463,7 +535,8 @@ class GAILTrainer(Trainer):
     @torch.no_grad()
     def reward(self, obs_n: np.ndarray, actions: np.ndarray, infos: list[dict]) -> np.ndarray:
         """Per-env reward (n_envs,) of the pairs just taken: ``-log(1 - D) = softplus(logit)``."""
-        logits = self.discriminator(self.policy.tensor(self.pairs(obs_n, actions)))[:, 0]
+        # its layers' functions without the modules' calls around them (the same kernels: the same logits)
+        logits = _through(self.discriminator, self.policy.tensor(self.pairs(obs_n, actions)))[:, 0]
         return F.softplus(logits).cpu().numpy()
 
     def observe_transitions(
@@ -517,13 +590,33 @@ class GAILTrainer(Trainer):
         buffer.rewards += rewards
 
     def behaviour_clone(self, policy: ActorCriticPolicy) -> None:
-        """Warm start: ``bc_epochs`` of maximum likelihood of the expert actions under PPO's policy."""
+        """Warm start: ``bc_epochs`` of maximum likelihood of the expert actions under PPO's policy.
+
+        Its outcome (the policy's weights, this trainer's generator state) depends only on what
+        :func:`warm_start_key` hashes, and GAIL and AIR-GAIL of one seed on the same expert pairs share
+        all of it; so it is kept in hdsumo's cache, and a run with the same inputs loads it instead of
+        computing it again (bit for bit the same; a study's AIR-GAIL runs save 25 s each:
+        benchmarks/README.md).
+        """
         c = self.config
         obs = self.policy.tensor(self.data.normaliser(self.data.train.obs))
         act = self.policy.tensor(np.asarray(self.data.action_spec.to_env(self.data.train.actions)))
+        path = warm_start_dir() / f"{warm_start_key(policy, obs, act, self.rng, c, self.policy.config)}.pt"
+        losses = self._load_warm_start(policy, path)
+        self.warm_start_loaded = losses is not None
+        if losses is None:
+            losses = self._clone(policy, obs, act)
+            _store_warm_start(path, policy, self.rng, losses)
+        for epoch, nll in enumerate(losses):
+            self.logger.log(epoch + 1, {"bc_warmstart/nll": nll})
+
+    def _clone(self, policy: ActorCriticPolicy, obs: torch.Tensor, act: torch.Tensor) -> list[float]:
+        """:meth:`behaviour_clone`'s epochs; returns each epoch's mean negative log-likelihood."""
+        c = self.config
         optimizer = torch.optim.Adam(policy.parameters(), lr=c.bc_lr)
         policy.set_training_mode(True)
-        for epoch in range(c.bc_epochs):
+        losses = []
+        for _ in range(c.bc_epochs):
             total = 0.0
             for idx in np.array_split(self.rng.permutation(len(obs)), max(len(obs) // c.bc_batch_size, 1)):
                 # the actor alone: evaluate_actions' values and entropy are not in the loss (the same
@@ -535,8 +628,38 @@ class GAILTrainer(Trainer):
                 torch.nn.utils.clip_grad_norm_(policy.parameters(), 1.0)
                 optimizer.step()
                 total += loss.item() * len(idx)
-            self.logger.log(epoch + 1, {"bc_warmstart/nll": total / len(obs)})
+            losses.append(total / len(obs))
         policy.set_training_mode(False)
+        return losses
+
+    def _load_warm_start(self, policy: ActorCriticPolicy, path: Path) -> list[float] | None:
+        """The cached warm start at ``path`` applied to ``policy`` and this trainer's generator; returns its
+        epochs' losses, or None (and changes nothing) when there is none or it is not a whole one."""
+        try:
+            entry = load_torch(path)
+        except (FileNotFoundError, ValueError):
+            return None
+        current = policy.state_dict()
+        try:
+            weights, state, losses = entry["weights"], entry["rng"], entry["nll"]
+            whole = (
+                weights.keys() == current.keys()
+                and all(
+                    isinstance(w, torch.Tensor) and w.shape == t.shape and w.dtype == t.dtype
+                    for w, t in ((weights[k], current[k]) for k in current)
+                )
+                and len(losses) == self.config.bc_epochs
+                and all(isinstance(x, float) for x in losses)
+            )
+            probe = type(self.rng.bit_generator)()
+            probe.state = state  # refuses a state of another kind or shape
+        except (TypeError, KeyError, ValueError, AttributeError):
+            return None
+        if not whole:
+            return None
+        policy.load_state_dict(weights)
+        self.rng.bit_generator.state = state
+        return list(losses)
 
     def make_venv(self) -> VecEnv:
         """``n_envs`` environments: the first in this process, the others in forkserver workers."""

@@ -135,6 +135,14 @@ def first_line(err: BaseException) -> str:
     return (str(err).strip().splitlines() or [type(err).__name__])[0]
 
 
+# what torch.load raises on a file that is not one torch.save wrote of tensors; a file of a few bytes
+# (b"torn") reaches its unpickler's stack as an IndexError
+_UNREADABLE = (
+    pickle.UnpicklingError, RuntimeError, EOFError, OSError, ValueError, TypeError, IndexError, KeyError,
+    AttributeError,
+)  # fmt: skip
+
+
 def load_torch(path: Path) -> Any:
     """What :func:`save_torch` wrote: tensors and plain containers only.
 
@@ -149,7 +157,7 @@ def load_torch(path: Path) -> Any:
         return torch.load(path, map_location="cpu", weights_only=True)
     except FileNotFoundError:
         raise
-    except (pickle.UnpicklingError, RuntimeError, EOFError, OSError, ValueError, TypeError) as err:
+    except _UNREADABLE as err:
         # torch's own text says little here and suggests weights_only=False, which must never be done
         raise ValueError(
             f"{path}: not loaded: truncated or corrupt, or holding other objects than the tensors hdsumo "

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import json
 import math
-from dataclasses import asdict
+import os
+from dataclasses import asdict, replace
 from pathlib import Path
 
 import numpy as np
@@ -334,6 +335,78 @@ GAIL_TINY = {
     "disc_hidden": (32,),
     "bc_epochs": 1,
 }
+
+
+def _warm_started(algo: str, data: TrainingData, **fields):
+    """A trainer and the PPO policy it warm-started (built as PPO builds it, from torch's seed 0)."""
+    trainer = _trainer(algo, data, **fields)
+    torch.manual_seed(0)
+    net = trainer.policy.build_net()
+    trainer.behaviour_clone(net)
+    return trainer, net
+
+
+def test_gail_family_shares_its_warm_start_through_the_cache(
+    expert: ExpertDataset, monkeypatch: pytest.MonkeyPatch, tmp_path: Path
+) -> None:
+    """GAIL's and AIR-GAIL's warm starts of one seed are one computation: the second run loads the first's
+    from hdsumo's cache, bit for bit what it would have computed itself; other settings, a torn entry and a
+    full cache are computed (and the cache keeps its newest MAX_WARM_STARTS)."""
+    from hdsumo.agents.gail import MAX_WARM_STARTS, warm_start_dir
+
+    monkeypatch.setenv("HDSUMO_CACHE_DIR", str(tmp_path / "cache"))
+    data = _data(expert, action_type="discrete")
+    fields = GAIL_TINY | {"bc_epochs": 2}
+    first, computed = _warm_started("gail", data, **fields)
+    second, loaded = _warm_started("air-gail", data, **fields)
+    assert not first.warm_start_loaded and second.warm_start_loaded
+    monkeypatch.setenv("HDSUMO_CACHE_DIR", str(tmp_path / "empty"))
+    alone, own = _warm_started("air-gail", data, **fields)
+    assert not alone.warm_start_loaded
+    torch.manual_seed(0)
+    initial = first.policy.build_net().state_dict()
+    for name, weights in computed.state_dict().items():
+        assert torch.equal(weights, loaded.state_dict()[name]) and torch.equal(
+            weights, own.state_dict()[name]
+        )
+    assert any(not torch.equal(w, initial[k]) for k, w in computed.state_dict().items())  # it trained
+    states = [t.rng.bit_generator.state for t in (first, second, alone)]
+    assert states[0] == states[1] == states[2]
+    assert first.rng.integers(1 << 62) == second.rng.integers(1 << 62) == alone.rng.integers(1 << 62)
+
+    monkeypatch.setenv("HDSUMO_CACHE_DIR", str(tmp_path / "cache"))
+    assert not _warm_started("gail", data, **(fields | {"bc_lr": 5e-4}))[0].warm_start_loaded
+    cache = warm_start_dir()
+    for entry in cache.glob("*.pt"):
+        entry.write_bytes(b"torn")
+    again, recomputed = _warm_started("gail", data, **fields)
+    assert not again.warm_start_loaded
+    assert all(torch.equal(w, recomputed.state_dict()[k]) for k, w in computed.state_dict().items())
+    assert _warm_started("gail", data, **fields)[0].warm_start_loaded  # the torn entry was replaced
+
+    for i in range(MAX_WARM_STARTS + 5):
+        old = cache / f"old-{i}.pt"
+        old.write_bytes(b"")
+        os.utime(old, (1_000_000 + i, 1_000_000 + i))
+    assert not _warm_started("gail", data, **(fields | {"bc_lr": 2e-3}))[0].warm_start_loaded
+    kept = list(cache.glob("*.pt"))
+    assert len(kept) == MAX_WARM_STARTS and not (cache / "old-0.pt").exists()
+
+
+def test_gail_refuses_a_rollout_of_an_invalid_policy(expert: ExpertDataset, nets: Path) -> None:
+    """A policy whose probabilities are NaN (here from observations normalised by NaN statistics) stops
+    training with an error, as torch.multinomial's checks stopped it, not with a rollout of arbitrary
+    actions."""
+    data = replace(
+        _data(expert, nets, action_type="discrete"),
+        normaliser=Normaliser(np.full_like(expert.obs_mean, np.nan), expert.obs_std),
+    )
+    trainer = _trainer("gail", data, **(GAIL_TINY | {"bc_epochs": 0}))
+    try:
+        with pytest.raises(ValueError, match="NaN probabilities"):
+            trainer.fit(lambda: None)
+    finally:
+        trainer.close()
 
 
 def test_gail_discriminator_separates_expert_from_random(expert: ExpertDataset, nets: Path, tmp_path) -> None:
