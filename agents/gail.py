@@ -353,12 +353,12 @@ def _normalised(logits: torch.Tensor) -> torch.Tensor:
     return logits - logits.logsumexp(dim=-1, keepdim=True)
 
 
-def _sample(probs: torch.Tensor) -> torch.Tensor:
-    """One index per row of ``probs`` (B, N), ``torch.multinomial(probs, 1)``'s draw from torch's generator:
-    for one sample torch divides the probabilities by Exp(1) noise and takes the argmax. Here that alone,
-    without its argument checks (three reductions and two synchronisations: 20 us of a rollout step's 40);
-    :meth:`_CompletedAtRolloutEnd.compute_returns_and_advantage` refuses a rollout with NaN log-probabilities
-    instead, which is what invalid probabilities give."""
+def draw_categorical(probs: torch.Tensor) -> torch.Tensor:
+    """One index per row of ``probs`` (B, N), int64 (B,): ``torch.multinomial(probs, 1)``'s draw from torch's
+    generator. For one sample torch divides the probabilities by Exp(1) noise and takes the argmax; here
+    that alone, without its argument checks (reductions and synchronisations: after a SUMO step 24 us
+    against 45 us, ``benchmarks/bench_cold_calls.py``). A rollout with NaN log-probabilities, which is what
+    the checks refused, is refused at its end (:class:`_CompletedAtRolloutEnd`)."""
     return (probs / torch.empty_like(probs).exponential_(1)).argmax(dim=-1)
 
 
@@ -405,7 +405,7 @@ class RolloutPolicy(ActorCriticPolicy):
         logits = _normalised(self.actor(obs))
         latent_vf = _through(self.mlp_extractor.value_net, obs.float().flatten(1))
         values = F.linear(latent_vf, self.value_net.weight, self.value_net.bias)
-        actions = _sample(F.softmax(logits, dim=-1))  # its sample()
+        actions = draw_categorical(F.softmax(logits, dim=-1))  # its sample()
         log_prob = logits.gather(-1, actions.unsqueeze(-1)).squeeze(-1)  # its log_prob()
         return actions, values, log_prob
 

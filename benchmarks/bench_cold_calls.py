@@ -7,7 +7,9 @@ weights out of the caches. Here a 32 MB pass over memory stands in for them befo
 the same calls then run one after another ("warm"), for:
 - the discriminator's reward of one vector step (2 pairs, GAIL's default 128-128 network);
 - PPO's rollout forward of 2 observations through SB3's ``ActorCriticPolicy`` and through
-  ``agents.gail.RolloutPolicy`` (the same kernels without SB3's layers; the outputs are checked equal).
+  ``agents.gail.RolloutPolicy`` (the same kernels without SB3's layers; the outputs are checked equal);
+- the rollout's categorical draw of 2 actions among 40, ``torch.multinomial`` against
+  ``agents.gail.draw_categorical`` (the same draws, checked equal).
 Prints microseconds per call, the median of ``--rounds`` interleaved rounds.
 """
 
@@ -25,7 +27,7 @@ from gymnasium import spaces
 from stable_baselines3.common.policies import ActorCriticPolicy
 from torch.distributions import Distribution
 
-from hdsumo.agents.gail import RolloutPolicy, ppo_policy_kwargs
+from hdsumo.agents.gail import RolloutPolicy, draw_categorical, ppo_policy_kwargs
 from hdsumo.agents.nets import mlp
 
 MAX_CALLS = 100_000
@@ -77,10 +79,19 @@ def main() -> None:
             torch.manual_seed(0)
             outputs.append([torch.cat([t.float().reshape(-1) for t in net(o)]) for o in obs[:50]])
         assert all(torch.equal(a, b) for a, b in zip(*outputs, strict=True)), "not SB3's outputs"
+        probs = [F.softmax(torch.from_numpy(rng.normal(0, 2, size=(2, 40)).astype(np.float32)), -1)
+                 for _ in range(args.calls)]  # fmt: skip
+        draws = []
+        for draw in (lambda p: torch.multinomial(p, 1, True).T.reshape(-1), draw_categorical):
+            torch.manual_seed(0)
+            draws.append(torch.stack([draw(p) for p in probs]))
+        assert torch.equal(*draws), "not torch.multinomial's draws"
         calls = {  # name: (call, its inputs)
             "discriminator reward, 2 pairs": (lambda x: F.softplus(disc(x)[:, 0]).numpy(), pairs),
             "PPO forward, SB3's": (sb3, obs),
             "PPO forward, RolloutPolicy": (ours, obs),
+            "draw, torch.multinomial": (lambda p: torch.multinomial(p, 1, True), probs),
+            "draw, draw_categorical": (draw_categorical, probs),
         }
         rounds: dict[str, list[tuple[float, float]]] = {name: [] for name in calls}
         for _ in range(args.rounds):  # interleaved: the box's speed drifts
