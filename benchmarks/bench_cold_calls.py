@@ -9,7 +9,9 @@ the same calls then run one after another ("warm"), for:
 - PPO's rollout forward of 2 observations through SB3's ``ActorCriticPolicy`` and through
   ``agents.gail.RolloutPolicy`` (the same kernels without SB3's layers; the outputs are checked equal);
 - the rollout's categorical draw of 2 actions among 40, ``torch.multinomial`` against
-  ``agents.gail.draw_categorical`` (the same draws, checked equal).
+  ``agents.gail.draw_categorical`` (the same draws, checked equal);
+- the same forward in numpy (the network's weights as arrays; numpy's float32 sums differ from torch's in
+  the last bits, so its actions would not be SB3's: a measure of what leaving torch would save, not used).
 Prints microseconds per call, the median of ``--rounds`` interleaved rounds.
 """
 
@@ -19,6 +21,7 @@ import argparse
 import statistics
 import time
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 import torch
@@ -34,9 +37,7 @@ MAX_CALLS = 100_000
 MAX_ROUNDS = 100
 
 
-def cold_and_warm_us(
-    call: Callable[[torch.Tensor], object], inputs: list[torch.Tensor]
-) -> tuple[float, float]:
+def cold_and_warm_us(call: Callable[[Any], object], inputs: list[Any]) -> tuple[float, float]:
     """Microseconds per call: each after a 32 MB pass over memory, then all back to back."""
     junk = np.zeros(8 << 20, dtype=np.float32)
     cold = 0.0
@@ -50,6 +51,32 @@ def cold_and_warm_us(
         call(x)
     warm = time.perf_counter() - t0
     return cold / len(inputs) * 1e6, warm / len(inputs) * 1e6
+
+
+def numpy_forward(policy: RolloutPolicy) -> Callable[[np.ndarray], tuple[np.ndarray, ...]]:
+    """``policy``'s rollout forward (actor and critic, normalised logits, a Gumbel draw) in numpy."""
+
+    def layers(seq) -> list[tuple[np.ndarray, np.ndarray]]:
+        linear = [m for m in seq if isinstance(m, torch.nn.Linear)]
+        return [(m.weight.detach().numpy().T.copy(), m.bias.detach().numpy().copy()) for m in linear]
+
+    actor = layers(policy.mlp_extractor.policy_net) + layers([policy.action_net])
+    critic = layers(policy.mlp_extractor.value_net) + layers([policy.value_net])
+    rng = np.random.default_rng(0)
+
+    def through(net: list[tuple[np.ndarray, np.ndarray]], x: np.ndarray) -> np.ndarray:
+        for w, b in net[:-1]:
+            x = np.tanh(x @ w + b)
+        return x @ net[-1][0] + net[-1][1]
+
+    def forward(obs: np.ndarray) -> tuple[np.ndarray, ...]:
+        logits = through(actor, obs)
+        top = logits.max(axis=-1, keepdims=True)
+        logp = logits - (np.log(np.exp(logits - top).sum(axis=-1, keepdims=True)) + top)
+        actions = (logp - np.log(rng.standard_exponential(logp.shape, dtype=np.float32))).argmax(axis=-1)
+        return actions, through(critic, obs), np.take_along_axis(logp, actions[:, None], axis=-1)
+
+    return forward
 
 
 def main() -> None:
@@ -86,10 +113,14 @@ def main() -> None:
             torch.manual_seed(0)
             draws.append(torch.stack([draw(p) for p in probs]))
         assert torch.equal(*draws), "not torch.multinomial's draws"
+        in_numpy = numpy_forward(ours)
+        for o in obs[:20]:  # the same network: its values agree to float32 rounding
+            assert np.allclose(in_numpy(o.numpy())[1], ours(o)[1].numpy(), atol=1e-5), "not the same network"
         calls = {  # name: (call, its inputs)
             "discriminator reward, 2 pairs": (lambda x: F.softplus(disc(x)[:, 0]).numpy(), pairs),
             "PPO forward, SB3's": (sb3, obs),
             "PPO forward, RolloutPolicy": (ours, obs),
+            "PPO forward, numpy (not used)": (in_numpy, [o.numpy() for o in obs]),
             "draw, torch.multinomial": (lambda p: torch.multinomial(p, 1, True), probs),
             "draw, draw_categorical": (draw_categorical, probs),
         }
