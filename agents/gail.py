@@ -29,6 +29,8 @@ import contextlib
 import functools
 import hashlib
 import json
+import os
+import platform
 import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
@@ -128,37 +130,64 @@ def ppo_policy_kwargs(config: dict[str, Any]) -> dict[str, Any]:
 
 
 WARM_START_FOLDER = "gail-warm-starts"  # under hdsumo's cache root
-MAX_WARM_STARTS = 32  # kept in the cache, newest first (about 0.2 MB each at the default sizes)
+MAX_WARM_STARTS = 32  # kept in the cache, the most recently used first (about 0.2 MB each at the defaults)
+MAX_WARM_START_BYTES = 16 << 20  # a larger warm start (networks near their size bounds) is not cached
 
 
-def warm_start_dir() -> Path:
-    """Where the GAIL family's behaviour-cloning warm starts are cached."""
-    return cache_root() / WARM_START_FOLDER
+def warm_start_dir() -> Path | None:
+    """Where the GAIL family's behaviour-cloning warm starts are cached; None where hdsumo's cache folder
+    cannot be named (no home folder): then every run computes its own."""
+    try:
+        return cache_root() / WARM_START_FOLDER
+    except RuntimeError:  # Path.home() without HOME or a passwd entry
+        return None
+
+
+def _machine() -> list[str]:
+    """What picks the kernels beyond torch's version: the CPU model and BLAS build, and on CUDA the device
+    and the precision settings."""
+    cpu = platform.processor()
+    with contextlib.suppress(OSError), open("/proc/cpuinfo") as info:  # Linux; elsewhere platform's name
+        cpu = next((line.split(":", 1)[1].strip() for line in info if line.startswith("model name")), cpu)
+    out = [platform.machine(), cpu, torch.__config__.show(), torch.get_float32_matmul_precision()]
+    out.append(str(torch.are_deterministic_algorithms_enabled()))
+    if torch.cuda.is_available():
+        out += [
+            str(torch.version.cuda),
+            torch.cuda.get_device_name(),
+            str(torch.cuda.get_device_capability()),
+        ]
+        out += [str(torch.backends.cuda.matmul.allow_tf32), str(torch.backends.cudnn.allow_tf32)]
+    return out
 
 
 def warm_start_key(
+    trainer: GAILTrainer,
     policy: nn.Module,
     obs: torch.Tensor,
     act: torch.Tensor,
-    rng: np.random.Generator,
-    config: GAILConfig,
     policy_config: dict[str, Any],
 ) -> str:
-    """sha256 of everything a warm start's outcome depends on: this module's code, the versions of the
-    libraries it runs on (and torch's threads and CPU kernels), the warm start's settings and the policy's
-    architecture, the policy's initial weights, the expert pairs (normalised observations, executed
-    actions) and the generator's state."""
+    """sha256 of everything a warm start's outcome depends on: the code that computes it (this module, the
+    trainer's and the policy's classes), the versions of the libraries it runs on, torch's threads, CPU
+    kernels and machine (:func:`_machine`), the warm start's settings and the policy's architecture, the
+    policy's initial weights, the expert pairs (normalised observations, executed actions) and the
+    trainer's generator state."""
     import stable_baselines3
 
     import hdsumo
 
+    c = trainer.config
+    clone = type(trainer)._clone
     digest = hashlib.sha256(Path(__file__).read_bytes())
     context = {
+        "code": [clone.__module__, clone.__qualname__, type(policy).__module__, type(policy).__qualname__],
         "versions": [hdsumo.__version__, torch.__version__, stable_baselines3.__version__, np.__version__],
         "torch": [torch.get_num_threads(), torch.backends.cpu.get_cpu_capability(), str(obs.device)],
-        "settings": [config.bc_epochs, config.bc_lr, config.bc_batch_size],
+        "machine": _machine(),
+        "settings": [c.bc_epochs, c.bc_lr, c.bc_batch_size],
         "policy": {k: policy_config.get(k) for k in ("hidden", "activation", "log_std_init", "action_type")},
-        "rng": rng.bit_generator.state,
+        "rng": trainer.rng.bit_generator.state,
     }
     digest.update(json.dumps(context, sort_keys=True, default=str).encode())
     for name, tensor in [*policy.state_dict().items(), ("obs", obs), ("act", act)]:
@@ -168,18 +197,41 @@ def warm_start_key(
     return digest.hexdigest()
 
 
+def _cached_entries(folder: Path) -> list[Path]:
+    """The folder's cache entries, the most recently used first (not the temporaries of writes under way,
+    whose names start with a dot)."""
+    entries = []
+    for path in folder.glob("[!.]*.pt"):
+        with contextlib.suppress(OSError):
+            entries.append((path.stat().st_mtime, path))
+    return [path for _, path in sorted(entries, reverse=True)]
+
+
 def _store_warm_start(path: Path, policy: nn.Module, rng: np.random.Generator, losses: list[float]) -> None:
-    """Cache a warm start (tensors, the generator state, the losses); keeps the newest MAX_WARM_STARTS.
-    A cache that cannot be written only costs the next run the warm start."""
-    try:
+    """Cache a warm start (tensors, the generator state, the losses) and keep the MAX_WARM_STARTS most
+    recently used. A cache that cannot be written only costs the next run the warm start."""
+    weights = {k: v.detach().cpu().clone() for k, v in policy.state_dict().items()}
+    if sum(w.numel() * w.element_size() for w in weights.values()) > MAX_WARM_START_BYTES:
+        return
+    with contextlib.suppress(OSError):
         path.parent.mkdir(parents=True, exist_ok=True)
-        weights = {k: v.detach().cpu().clone() for k, v in policy.state_dict().items()}
         save_torch({"weights": weights, "rng": rng.bit_generator.state, "nll": losses}, path)
-        entries = sorted(path.parent.glob("*.pt"), key=lambda p: p.stat().st_mtime, reverse=True)
-        for old in entries[MAX_WARM_STARTS:]:
-            old.unlink(missing_ok=True)
-    except OSError:
-        pass
+        for old in _cached_entries(path.parent)[MAX_WARM_STARTS:]:
+            with contextlib.suppress(OSError):
+                old.unlink()
+
+
+def _fits(saved: object, current: torch.Tensor) -> bool:
+    """Whether a loaded tensor can replace ``current`` as it is: dense, on the CPU, finite, same shape and
+    dtype (load_state_dict would otherwise fail part-way, after copying the layers before it)."""
+    return (
+        isinstance(saved, torch.Tensor)
+        and saved.layout is torch.strided
+        and saved.device.type == "cpu"
+        and saved.shape == current.shape
+        and saved.dtype == current.dtype
+        and bool(torch.isfinite(saved).all())
+    )
 
 
 class GAILPolicy(TorchPolicy):
@@ -419,9 +471,10 @@ class _CompletedAtRolloutEnd(RolloutBuffer):
         self.complete = complete
 
     def compute_returns_and_advantage(self, last_values: torch.Tensor, dones: np.ndarray) -> None:
-        if np.isnan(self.log_probs).any():  # what torch.multinomial refuses at the step (see _sample)
+        # what torch.multinomial refused at the step (draw_categorical); a Gaussian's NaN too
+        if np.isnan(self.log_probs).any():
             raise ValueError(
-                "the policy's action distribution became invalid (NaN probabilities) during the rollout"
+                "the policy's action distribution became invalid during the rollout (NaN log-probabilities)"
             )
         self.complete(self)
         super().compute_returns_and_advantage(last_values, dones)
@@ -598,15 +651,17 @@ class GAILTrainer(Trainer):
         computing it again (bit for bit the same; a study's AIR-GAIL runs save 25 s each:
         benchmarks/README.md).
         """
-        c = self.config
         obs = self.policy.tensor(self.data.normaliser(self.data.train.obs))
         act = self.policy.tensor(np.asarray(self.data.action_spec.to_env(self.data.train.actions)))
-        path = warm_start_dir() / f"{warm_start_key(policy, obs, act, self.rng, c, self.policy.config)}.pt"
-        losses = self._load_warm_start(policy, path)
+        folder = warm_start_dir()
+        key = None if folder is None else warm_start_key(self, policy, obs, act, self.policy.config)
+        path = None if folder is None else folder / f"{key}.pt"
+        losses = None if path is None else self._load_warm_start(policy, path)
         self.warm_start_loaded = losses is not None
         if losses is None:
             losses = self._clone(policy, obs, act)
-            _store_warm_start(path, policy, self.rng, losses)
+            if path is not None:
+                _store_warm_start(path, policy, self.rng, losses)
         for epoch, nll in enumerate(losses):
             self.logger.log(epoch + 1, {"bc_warmstart/nll": nll})
 
@@ -615,7 +670,7 @@ class GAILTrainer(Trainer):
         c = self.config
         optimizer = torch.optim.Adam(policy.parameters(), lr=c.bc_lr)
         policy.set_training_mode(True)
-        losses = []
+        losses: list[float] = []
         for _ in range(c.bc_epochs):
             total = 0.0
             for idx in np.array_split(self.rng.permutation(len(obs)), max(len(obs) // c.bc_batch_size, 1)):
@@ -629,36 +684,44 @@ class GAILTrainer(Trainer):
                 optimizer.step()
                 total += loss.item() * len(idx)
             losses.append(total / len(obs))
+        optimizer.zero_grad(set_to_none=True)  # no gradients left behind, as a loaded warm start has none
         policy.set_training_mode(False)
         return losses
 
     def _load_warm_start(self, policy: ActorCriticPolicy, path: Path) -> list[float] | None:
         """The cached warm start at ``path`` applied to ``policy`` and this trainer's generator; returns its
         epochs' losses, or None (and changes nothing) when there is none or it is not a whole one."""
-        try:
-            entry = load_torch(path)
-        except (FileNotFoundError, ValueError):
-            return None
         current = policy.state_dict()
+        size = sum(t.numel() * t.element_size() for t in current.values())
         try:
-            weights, state, losses = entry["weights"], entry["rng"], entry["nll"]
-            whole = (
-                weights.keys() == current.keys()
-                and all(
-                    isinstance(w, torch.Tensor) and w.shape == t.shape and w.dtype == t.dtype
-                    for w, t in ((weights[k], current[k]) for k in current)
-                )
-                and len(losses) == self.config.bc_epochs
-                and all(isinstance(x, float) for x in losses)
-            )
-            probe = type(self.rng.bit_generator)()
-            probe.state = state  # refuses a state of another kind or shape
-        except (TypeError, KeyError, ValueError, AttributeError):
+            if path.stat().st_size > 2 * size + (1 << 20):  # tensors, the generator state, the losses
+                return None
+            entry = load_torch(path)
+        except (OSError, ValueError):  # none, or not one save_torch wrote
             return None
+        if not isinstance(entry, dict) or entry.keys() != {"weights", "rng", "nll"}:
+            return None
+        weights, state, losses = entry["weights"], entry["rng"], entry["nll"]
+        whole = (
+            isinstance(weights, dict)
+            and weights.keys() == current.keys()
+            and all(_fits(weights[k], t) for k, t in current.items())
+            and isinstance(losses, list)
+            and len(losses) == self.config.bc_epochs
+            and all(type(x) is float for x in losses)
+            and isinstance(state, dict)
+        )
         if not whole:
             return None
+        try:  # a generator of this kind takes the state, or refuses it (another kind, another shape)
+            type(self.rng.bit_generator)().state = state  # (a throwaway generator, seeded from the OS)
+        except (TypeError, ValueError, KeyError, OverflowError):
+            return None
         policy.load_state_dict(weights)
+        policy.set_training_mode(False)  # as _clone leaves it
         self.rng.bit_generator.state = state
+        with contextlib.suppress(OSError):  # the most recently used entries stay in the cache
+            os.utime(path)
         return list(losses)
 
     def make_venv(self) -> VecEnv:

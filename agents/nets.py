@@ -8,6 +8,7 @@ from __future__ import annotations
 import io
 import pickle
 import re
+import struct
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -136,10 +137,11 @@ def first_line(err: BaseException) -> str:
 
 
 # what torch.load raises on a file that is not one torch.save wrote of tensors; a file of a few bytes
-# (b"torn") reaches its unpickler's stack as an IndexError
+# reaches its unpickler's stack as an IndexError (b"torn") or its number reader as a struct.error
+# (b"\x80\x02J\x01": a truncated integer)
 _UNREADABLE = (
     pickle.UnpicklingError, RuntimeError, EOFError, OSError, ValueError, TypeError, IndexError, KeyError,
-    AttributeError,
+    AttributeError, struct.error,
 )  # fmt: skip
 
 

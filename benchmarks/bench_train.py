@@ -148,7 +148,9 @@ def time_gail(algo: str, n_envs: int, args, cfg: TrainConfig, data: TrainingData
     print(f"\n{algo}, {n_envs} env(s), {trainer.progress} decisions: {wall:.1f} s, "
           f"{metrics['time/env_steps_per_s']:.0f} env steps/s in PPO's loop")  # fmt: skip
     for part, seconds in parts.items():
-        print(f"  {part:>13} {seconds:8.1f} s {seconds / wall:6.1%}")
+        # a warm start with the same inputs as one in hdsumo's cache is loaded from it (agents.gail)
+        cached = " (loaded from the cache)" if part == "bc_warmstart" and trainer.warm_start_loaded else ""
+        print(f"  {part:>13} {seconds:8.1f} s {seconds / wall:6.1%}{cached}")
     outside = wall - parts["env"]
     print(f"  {'outside env':>13} {outside:8.1f} s {outside / wall:6.1%}  (target <= 33 %)")
     loop = ("env", "reward", "policy", "ppo_update", "disc_update", "checkpoint")

@@ -133,6 +133,8 @@ BAD_POLICIES = [
      "truncated or corrupt"),
     ("four-byte-weights", lambda f: (f / "weights.pt").write_bytes(b"torn"), "weights.pt",
      "truncated or corrupt"),
+    ("truncated-integer-weights", lambda f: (f / "weights.pt").write_bytes(b"\x80\x02J\x01"), "weights.pt",
+     "truncated or corrupt"),
     ("other-hidden-size", edit_policy_json(lambda m: m["config"].update(hidden=[16])), "weights.pt",
      "does not fit the network policy.json describes .*size mismatch"),
     ("invalid-json", lambda f: (f / "policy.json").write_text('{"algo": "bc",'), "policy.json",

@@ -383,6 +383,27 @@ def test_gail_family_shares_its_warm_start_through_the_cache(
     assert not again.warm_start_loaded
     assert all(torch.equal(w, recomputed.state_dict()[k]) for k, w in computed.state_dict().items())
     assert _warm_started("gail", data, **fields)[0].warm_start_loaded  # the torn entry was replaced
+    # entries that load but do not fit (other shapes, a NaN, a sparse tensor, a foreign generator state,
+    # other losses, another layout) are computed again
+    entry = max(cache.glob("*.pt"), key=lambda p: p.stat().st_mtime)  # the one just loaded
+    whole = torch.load(entry, weights_only=True)
+    name = next(iter(whole["weights"]))
+    bad_weights = [
+        {name: torch.zeros(3)},
+        {name: whole["weights"][name] * float("nan")},
+        {name: whole["weights"][name].to_sparse()},
+    ]
+    for bad in [
+        *({"weights": whole["weights"] | b, "rng": whole["rng"], "nll": whole["nll"]} for b in bad_weights),
+        whole | {"rng": {"bit_generator": "MT19937", "state": 3}},
+        whole | {"nll": whole["nll"][:1]},
+        whole | {"extra": 1},
+        torch.zeros(2),
+    ]:
+        torch.save(bad, entry)
+        again, recomputed = _warm_started("gail", data, **fields)
+        assert not again.warm_start_loaded
+        assert all(torch.equal(w, recomputed.state_dict()[k]) for k, w in computed.state_dict().items())
 
     for i in range(MAX_WARM_STARTS + 5):
         old = cache / f"old-{i}.pt"
@@ -403,7 +424,7 @@ def test_gail_refuses_a_rollout_of_an_invalid_policy(expert: ExpertDataset, nets
     )
     trainer = _trainer("gail", data, **(GAIL_TINY | {"bc_epochs": 0}))
     try:
-        with pytest.raises(ValueError, match="NaN probabilities"):
+        with pytest.raises(ValueError, match="NaN log-probabilities"):
             trainer.fit(lambda: None)
     finally:
         trainer.close()
