@@ -790,7 +790,10 @@ class GAILTrainer(Trainer):
             "disc_optimizer": self.disc_optimizer.state_dict(),
             "rng": self.rng.bit_generator.state,
         }
-        if self.model is not None:
+        # PPO's state only once PPO's policy is the saved one (after the warm start): a checkpoint before
+        # (Ctrl-C during the warm start) would otherwise resume PPO from the trainer's own network and skip
+        # the warm start
+        if self.model is not None and self.policy.net is self.model.policy:
             state["ppo"] = {
                 "optimizer": self.model.policy.optimizer.state_dict(),
                 "num_timesteps": int(self.model.num_timesteps),

@@ -430,6 +430,36 @@ def test_gail_refuses_a_rollout_of_an_invalid_policy(expert: ExpertDataset, nets
         trainer.close()
 
 
+def test_gail_interrupted_in_its_warm_start_resumes_warm_started(
+    expert: ExpertDataset, nets: Path, monkeypatch: pytest.MonkeyPatch, tmp_path: Path
+) -> None:
+    """Ctrl-C before PPO's first rollout (here as the warm start logs its losses) checkpoints no PPO state:
+    the resumed run warm-starts again, instead of training PPO from the trainer's own network, never
+    warm-started."""
+    monkeypatch.setenv("HDSUMO_CACHE_DIR", str(tmp_path / "cache"))
+
+    def ctrl_c(step: int, metrics: dict[str, float]) -> None:
+        if "bc_warmstart/nll" in metrics:
+            raise KeyboardInterrupt
+
+    data = _data(expert, nets, action_type="discrete")
+    cls = get_trainer("gail")
+    first = cls(cls.config_class(**GAIL_TINY), data, RunLogger(listener=ctrl_c), seed=0)
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            first.fit(lambda: None)
+    finally:
+        first.close()
+    again = _trainer("gail", data, **GAIL_TINY)
+    again.load_state_dict(first.state_dict())
+    again.policy.net.load_state_dict(first.policy.net.state_dict())  # what --resume reads from weights.pt
+    try:
+        again.fit(lambda: None)
+    finally:
+        again.close()
+    assert again.seconds["bc_warmstart"] > 0 and again.progress >= GAIL_TINY["timesteps"]
+
+
 def test_gail_discriminator_separates_expert_from_random(expert: ExpertDataset, nets: Path, tmp_path) -> None:
     trainer = _trainer("gail", _data(expert, nets), **GAIL_TINY, disc_updates=150, disc_lr=3e-3)
     try:
