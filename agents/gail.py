@@ -186,7 +186,8 @@ def warm_start_key(
         "torch": [torch.get_num_threads(), torch.backends.cpu.get_cpu_capability(), str(obs.device)],
         "machine": _machine(),
         "settings": [c.bc_epochs, c.bc_lr, c.bc_batch_size],
-        "policy": {k: policy_config.get(k) for k in ("hidden", "activation", "log_std_init", "action_type")},
+        # the action type and grid reach the key through the executed actions and the action net's shape
+        "policy": {k: policy_config.get(k) for k in ("hidden", "activation", "log_std_init")},
         "rng": trainer.rng.bit_generator.state,
     }
     digest.update(json.dumps(context, sort_keys=True, default=str).encode())
@@ -211,7 +212,7 @@ def _store_warm_start(path: Path, policy: nn.Module, rng: np.random.Generator, l
     """Cache a warm start (tensors, the generator state, the losses) and keep the MAX_WARM_STARTS most
     recently used. A cache that cannot be written only costs the next run the warm start."""
     weights = {k: v.detach().cpu().clone() for k, v in policy.state_dict().items()}
-    if sum(w.numel() * w.element_size() for w in weights.values()) > MAX_WARM_START_BYTES:
+    if _nbytes(weights) > MAX_WARM_START_BYTES:
         return
     with contextlib.suppress(OSError):
         path.parent.mkdir(parents=True, exist_ok=True)
@@ -219,6 +220,11 @@ def _store_warm_start(path: Path, policy: nn.Module, rng: np.random.Generator, l
         for old in _cached_entries(path.parent)[MAX_WARM_STARTS:]:
             with contextlib.suppress(OSError):
                 old.unlink()
+
+
+def _nbytes(tensors: dict[str, torch.Tensor]) -> int:
+    """The bytes of a state dict's tensors."""
+    return sum(t.numel() * t.element_size() for t in tensors.values())
 
 
 def _fits(saved: object, current: torch.Tensor) -> bool:
@@ -653,9 +659,9 @@ class GAILTrainer(Trainer):
         """
         obs = self.policy.tensor(self.data.normaliser(self.data.train.obs))
         act = self.policy.tensor(np.asarray(self.data.action_spec.to_env(self.data.train.actions)))
-        folder = warm_start_dir()
-        key = None if folder is None else warm_start_key(self, policy, obs, act, self.policy.config)
-        path = None if folder is None else folder / f"{key}.pt"
+        path = None
+        if (folder := warm_start_dir()) is not None:
+            path = folder / f"{warm_start_key(self, policy, obs, act, self.policy.config)}.pt"
         losses = None if path is None else self._load_warm_start(policy, path)
         self.warm_start_loaded = losses is not None
         if losses is None:
@@ -692,9 +698,9 @@ class GAILTrainer(Trainer):
         """The cached warm start at ``path`` applied to ``policy`` and this trainer's generator; returns its
         epochs' losses, or None (and changes nothing) when there is none or it is not a whole one."""
         current = policy.state_dict()
-        size = sum(t.numel() * t.element_size() for t in current.values())
         try:
-            if path.stat().st_size > 2 * size + (1 << 20):  # tensors, the generator state, the losses
+            # its tensors, the generator state, the losses: far under twice the tensors and a MB
+            if path.stat().st_size > 2 * _nbytes(current) + (1 << 20):
                 return None
             entry = load_torch(path)
         except (OSError, ValueError):  # none, or not one save_torch wrote

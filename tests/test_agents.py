@@ -351,7 +351,7 @@ def test_gail_family_shares_its_warm_start_through_the_cache(
 ) -> None:
     """GAIL's and AIR-GAIL's warm starts of one seed are one computation: the second run loads the first's
     from hdsumo's cache, bit for bit what it would have computed itself; other settings, a torn entry and a
-    full cache are computed (and the cache keeps its newest MAX_WARM_STARTS)."""
+    full cache are computed (and the cache keeps its MAX_WARM_STARTS most recently used)."""
     from hdsumo.agents.gail import MAX_WARM_STARTS, warm_start_dir
 
     monkeypatch.setenv("HDSUMO_CACHE_DIR", str(tmp_path / "cache"))
