@@ -5,9 +5,10 @@ the expert pairs; PPO maximises the reward ``-log(1 - D(s, a)) = softplus(logit)
 
 1. ``n_envs`` environments (one libsumo per worker process; one env runs in this process) drive
    ``n_steps`` decisions each; :class:`DiscriminatorReward` replaces the env reward with D's, computed with
-   the discriminator of the previous iteration. D's rewards are computed at the rollout's end, step after
-   step (:meth:`GAILTrainer.complete_rollout`): the same values as at each step, in 40 % of the time
-   (about half of the saving reappears in the policy's next call after SUMO; benchmarks/README.md).
+   the discriminator of the previous iteration. D's rewards are computed at the rollout's end, all the
+   rollout's pairs in one call (:meth:`GAILTrainer.complete_rollout`); the policy's rollout steps run in
+   numpy (:class:`NumpyRollout`): together a third of the time outside the environments
+   (benchmarks/README.md), the numbers of another seed (docs/results.md).
 2. D takes ``disc_updates`` minibatch steps: expert pairs labelled 1, the rollout's pairs labelled 0.
 3. PPO updates the policy on the rollout.
 
@@ -67,6 +68,7 @@ LEGACY_PPO_FILE = "ppo.zip"  # what older versions saved PPO in; refused on --re
 MAX_TIMESTEPS = 100_000_000  # decisions: 300x the default, about two days at the measured step rate
 MAX_ENVS = 256  # environments, one SUMO process each: far more than the cores of any one machine
 MAX_N_STEPS = 65_536  # decisions per env per iteration: PPO's buffer holds n_envs x n_steps observations
+REWARD_BLOCK = 4096  # pairs per discriminator call of a rollout's rewards: (4096, hidden) temporaries
 MAX_DISC_UPDATES = 10_000  # discriminator steps per PPO iteration (default 10)
 
 TIMED = ("setup", "bc_warmstart", "env", "reward", "policy", "ppo_update", "disc_update", "checkpoint")
@@ -370,18 +372,26 @@ class DiscriminatorReward(VecEnvWrapper):
     def rollout_rewards(self) -> np.ndarray:
         """The rewards (steps, n_envs) float32 of the steps taken since the last call, computed now.
 
-        Each step's reward is the trainer's :meth:`~GAILTrainer.reward` of that step's arrays, in step
-        order, so the values are those a reward computed at the step itself would have (the same calls
-        on the same arrays); computed one after another, the discriminator's calls find its weights and
-        torch's code in the caches, where between two SUMO steps they did not (measured: 40 % of the
-        time; benchmarks/README.md). Also closes the episodes that ended since the last call.
+        The trainer's :meth:`~GAILTrainer.reward` of all the steps' arrays at once, in blocks of
+        :data:`REWARD_BLOCK` pairs: the discriminator is the one each step would have used (it changes only
+        after the rollout), one call per block instead of one per step (a GAIL run's reward time falls from
+        about 4 % of its PPO loop to a few hundredths of a percent; the sums of a batch are not those of a
+        pair, so the rewards differ from step-by-step ones in their last bits: ``docs/results.md``). Also
+        closes the episodes that ended since the last call.
         """
         t0 = time.perf_counter()
         steps, self._steps = self._steps, []
         rewards = np.zeros((len(steps), self.num_envs), dtype=np.float32)
-        for t, (obs_n, actions, env_rewards, dones, infos) in enumerate(steps):
-            reward = self.trainer.reward(obs_n, actions, infos)
-            rewards[t] = reward
+        if steps:
+            obs_n = np.concatenate([step[0] for step in steps])
+            actions = np.concatenate([step[1] for step in steps])
+            infos = [info for step in steps for info in step[4]]
+            flat = rewards.reshape(-1)
+            for a in range(0, len(flat), REWARD_BLOCK):
+                b = a + REWARD_BLOCK
+                flat[a:b] = self.trainer.reward(obs_n[a:b], actions[a:b], infos[a:b])
+        for t, (_, _, env_rewards, dones, infos) in enumerate(steps):
+            reward = rewards[t]
             self._ret += reward
             self._env_ret += env_rewards
             self._len += 1
@@ -427,6 +437,68 @@ def _through(layers: nn.Sequential, x: torch.Tensor) -> torch.Tensor:
     return x
 
 
+_NUMPY_ACTIVATIONS: dict[type[nn.Module], Callable[[np.ndarray], np.ndarray]] = {
+    nn.Tanh: np.tanh,
+    nn.ReLU: lambda x: np.maximum(x, 0.0, dtype=x.dtype),
+    nn.ELU: lambda x: np.where(x > 0, x, np.expm1(np.minimum(x, 0.0))).astype(x.dtype, copy=False),
+}
+
+
+class NumpyRollout:
+    """The rollout step of a :class:`RolloutPolicy` in numpy, over views of its CPU parameters.
+
+    A PPO rollout calls the policy once a step between two SUMO steps, where torch's dispatch finds its code
+    out of the caches: the same network in numpy costs less than half (``benchmarks/bench_cold_calls.py``).
+    The views share the parameters' memory, so PPO's in-place updates reach them; float32 throughout, but
+    numpy's sums are not torch's, so actions can differ from :meth:`RolloutPolicy.forward`'s in the last bits
+    of a probability (a GAIL run differs then, as another seed's would: ``docs/results.md``). The draw is
+    torch's Exp(1) noise and an argmax, as :func:`draw_categorical`, from torch's generator.
+    """
+
+    def __init__(self, policy: RolloutPolicy) -> None:
+        extractor = policy.mlp_extractor
+        self.pi = _numpy_layers([*extractor.policy_net, policy.action_net])
+        self.vf = _numpy_layers([*extractor.value_net, policy.value_net])
+
+    @staticmethod
+    def supports(policy: RolloutPolicy) -> bool:
+        """Whether the policy's rollout step can run here: its plain categorical case, on the CPU, with
+        activations numpy has."""
+        seqs = (policy.mlp_extractor.policy_net, policy.mlp_extractor.value_net)
+        return (
+            policy._plain
+            and policy.device.type == "cpu"
+            and all(type(m) is nn.Linear or type(m) in _NUMPY_ACTIVATIONS for seq in seqs for m in seq)
+        )
+
+    def __call__(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """(actions (B,) int64, values (B, 1), log-probabilities (B,)) of observations (B, OBS_DIM)."""
+        x = obs.float().flatten(1).numpy()
+        logits, values = _numpy_through(self.pi, x), _numpy_through(self.vf, x)
+        z = logits - logits.max(axis=-1, keepdims=True)
+        log_p = z - np.log(np.exp(z).sum(axis=-1, keepdims=True))
+        noise = torch.empty(log_p.shape).exponential_(1).numpy()  # draw_categorical's, from torch's generator
+        actions = (np.exp(log_p) / noise).argmax(axis=-1)
+        log_prob = log_p[np.arange(len(actions)), actions]
+        return torch.from_numpy(actions), torch.from_numpy(values), torch.from_numpy(log_prob)
+
+
+def _numpy_layers(modules: list[nn.Module]) -> list[tuple[np.ndarray, np.ndarray] | Callable]:
+    """(weight.T, bias) views of each linear layer, numpy's function for each activation."""
+    return [
+        (m.weight.detach().numpy().T, m.bias.detach().numpy())
+        if type(m) is nn.Linear
+        else _NUMPY_ACTIVATIONS[type(m)]
+        for m in modules
+    ]
+
+
+def _numpy_through(layers: list, x: np.ndarray) -> np.ndarray:
+    for layer in layers:
+        x = x @ layer[0] + layer[1] if type(layer) is tuple else layer(x)
+    return x
+
+
 class RolloutPolicy(ActorCriticPolicy):
     """SB3's actor-critic with a shorter :meth:`forward` for a discrete action drawn at a rollout step.
 
@@ -450,6 +522,19 @@ class RolloutPolicy(ActorCriticPolicy):
             and type(self.mlp_extractor) is MlpExtractor
         )
         self._plain = self.plain_actor and isinstance(self.action_dist, CategoricalDistribution)
+        self._numpy: NumpyRollout | None = None
+
+    def rollout_in_numpy(self, enabled: bool = True) -> bool:
+        """Let sampled rollout steps run :class:`NumpyRollout` (where it :meth:`~NumpyRollout.supports` this
+        policy; otherwise, or ``enabled=False``, SB3's numbers bit for bit); returns whether they do. Call it
+        again after the parameters are replaced (``load_state_dict`` copies into them: no need)."""
+        self._numpy = NumpyRollout(self) if enabled and NumpyRollout.supports(self) else None
+        return self.rolls_out_in_numpy
+
+    @property
+    def rolls_out_in_numpy(self) -> bool:
+        """Whether sampled rollout steps run :class:`NumpyRollout`."""
+        return self._numpy is not None
 
     def actor(self, obs: torch.Tensor) -> torch.Tensor:
         """The action net's output for observations (B, OBS_DIM): logits (B, N) or Gaussian means (B, 2), as
@@ -460,6 +545,8 @@ class RolloutPolicy(ActorCriticPolicy):
     def forward(self, obs: torch.Tensor, deterministic: bool = False):
         if deterministic or not self._plain:
             return super().forward(obs, deterministic)
+        if self._numpy is not None:
+            return self._numpy(obs)
         logits = _normalised(self.actor(obs))
         latent_vf = _through(self.mlp_extractor.value_net, obs.float().flatten(1))
         values = F.linear(latent_vf, self.value_net.weight, self.value_net.bias)
@@ -779,6 +866,7 @@ class GAILTrainer(Trainer):
         self.progress = self.progress_at_start = int(self.model.num_timesteps)
         remaining = self.budget - self.progress
         if remaining > 0:
+            self.model.policy.rollout_in_numpy()  # after the warm start: views of the weights PPO updates
             env0 = self.wrapper.env_seconds
             self.model.learn(
                 remaining, callback=_IterationCallback(self, checkpoint), reset_num_timesteps=False

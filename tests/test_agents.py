@@ -536,6 +536,63 @@ def test_gail_rollout_forward_is_sb3s_bit_for_bit(action_type: str) -> None:
     )
 
 
+@pytest.mark.parametrize("activation", ["tanh", "relu", "elu"])
+def test_gail_numpy_rollout_is_the_torch_forward_in_float32(activation: str) -> None:
+    """PPO's rollout step in numpy (what GAIL's rollouts run) gives the torch forward's values and
+    log-probabilities to float32's precision and, drawing the same noise from torch's generator, its actions;
+    it follows the parameters as PPO's optimiser changes them in place; where it cannot run (Gaussian
+    actions) the forward stays SB3's."""
+    from gymnasium import spaces
+
+    from hdsumo.agents.gail import RolloutPolicy, ppo_policy_kwargs
+
+    obs_space = spaces.Box(-np.inf, np.inf, shape=(46,), dtype=np.float32)
+    kwargs = ppo_policy_kwargs({"hidden": (64, 64), "activation": activation, "log_std_init": -1.0})
+    torch_net = RolloutPolicy(obs_space, spaces.Discrete(40), lambda _: 0.0, **kwargs)
+    numpy_net = RolloutPolicy(obs_space, spaces.Discrete(40), lambda _: 0.0, **kwargs)
+    numpy_net.load_state_dict(torch_net.state_dict())
+    assert not numpy_net.rolls_out_in_numpy and numpy_net.rollout_in_numpy()
+    obs = torch.from_numpy(np.random.default_rng(0).normal(0, 2, size=(300, 2, 46)).astype(np.float32))
+
+    def roll(net: RolloutPolicy) -> tuple[list, torch.Tensor]:
+        torch.manual_seed(7)
+        with torch.no_grad():
+            return [net(o) for o in obs], torch.get_rng_state()
+
+    for step in range(2):
+        (ours, ours_rng), (theirs, theirs_rng) = roll(numpy_net), roll(torch_net)
+        assert torch.equal(ours_rng, theirs_rng)  # the same draws from the generator
+        for a, b in zip(ours, theirs, strict=True):
+            assert [(x.shape, x.dtype) for x in a] == [(x.shape, x.dtype) for x in b]
+            torch.testing.assert_close(a[1], b[1], rtol=1e-5, atol=1e-5)
+            torch.testing.assert_close(a[2], b[2], rtol=1e-5, atol=1e-5)
+        same = np.mean([torch.equal(a[0], b[0]) for a, b in zip(ours, theirs, strict=True)])
+        assert same > 0.99 and len(torch.unique(torch.stack([a[0] for a in ours]))) > 5
+        if step == 0:  # an optimiser's step, in place, on both: the numpy views see it
+            for net in (numpy_net, torch_net):
+                torch.manual_seed(3)
+                with torch.no_grad():
+                    for p in net.parameters():
+                        p.add_(torch.randn_like(p) * 0.3)
+    gaussian = RolloutPolicy(obs_space, ActionSpec("continuous").action_space(), lambda _: 0.0, **kwargs)
+    assert not gaussian.rollout_in_numpy() and not gaussian.rolls_out_in_numpy
+
+
+def test_gail_trains_its_discrete_policy_through_the_numpy_rollout(expert: ExpertDataset, nets: Path) -> None:
+    """GAIL's PPO rolls out its categorical policy in numpy; two runs of one seed are the same bit for bit."""
+    tiny = GAIL_TINY | {"bc_epochs": 0}
+    weights = []
+    for _ in range(2):
+        trainer = _trainer("gail", _data(expert, nets, "discrete"), **tiny)
+        try:
+            trainer.fit(lambda: None)
+            assert trainer.model.policy.rolls_out_in_numpy
+            weights.append(trainer.policy.net.state_dict())
+        finally:
+            trainer.close()
+    torch.testing.assert_close(weights[0], weights[1], rtol=0, atol=0)
+
+
 @pytest.mark.parametrize("action_type", ["discrete", "continuous"])
 def test_gail_act_is_sb3s_distribution_bit_for_bit(action_type: str) -> None:
     """A GAIL policy's ``act`` through RolloutPolicy's actor gives the actions SB3's ``get_distribution``
