@@ -326,7 +326,7 @@ class DiscriminatorReward(VecEnvWrapper):
         super().__init__(venv)
         self.trainer = trainer
         self.env_seconds = 0.0
-        self.reward_seconds = 0.0  # in step_wait outside the environments: normalisation, reward, statistics
+        self.reward_seconds = 0.0  # outside the environments: step_wait's normalisation, rollout_rewards
         self.episodes: list[dict[str, float]] = []
         self._obs = np.zeros((venv.num_envs, venv.observation_space.shape[0]), dtype=np.float32)
         self._actions: np.ndarray | None = None
@@ -361,7 +361,6 @@ class DiscriminatorReward(VecEnvWrapper):
         for info in infos:
             if info.get("terminal_observation") is not None:
                 info["terminal_observation"] = norm(info["terminal_observation"])
-        self.trainer.observe_transitions(self._obs, self._actions, dones, infos)
         self._steps.append((self._obs, self._actions, env_rewards, dones, infos))
         self._obs = obs
         self.reward_seconds += time.perf_counter() - t1
@@ -376,8 +375,10 @@ class DiscriminatorReward(VecEnvWrapper):
         :data:`REWARD_BLOCK` pairs: the discriminator is the one each step would have used (it changes only
         after the rollout), one call per block instead of one per step (a GAIL run's reward time falls from
         about 4 % of its PPO loop to a few hundredths of a percent; the sums of a batch are not those of a
-        pair, so the rewards differ from step-by-step ones in their last bits: ``docs/results.md``). Also
-        closes the episodes that ended since the last call.
+        pair, so the rewards differ from step-by-step ones in their last bits: ``docs/results.md``). Then
+        the trainer's :meth:`~GAILTrainer.observe_transitions` sees each step in turn (AIR-GAIL's failure
+        buffer, for the discriminator's next update: the same pairs, in the caches) and the episodes that
+        ended are closed.
         """
         t0 = time.perf_counter()
         steps, self._steps = self._steps, []
@@ -390,7 +391,9 @@ class DiscriminatorReward(VecEnvWrapper):
             for a in range(0, len(flat), REWARD_BLOCK):
                 b = a + REWARD_BLOCK
                 flat[a:b] = self.trainer.reward(obs_n[a:b], actions[a:b], infos[a:b])
-        for t, (_, _, env_rewards, dones, infos) in enumerate(steps):
+        for t, (obs_n, actions, env_rewards, dones, infos) in enumerate(steps):
+            # the steps in their order, each seen once, before the discriminator's update that may use them
+            self.trainer.observe_transitions(obs_n, actions, dones, infos)
             reward = rewards[t]
             self._ret += reward
             self._env_ret += env_rewards
@@ -509,6 +512,8 @@ class RolloutPolicy(ActorCriticPolicy):
     are SB3's bit for bit (``tests/test_agents.py``); measured: benchmarks/README.md. Anything but the
     plain case (flattened Box observations, MLP extractor, categorical actions, sampled) is SB3's own
     forward. The same parameters and state dict as :class:`ActorCriticPolicy`, which loads its weights.
+    GAIL's trainer goes one step further, :meth:`rollout_in_numpy`: the same network in numpy, not bit for
+    bit SB3's.
     """
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
@@ -688,7 +693,8 @@ class GAILTrainer(Trainer):
     def observe_transitions(
         self, obs_n: np.ndarray, actions: np.ndarray, dones: np.ndarray, infos: list[dict]
     ) -> None:
-        """Sees every vector step's pairs and outcomes; GAIL keeps nothing."""
+        """Sees every vector step's pairs and outcomes, in step order, at the end of the rollout that took
+        them (before the discriminator's update); GAIL keeps nothing."""
 
     def negatives(self, policy_pairs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The discriminator's label-0 pairs (N, D) and their loss weights (N,): the rollout's pairs."""

@@ -10,8 +10,10 @@ the same calls then run one after another ("warm"), for:
   ``agents.gail.RolloutPolicy`` (the same kernels without SB3's layers; the outputs are checked equal);
 - the rollout's categorical draw of 2 actions among 40, ``torch.multinomial`` against
   ``agents.gail.draw_categorical`` (the same draws, checked equal);
-- the same forward in numpy (the network's weights as arrays; numpy's float32 sums differ from torch's in
-  the last bits, so its actions would not be SB3's: a measure of what leaving torch would save, not used).
+- the same forward in numpy, ``agents.gail.NumpyRollout``, as GAIL's rollouts run it (numpy's float32
+  sums differ from torch's in the last bits: its values are checked to float32's precision);
+- the discriminator's rewards of a whole 512-step rollout of 2 environments (1,024 pairs) in one call, as
+  GAIL computes them at a rollout's end: divide by 512 for its cost per vector step.
 Prints microseconds per call, the median of ``--rounds`` interleaved rounds.
 """
 
@@ -53,32 +55,6 @@ def cold_and_warm_us(call: Callable[[Any], object], inputs: list[Any]) -> tuple[
     return cold / len(inputs) * 1e6, warm / len(inputs) * 1e6
 
 
-def numpy_forward(policy: RolloutPolicy) -> Callable[[np.ndarray], tuple[np.ndarray, ...]]:
-    """``policy``'s rollout forward (actor and critic, normalised logits, a Gumbel draw) in numpy."""
-
-    def layers(seq) -> list[tuple[np.ndarray, np.ndarray]]:
-        linear = [m for m in seq if isinstance(m, torch.nn.Linear)]
-        return [(m.weight.detach().numpy().T.copy(), m.bias.detach().numpy().copy()) for m in linear]
-
-    actor = layers(policy.mlp_extractor.policy_net) + layers([policy.action_net])
-    critic = layers(policy.mlp_extractor.value_net) + layers([policy.value_net])
-    rng = np.random.default_rng(0)
-
-    def through(net: list[tuple[np.ndarray, np.ndarray]], x: np.ndarray) -> np.ndarray:
-        for w, b in net[:-1]:
-            x = np.tanh(x @ w + b)
-        return x @ net[-1][0] + net[-1][1]
-
-    def forward(obs: np.ndarray) -> tuple[np.ndarray, ...]:
-        logits = through(actor, obs)
-        top = logits.max(axis=-1, keepdims=True)
-        logp = logits - (np.log(np.exp(logits - top).sum(axis=-1, keepdims=True)) + top)
-        actions = (logp - np.log(rng.standard_exponential(logp.shape, dtype=np.float32))).argmax(axis=-1)
-        return actions, through(critic, obs), np.take_along_axis(logp, actions[:, None], axis=-1)
-
-    return forward
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--calls", type=int, default=400)
@@ -92,14 +68,18 @@ def main() -> None:
     rng = np.random.default_rng(0)
     disc = mlp(48, (128, 128), 1, "tanh")
     pairs = [torch.from_numpy(rng.normal(size=(2, 48)).astype(np.float32)) for _ in range(args.calls)]
+    rollouts = [torch.from_numpy(rng.normal(size=(1024, 48)).astype(np.float32)) for _ in range(args.calls)]
     obs = [torch.from_numpy(rng.normal(size=(2, 46)).astype(np.float32)) for _ in range(args.calls)]
     obs_space = spaces.Box(-np.inf, np.inf, shape=(46,), dtype=np.float32)
     kwargs = ppo_policy_kwargs({"hidden": (128, 128), "activation": "tanh", "log_std_init": -1.0})
     ours = RolloutPolicy(obs_space, spaces.Discrete(40), lambda _: 0.0, **kwargs)
     sb3 = ActorCriticPolicy(obs_space, spaces.Discrete(40), lambda _: 0.0, **kwargs)
     sb3.load_state_dict(ours.state_dict())
-    ours.set_training_mode(False)
-    sb3.set_training_mode(False)
+    in_numpy = RolloutPolicy(obs_space, spaces.Discrete(40), lambda _: 0.0, **kwargs)
+    in_numpy.load_state_dict(ours.state_dict())
+    assert in_numpy.rollout_in_numpy(), "NumpyRollout does not run this policy"
+    for net in (ours, sb3, in_numpy):
+        net.set_training_mode(False)
     with torch.no_grad():
         outputs = []
         for net in (ours, sb3):  # the same draws from the same generator state
@@ -113,14 +93,14 @@ def main() -> None:
             torch.manual_seed(0)
             draws.append(torch.stack([draw(p) for p in probs]))
         assert torch.equal(*draws), "not torch.multinomial's draws"
-        in_numpy = numpy_forward(ours)
         for o in obs[:20]:  # the same network: its values agree to float32 rounding
-            assert np.allclose(in_numpy(o.numpy())[1], ours(o)[1].numpy(), atol=1e-5), "not the same network"
+            assert np.allclose(in_numpy(o)[1].numpy(), ours(o)[1].numpy(), atol=1e-5), "not the same network"
         calls = {  # name: (call, its inputs)
             "discriminator reward, 2 pairs": (lambda x: F.softplus(disc(x)[:, 0]).numpy(), pairs),
             "PPO forward, SB3's": (sb3, obs),
             "PPO forward, RolloutPolicy": (ours, obs),
-            "PPO forward, numpy (not used)": (in_numpy, [o.numpy() for o in obs]),
+            "PPO forward, NumpyRollout": (in_numpy, obs),
+            "discriminator reward, 1,024 pairs": (lambda x: F.softplus(disc(x)[:, 0]).numpy(), rollouts),
             "draw, torch.multinomial": (lambda p: torch.multinomial(p, 1, True), probs),
             "draw, draw_categorical": (draw_categorical, probs),
         }

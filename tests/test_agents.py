@@ -652,9 +652,16 @@ def test_gail_act_is_sb3s_distribution_bit_for_bit(action_type: str) -> None:
                     owner.act(o, deterministic)
 
 
-def test_gail_rollouts_complete_each_steps_reward(expert: ExpertDataset, nets: Path) -> None:
+@pytest.mark.parametrize("block", [4096, 7])
+def test_gail_rollouts_complete_each_steps_reward(
+    expert: ExpertDataset, nets: Path, block: int, monkeypatch: pytest.MonkeyPatch
+) -> None:
     """The discriminator's rewards, left to a rollout's end, are those of each step's observation and
-    action, in the buffer's (step, env) cell, added to SB3's bootstrap of truncations."""
+    action, in the buffer's (step, env) cell, added to SB3's bootstrap of truncations; also when the
+    rollout's pairs take several of the reward's blocks (7 pairs: blocks that split a step's pair)."""
+    from hdsumo.agents import gail
+
+    monkeypatch.setattr(gail, "REWARD_BLOCK", block)
     tiny = GAIL_TINY | {"n_envs": 2, "n_steps": 64, "timesteps": 256, "bc_epochs": 0, "log_std_init": 0.5}
     trainer = _trainer("gail", _data(expert, nets), **tiny)
     complete, rollouts = trainer.complete_rollout, []
