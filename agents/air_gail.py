@@ -107,12 +107,13 @@ class AIRGAILTrainer(GAILTrainer):
         )
 
     def state_dict(self) -> dict[str, Any]:
+        state = super().state_dict()  # first: it hands a cut rollout's steps to observe_transitions
         pairs = (
             np.stack(self.collision_pairs) if self.collision_pairs else np.zeros((0, self.expert.shape[1]))
         )
         # a tensor, not an array: checkpoints load with torch.load(weights_only=True)
         pairs = torch.from_numpy(np.asarray(pairs, dtype=np.float32))
-        return super().state_dict() | {"collision_pairs": pairs, "failures": self.failures}
+        return state | {"collision_pairs": pairs, "failures": self.failures}
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         super().load_state_dict(state)

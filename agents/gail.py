@@ -333,6 +333,7 @@ class DiscriminatorReward(VecEnvWrapper):
         # the steps whose rewards rollout_rewards() has still to compute: (obs_n, actions, env rewards,
         # dones, infos), the arrays the reward would have seen at the step itself
         self._steps: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, list[dict]]] = []
+        self._observed = 0  # how many of them observe_pending has handed to the trainer
         self._ret = np.zeros(venv.num_envs)
         self._env_ret = np.zeros(venv.num_envs)
         self._len = np.zeros(venv.num_envs, dtype=np.int64)
@@ -342,7 +343,7 @@ class DiscriminatorReward(VecEnvWrapper):
         obs = self.venv.reset()
         self.env_seconds += time.perf_counter() - t0
         self._obs = self.trainer.data.normaliser(obs)
-        self._steps = []  # an interrupted rollout's steps: PPO never asks for their rewards
+        self._steps, self._observed = [], 0  # an interrupted rollout's: PPO never asks for their rewards
         return self._obs
 
     def step_async(self, actions: np.ndarray) -> None:
@@ -371,29 +372,28 @@ class DiscriminatorReward(VecEnvWrapper):
     def rollout_rewards(self) -> np.ndarray:
         """The rewards (steps, n_envs) float32 of the steps taken since the last call, computed now.
 
-        The trainer's :meth:`~GAILTrainer.reward` of all the steps' arrays at once, in blocks of
-        :data:`REWARD_BLOCK` pairs: the discriminator is the one each step would have used (it changes only
-        after the rollout), one call per block instead of one per step (a GAIL run's reward time falls from
-        about 4 % of its PPO loop to a few hundredths of a percent; the sums of a batch are not those of a
-        pair, so the rewards differ from step-by-step ones in their last bits: ``docs/results.md``). Then
-        the trainer's :meth:`~GAILTrainer.observe_transitions` sees each step in turn (AIR-GAIL's failure
-        buffer, for the discriminator's next update: the same pairs, in the caches) and the episodes that
-        ended are closed.
+        The trainer's :meth:`~GAILTrainer.reward` of the steps' pairs in blocks of whole steps, at most
+        :data:`REWARD_BLOCK` pairs each: the discriminator is the one each step would have used (it changes
+        only after the rollout), one call per block instead of one per step (a GAIL run's reward time falls
+        from about 4 % of its PPO loop to about 1 %, most of it the episodes' bookkeeping; the sums of a
+        batch are not those of a pair, so the rewards differ from step-by-step ones in their last bits:
+        ``docs/results.md``). The trainer's :meth:`~GAILTrainer.observe_transitions` sees each step not yet
+        seen (:meth:`observe_pending`) in turn, and the episodes that ended are closed.
         """
         t0 = time.perf_counter()
-        steps, self._steps = self._steps, []
+        self.observe_pending()
+        steps, self._steps, self._observed = self._steps, [], 0
         rewards = np.zeros((len(steps), self.num_envs), dtype=np.float32)
-        if steps:
-            obs_n = np.concatenate([step[0] for step in steps])
-            actions = np.concatenate([step[1] for step in steps])
-            infos = [info for step in steps for info in step[4]]
-            flat = rewards.reshape(-1)
-            for a in range(0, len(flat), REWARD_BLOCK):
-                b = a + REWARD_BLOCK
-                flat[a:b] = self.trainer.reward(obs_n[a:b], actions[a:b], infos[a:b])
-        for t, (obs_n, actions, env_rewards, dones, infos) in enumerate(steps):
-            # the steps in their order, each seen once, before the discriminator's update that may use them
-            self.trainer.observe_transitions(obs_n, actions, dones, infos)
+        per_block = max(REWARD_BLOCK // self.num_envs, 1)  # steps a block
+        for a in range(0, len(steps), per_block):
+            block = steps[a : a + per_block]
+            pairs_obs = np.concatenate([step[0] for step in block])
+            pairs_act = np.concatenate([step[1] for step in block])
+            block_infos = [info for step in block for info in step[4]]
+            rewards[a : a + per_block] = self.trainer.reward(pairs_obs, pairs_act, block_infos).reshape(
+                len(block), self.num_envs
+            )
+        for t, (_, _, env_rewards, dones, infos) in enumerate(steps):
             reward = rewards[t]
             self._ret += reward
             self._env_ret += env_rewards
@@ -411,6 +411,15 @@ class DiscriminatorReward(VecEnvWrapper):
                 self._ret[i], self._env_ret[i], self._len[i] = 0.0, 0.0, 0
         self.reward_seconds += time.perf_counter() - t0
         return rewards
+
+    def observe_pending(self) -> None:
+        """Hand the steps taken and not yet seen to the trainer's :meth:`~GAILTrainer.observe_transitions`,
+        in step order: at a rollout's end, before the discriminator's update that may use them (in the
+        caches, not between two SUMO steps), and before a checkpoint taken mid-rollout (Ctrl-C), so that
+        it holds what the steps it counts showed (AIR-GAIL's failure buffer)."""
+        for obs_n, actions, _, dones, infos in self._steps[self._observed :]:
+            self.trainer.observe_transitions(obs_n, actions, dones, infos)
+        self._observed = len(self._steps)
 
 
 def _refuse_if(invalid: torch.Tensor, name: str, values: torch.Tensor) -> None:
@@ -451,7 +460,8 @@ class NumpyRollout:
     """The rollout step of a :class:`RolloutPolicy` in numpy, over views of its CPU parameters.
 
     A PPO rollout calls the policy once a step between two SUMO steps, where torch's dispatch finds its code
-    out of the caches: the same network in numpy costs less than half (``benchmarks/bench_cold_calls.py``).
+    out of the caches: the same network in numpy costs about two thirds of :meth:`RolloutPolicy.forward`'s
+    time there and two fifths at warm caches (``benchmarks/bench_cold_calls.py``).
     The views share the parameters' memory, so PPO's in-place updates reach them; float32 throughout, but
     numpy's sums are not torch's, so actions can differ from :meth:`RolloutPolicy.forward`'s in the last bits
     of a probability (a GAIL run differs then, as another seed's would: ``docs/results.md``). The draw is
@@ -467,11 +477,13 @@ class NumpyRollout:
     def supports(policy: RolloutPolicy) -> bool:
         """Whether the policy's rollout step can run here: its plain categorical case, on the CPU, with
         activations numpy has."""
-        seqs = (policy.mlp_extractor.policy_net, policy.mlp_extractor.value_net)
+        modules = [*policy.mlp_extractor.policy_net, *policy.mlp_extractor.value_net]
+        modules += [policy.action_net, policy.value_net]
         return (
             policy._plain
             and policy.device.type == "cpu"
-            and all(type(m) is nn.Linear or type(m) in _NUMPY_ACTIVATIONS for seq in seqs for m in seq)
+            and all(_numpy_has(m) for m in modules)
+            and all(p.dtype == torch.float32 for p in policy.parameters())
         )
 
     def __call__(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
@@ -481,9 +493,17 @@ class NumpyRollout:
         z = logits - logits.max(axis=-1, keepdims=True)
         log_p = z - np.log(np.exp(z).sum(axis=-1, keepdims=True))
         noise = torch.empty(log_p.shape).exponential_(1).numpy()  # draw_categorical's, from torch's generator
-        actions = (np.exp(log_p) / noise).argmax(axis=-1)
+        actions = (np.exp(log_p) / noise).argmax(axis=-1).astype(np.int64, copy=False)
         log_prob = log_p[np.arange(len(actions)), actions]
         return torch.from_numpy(actions), torch.from_numpy(values), torch.from_numpy(log_prob)
+
+
+def _numpy_has(m: nn.Module) -> bool:
+    """Whether :func:`_numpy_layers` computes ``m`` as torch does: a linear layer with a bias, or an
+    activation of :data:`_NUMPY_ACTIVATIONS` with torch's defaults (ELU's alpha 1)."""
+    if type(m) is nn.Linear:
+        return m.bias is not None
+    return type(m) in _NUMPY_ACTIVATIONS and (type(m) is not nn.ELU or m.alpha == 1.0)
 
 
 def _numpy_layers(modules: list[nn.Module]) -> list[tuple[np.ndarray, np.ndarray] | Callable]:
@@ -885,6 +905,8 @@ class GAILTrainer(Trainer):
     def state_dict(self) -> dict[str, Any]:
         # PPO's state as tensors and numbers (its policy is the saved policy, weights.pt), never SB3's
         # PPO.save zip: PPO.load unpickles what that zip holds, so a crafted one runs any code.
+        if self.wrapper is not None:  # mid-rollout (Ctrl-C): what the steps so far showed, seen first
+            self.wrapper.observe_pending()
         state = super().state_dict() | {
             "discriminator": self.discriminator.state_dict(),
             "disc_optimizer": self.disc_optimizer.state_dict(),

@@ -7,8 +7,12 @@ BEFORE and AFTER are ``hdsumo experiment`` output folders (their ``runs/NAME-sK/
 / discriminator scalar (the ones ``run_progress.py`` prints), the decisions are cut into ``--windows``
 equal windows; each run's value in a window is the mean of its iterations there. Per window it prints the
 mean over seeds of each version with the seeds' range, and the verdict: *within* when the two versions'
-means differ by at most twice the standard error of that difference (Welch: sqrt(s_b^2/n_b + s_a^2/n_a),
-s the seeds' sample standard deviation), *outside* otherwise. Beside it, as the yardstick of seed noise:
+means differ by at most twice the standard error of that difference (Welch's standard error
+sqrt(s_b^2/n_b + s_a^2/n_a), s the seeds' sample standard deviation; a fixed 2, not a t quantile: with 3
+seeds a side, about one window in eight reads outside where nothing changed), *outside* otherwise; and a
+two-sided permutation test's p of the difference of the means (exact over every split of the seeds up to
+20,000 splits). Neither is evidence of equality with so few seeds; the yardsticks beside them are.
+Beside them, as the yardstick of seed noise:
 the mean absolute difference between two seeds of one version (all pairs, both versions) and between the
 two versions of one seed. Then the same for each run's validation figures (offline RMSE, closed-loop
 rates and distance), the share outside the environments at the last iteration, and the evaluation
@@ -70,14 +74,13 @@ def evaluation(study: Path, algo: str) -> dict[str, dict[int, float]]:
 
 def scalars(run: Path) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     """(decisions, values) of each logged scalar of a run's main TensorBoard log."""
-    events = sorted((run / "tb").glob("events.*"))
-    if not events:
+    if not sorted((run / "tb").glob("events.*")):
         raise SystemExit(f"{run}/tb: no TensorBoard events")
-    acc = EventAccumulator(str(events[0]), size_guidance={"scalars": 0})
+    acc = EventAccumulator(str(run / "tb"), size_guidance={"scalars": 0})  # every events file (a resume)
     acc.Reload()
     out = {}
     for tag in acc.Tags()["scalars"]:
-        ev = acc.Scalars(tag)
+        ev = sorted(acc.Scalars(tag), key=lambda e: (e.step, e.wall_time))
         out[tag] = (np.array([e.step for e in ev], dtype=float), np.array([e.value for e in ev]))
     return out
 
@@ -91,6 +94,28 @@ def seeds_of(study: Path, algo: str) -> dict[int, Path]:
     if not runs:
         raise SystemExit(f"{study}/runs: no {algo}-sK runs")
     return runs
+
+
+MAX_SPLITS = 20_000  # exact permutation test up to this many splits, sampled beyond
+
+
+def permutation_p(before: list[float], after: list[float]) -> float:
+    """Two-sided permutation test of the difference of means: the share of the splits of the pooled
+    values into groups of these sizes whose |difference| is at least the observed one (every split up to
+    MAX_SPLITS of them, a seeded sample of that many beyond)."""
+    pooled, n = np.array(before + after), len(before)
+    observed = abs(np.mean(after) - np.mean(before))
+    if math.comb(len(pooled), n) <= MAX_SPLITS:
+        splits = [list(c) for c in itertools.combinations(range(len(pooled)), n)]
+    else:
+        rng = np.random.default_rng(0)
+        splits = [rng.permutation(len(pooled))[:n].tolist() for _ in range(MAX_SPLITS)]
+    hits = 0
+    for first in splits:
+        m = np.zeros(len(pooled), bool)
+        m[first] = True
+        hits += abs(pooled[~m].mean() - pooled[m].mean()) >= observed - 1e-12
+    return hits / len(splits)
 
 
 def verdict(before: list[float], after: list[float]) -> str:
@@ -119,12 +144,13 @@ def row(label: str, before: dict[int, float], after: dict[int, float]) -> tuple[
         return f"{np.mean(v):9.3f} [{min(v):8.3f}, {max(v):8.3f}]"
 
     said = verdict(b, a)
-    return f"  {label:<26} {cell(b)}  {cell(a)}  {said:>7}  {seeds:9.3f} {versions:9.3f}", said
+    p = permutation_p(b, a)
+    return f"  {label:<28} {cell(b)}  {cell(a)}  {said:>7}  {seeds:9.3f} {versions:9.3f}  {p:6.3f}", said
 
 
 HEADER = (
-    f"  {'':<26} {'before: mean [seeds range]':>30}  {'after: mean [seeds range]':>30}  {'':>7}"
-    f"  {'2 seeds':>9} {'2 versions':>9}"
+    f"  {'':<28} {'before: mean [seeds range]':>30}  {'after: mean [seeds range]':>30}  {'':>7}"
+    f"  {'2 seeds':>9} {'2 versions':>9}  {'perm. p':>6}"
 )
 
 
@@ -168,11 +194,13 @@ def main() -> None:
             for v, rs in runs.items():
                 vals[v] = {}
                 for s, r in rs.items():
+                    if not (r / "validation.json").is_file():
+                        continue
                     doc = json.loads((r / "validation.json").read_text())
                     if isinstance(doc.get(section), dict) and isinstance(doc[section].get(key), (int, float)):
                         vals[v][s] = float(doc[section][key])
             if vals["before"] and vals["after"]:
-                print(row(f"{section}.{key}"[:26], vals["before"], vals["after"])[0])
+                print(row(f"{section}.{key}"[:28], vals["before"], vals["after"])[0])
         share = {v: {s: float(log["time/outside_env_fraction"][1][-1]) for s, log in rs.items()
                      if "time/outside_env_fraction" in log} for v, rs in logs.items()}  # fmt: skip
         if share["before"] and share["after"]:

@@ -544,7 +544,7 @@ def test_gail_numpy_rollout_is_the_torch_forward_in_float32(activation: str) -> 
     actions) the forward stays SB3's."""
     from gymnasium import spaces
 
-    from hdsumo.agents.gail import RolloutPolicy, ppo_policy_kwargs
+    from hdsumo.agents.gail import NumpyRollout, RolloutPolicy, ppo_policy_kwargs
 
     obs_space = spaces.Box(-np.inf, np.inf, shape=(46,), dtype=np.float32)
     kwargs = ppo_policy_kwargs({"hidden": (64, 64), "activation": activation, "log_std_init": -1.0})
@@ -561,6 +561,11 @@ def test_gail_numpy_rollout_is_the_torch_forward_in_float32(activation: str) -> 
 
     for step in range(2):
         (ours, ours_rng), (theirs, theirs_rng) = roll(numpy_net), roll(torch_net)
+        # the forward is NumpyRollout's, bit for bit, and that differs from torch's in the last bits
+        direct, _ = roll(NumpyRollout(torch_net))  # type: ignore[arg-type]
+        for a, b in zip(ours, direct, strict=True):
+            assert all(torch.equal(x, y) for x, y in zip(a, b, strict=True))
+        assert not all(torch.equal(a[1], b[1]) for a, b in zip(ours, theirs, strict=True))
         assert torch.equal(ours_rng, theirs_rng)  # the same draws from the generator
         for a, b in zip(ours, theirs, strict=True):
             assert [(x.shape, x.dtype) for x in a] == [(x.shape, x.dtype) for x in b]
@@ -579,14 +584,32 @@ def test_gail_numpy_rollout_is_the_torch_forward_in_float32(activation: str) -> 
 
 
 def test_gail_trains_its_discrete_policy_through_the_numpy_rollout(expert: ExpertDataset, nets: Path) -> None:
-    """GAIL's PPO rolls out its categorical policy in numpy; two runs of one seed are the same bit for bit."""
+    """GAIL's PPO rolls out its categorical policy in numpy, on the weights PPO trained (the views follow
+    its updates: the torch forward's numbers to float32's precision); two runs of one seed are the same
+    bit for bit."""
+    from hdsumo.agents.gail import NumpyRollout
+
     tiny = GAIL_TINY | {"bc_epochs": 0}
     weights = []
+    obs = torch.from_numpy(np.random.default_rng(0).normal(0, 1, size=(40, 1, 46)).astype(np.float32))
     for _ in range(2):
         trainer = _trainer("gail", _data(expert, nets, "discrete"), **tiny)
         try:
             trainer.fit(lambda: None)
-            assert trainer.model.policy.rolls_out_in_numpy
+            policy = trainer.model.policy
+            assert policy.rolls_out_in_numpy
+            out = {}
+            with torch.no_grad():
+                for name, net in (("policy", policy), ("fresh", NumpyRollout(policy))):
+                    torch.manual_seed(5)
+                    out[name] = [net(o) for o in obs]
+                policy.rollout_in_numpy(False)
+                torch.manual_seed(5)
+                out["torch"] = [policy(o) for o in obs]
+            for a, b, c in zip(out["policy"], out["fresh"], out["torch"], strict=True):
+                assert all(torch.equal(x, y) for x, y in zip(a, b, strict=True))
+                torch.testing.assert_close(a[1], c[1], rtol=1e-5, atol=1e-5)
+                torch.testing.assert_close(a[2], c[2], rtol=1e-5, atol=1e-5)
             weights.append(trainer.policy.net.state_dict())
         finally:
             trainer.close()
@@ -658,19 +681,38 @@ def test_gail_rollouts_complete_each_steps_reward(
 ) -> None:
     """The discriminator's rewards, left to a rollout's end, are those of each step's observation and
     action, in the buffer's (step, env) cell, added to SB3's bootstrap of truncations; also when the
-    rollout's pairs take several of the reward's blocks (7 pairs: blocks that split a step's pair)."""
+    rollout's pairs take several of the reward's blocks (7 pairs: blocks of 3 steps), one call a block; and
+    the trainer observes each step once, in order, before the rollout is completed."""
     from hdsumo.agents import gail
 
     monkeypatch.setattr(gail, "REWARD_BLOCK", block)
     tiny = GAIL_TINY | {"n_envs": 2, "n_steps": 64, "timesteps": 256, "bc_epochs": 0, "log_std_init": 0.5}
     trainer = _trainer("gail", _data(expert, nets), **tiny)
     complete, rollouts = trainer.complete_rollout, []
+    reward, observe = trainer.reward, trainer.observe_transitions
+    calls, observed = [0], []
+
+    def counted(*args):
+        calls[0] += 1
+        return reward(*args)
+
+    def seen(obs_n, actions, dones, infos) -> None:
+        observed.append((obs_n.copy(), np.array(actions)))
+        observe(obs_n, actions, dones, infos)
+
+    trainer.reward, trainer.observe_transitions = counted, seen
 
     @torch.no_grad()
     def checked(buffer) -> None:  # with the rollout's discriminator, before it is updated
         before = buffer.rewards.copy()
+        calls[0] = 0
+        observed.clear()
         complete(buffer)
+        assert calls[0] == -(-64 // max(block // 2, 1))  # a call per block of whole steps
         space = trainer.model.action_space  # the env saw the actions clipped, the buffer keeps them raw
+        assert len(observed) == 64
+        for (o, a), bo, ba in zip(observed, buffer.observations, buffer.actions, strict=True):
+            assert np.array_equal(o, bo) and np.array_equal(a, np.clip(ba, space.low, space.high))
         pairs = np.stack([trainer.pairs(o, np.clip(a, space.low, space.high))
                           for o, a in zip(buffer.observations, buffer.actions, strict=True)])  # fmt: skip
         logits = trainer.discriminator(torch.from_numpy(pairs.reshape(-1, pairs.shape[-1]))).numpy()
@@ -685,6 +727,33 @@ def test_gail_rollouts_complete_each_steps_reward(
     finally:
         trainer.close()
     assert len(rollouts) == 2 and any(rollouts)  # episodes ended inside the rollouts
+
+
+def test_gail_checkpoint_mid_rollout_has_seen_the_rollouts_steps(expert: ExpertDataset, nets: Path) -> None:
+    """A checkpoint taken mid-rollout (Ctrl-C before the rollout's end) comes after the trainer has
+    observed every step taken so far, once: AIR-GAIL's failure buffer holds what the counted steps showed."""
+    tiny = GAIL_TINY | {"bc_epochs": 0, "augment_horizon": 4}
+    trainer = _trainer("air-gail", _data(expert, nets, "discrete"), **tiny)
+    observe, seen = trainer.observe_transitions, []
+
+    def counted(obs_n, actions, dones, infos) -> None:
+        seen.append(len(obs_n))
+        observe(obs_n, actions, dones, infos)
+
+    def cut(buffer) -> None:  # Ctrl-C lands before the rollout is completed
+        raise KeyboardInterrupt
+
+    trainer.observe_transitions, trainer.complete_rollout = counted, cut
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            trainer.fit(lambda: None)
+        assert seen == []  # left to the rollout's end
+        trainer.state_dict()
+        assert len(seen) == GAIL_TINY["n_steps"]  # every step of the cut rollout, once
+        trainer.state_dict()
+        assert len(seen) == GAIL_TINY["n_steps"]
+    finally:
+        trainer.close()
 
 
 @pytest.mark.parametrize("algo", ["bc", "gan"])
