@@ -5,10 +5,10 @@ the expert pairs; PPO maximises the reward ``-log(1 - D(s, a)) = softplus(logit)
 
 1. ``n_envs`` environments (one libsumo per worker process; one env runs in this process) drive
    ``n_steps`` decisions each; :class:`DiscriminatorReward` replaces the env reward with D's, computed with
-   the discriminator of the previous iteration. D's rewards are computed at the rollout's end, all the
-   rollout's pairs in one call (:meth:`GAILTrainer.complete_rollout`); the policy's rollout steps run in
-   numpy (:class:`NumpyRollout`): together a third of the time outside the environments
-   (benchmarks/README.md), the numbers of another seed (docs/results.md).
+   the discriminator of the previous iteration. D's rewards are computed at the rollout's end, one call
+   per block of up to :data:`REWARD_BLOCK` pairs (:meth:`GAILTrainer.complete_rollout`); the policy's
+   rollout steps run in numpy (:class:`NumpyRollout`): together a third of the time outside the
+   environments (benchmarks/README.md), the numbers of another seed (docs/results.md).
 2. D takes ``disc_updates`` minibatch steps: expert pairs labelled 1, the rollout's pairs labelled 0.
 3. PPO updates the policy on the rollout.
 

@@ -68,7 +68,9 @@ def main() -> None:
     rng = np.random.default_rng(0)
     disc = mlp(48, (128, 128), 1, "tanh")
     pairs = [torch.from_numpy(rng.normal(size=(2, 48)).astype(np.float32)) for _ in range(args.calls)]
-    rollouts = [torch.from_numpy(rng.normal(size=(1024, 48)).astype(np.float32)) for _ in range(args.calls)]
+    # 196 KB each: at most 64 of them, whatever --calls (each still after its own 32 MB pass)
+    rollouts = [torch.from_numpy(rng.normal(size=(1024, 48)).astype(np.float32))
+                for _ in range(min(args.calls, 64))]  # fmt: skip
     obs = [torch.from_numpy(rng.normal(size=(2, 46)).astype(np.float32)) for _ in range(args.calls)]
     obs_space = spaces.Box(-np.inf, np.inf, shape=(46,), dtype=np.float32)
     kwargs = ppo_policy_kwargs({"hidden": (128, 128), "activation": "tanh", "log_std_init": -1.0})
@@ -112,7 +114,7 @@ def main() -> None:
             cold = statistics.median(r[0] for r in measured)
             warm = statistics.median(r[1] for r in measured)
             print(f"{name:>32}: cold {cold:6.0f} us, warm {warm:6.0f} us a call "
-                  f"(median of {args.rounds} interleaved rounds of {args.calls})")  # fmt: skip
+                  f"(median of {args.rounds} interleaved rounds of {len(calls[name][1])})")  # fmt: skip
 
 
 if __name__ == "__main__":

@@ -63,9 +63,8 @@ def evaluation(study: Path, algo: str) -> dict[str, dict[int, float]]:
     rows: dict[int, list[dict[str, str]]] = {}
     with path.open(newline="") as f:
         for r in csv.DictReader(f):
-            name = r.get("policy", "")
-            if name.startswith(f"{algo}-s") and name[len(algo) + 2 :].isdigit():
-                rows.setdefault(int(name[len(algo) + 2 :]), []).append(r)
+            if (seed := seed_of(r.get("policy", ""), algo)) is not None:
+                rows.setdefault(seed, []).append(r)
     return {
         key: {s: float(np.mean([float(r[key]) for r in rs])) for s, rs in rows.items() if key in rs[0]}
         for key in EVALUATION
@@ -85,12 +84,17 @@ def scalars(run: Path) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     return out
 
 
+def seed_of(name: str, algo: str) -> int | None:
+    """K of a run named ``{algo}-sK``, else None."""
+    tail = name[len(algo) + 2 :]
+    return int(tail) if name.startswith(f"{algo}-s") and tail.isdigit() else None
+
+
 def seeds_of(study: Path, algo: str) -> dict[int, Path]:
     runs = {}
     for run in sorted((study / "runs").glob(f"{algo}-s*")):
-        tail = run.name[len(algo) + 2 :]
-        if tail.isdigit():
-            runs[int(tail)] = run
+        if (seed := seed_of(run.name, algo)) is not None:
+            runs[seed] = run
     if not runs:
         raise SystemExit(f"{study}/runs: no {algo}-sK runs")
     return runs

@@ -548,6 +548,7 @@ def test_gail_numpy_rollout_is_the_torch_forward_in_float32(activation: str) -> 
 
     obs_space = spaces.Box(-np.inf, np.inf, shape=(46,), dtype=np.float32)
     kwargs = ppo_policy_kwargs({"hidden": (64, 64), "activation": activation, "log_std_init": -1.0})
+    torch.manual_seed(0)  # the same initial weights every run
     torch_net = RolloutPolicy(obs_space, spaces.Discrete(40), lambda _: 0.0, **kwargs)
     numpy_net = RolloutPolicy(obs_space, spaces.Discrete(40), lambda _: 0.0, **kwargs)
     numpy_net.load_state_dict(torch_net.state_dict())
